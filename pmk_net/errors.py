@@ -14,7 +14,9 @@
     ├── OntologyError            the ontology does not load or is inconsistent
     │   └── JavaMissing          HermiT needs a Java runtime
     ├── SceneError               a scene file with errors: file, entry and what was expected
-    └── SimulationError
+    ├── SimulationError
+    ├── GeometryError            (also a ValueError) an array of the wrong shape, a bad transform
+    └── PerceptionError          (also a ValueError) an image or catalogue perception cannot use
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ __all__ = [
     "PmkError", "ProtocolError", "UnsupportedVersion", "BadTerm", "WrongWriter",
     "PayloadTooLarge", "BadName", "UnknownIndividual", "UnknownPredicate", "BadArguments",
     "MissingFact", "OntologyError", "JavaMissing", "SceneError", "SimulationError",
+    "GeometryError", "PerceptionError",
 ]
 
 
@@ -130,3 +133,11 @@ class SceneError(PmkError, ValueError):
 
 class SimulationError(PmkError):
     pass
+
+
+class GeometryError(PmkError, ValueError):
+    code = "bad_request"
+
+
+class PerceptionError(PmkError, ValueError):
+    code = "bad_request"
