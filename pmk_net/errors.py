@@ -25,7 +25,7 @@ __all__ = [
     "PmkError", "ProtocolError", "UnsupportedVersion", "BadTerm", "WrongWriter",
     "PayloadTooLarge", "BadName", "UnknownIndividual", "UnknownPredicate", "BadArguments",
     "MissingFact", "OntologyError", "JavaMissing", "SceneError", "SimulationError",
-    "GeometryError", "PerceptionError",
+    "GeometryError", "PerceptionError", "NoPlan",
 ]
 
 
@@ -141,3 +141,11 @@ class GeometryError(PmkError, ValueError):
 
 class PerceptionError(PmkError, ValueError):
     code = "bad_request"
+
+
+class NoPlan(PmkError):
+    """The planner proved the goal unreachable from the situation PMK described."""
+
+    def __init__(self, goal: str, reason: str) -> None:
+        self.goal, self.reason = goal, reason
+        super().__init__(f"no plan reaches {goal}: {reason}")
