@@ -16,7 +16,8 @@
     ├── SceneError               a scene file with errors: file, entry and what was expected
     ├── SimulationError
     ├── GeometryError            (also a ValueError) an array of the wrong shape, a bad transform
-    └── PerceptionError          (also a ValueError) an image or catalogue perception cannot use
+    ├── PerceptionError          (also a ValueError) an image or catalogue perception cannot use
+    └── NoPlan                   no sequence of actions reaches the goal (planning)
 """
 
 from __future__ import annotations
