@@ -1,0 +1,62 @@
+"""When each fact of the merged view began and stopped holding (for temporal reasoning).
+
+>>> h = FactHistory()
+>>> h.began(("s", "p", "o"), 10); h.ended(("s", "p", "o"), 20)
+>>> h.intervals(("s", "p", "o"))
+[(10, 20)]
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any, Iterator
+
+__all__ = ["FactHistory"]
+
+
+class FactHistory:
+    """Validity intervals ``(start_ns, end_ns | None)`` of facts; keeps the newest
+    ``max_closed`` closed intervals (older ones are forgotten first)."""
+
+    def __init__(self, max_closed: int = 200_000) -> None:
+        self._open: dict[Any, int] = {}
+        self._closed: dict[Any, list[tuple[int, int]]] = {}
+        self._order: deque[Any] = deque()
+        self._max_closed = max_closed
+
+    def began(self, fact: Any, time_ns: int) -> None:
+        self._open.setdefault(fact, time_ns)
+
+    def ended(self, fact: Any, time_ns: int) -> None:
+        start = self._open.pop(fact, None)
+        if start is None:
+            return
+        self._closed.setdefault(fact, []).append((start, max(time_ns, start)))
+        self._order.append(fact)
+        while len(self._order) > self._max_closed:
+            old = self._order.popleft()
+            spans = self._closed[old]
+            spans.pop(0)
+            if not spans:
+                del self._closed[old]
+
+    def intervals(self, fact: Any) -> list[tuple[int, int | None]]:
+        out: list[tuple[int, int | None]] = list(self._closed.get(fact, ()))
+        if fact in self._open:
+            out.append((self._open[fact], None))
+        return out
+
+    def since(self, fact: Any) -> int | None:
+        """When a fact that holds now began to hold."""
+        return self._open.get(fact)
+
+    def all(self) -> Iterator[tuple[Any, int, int | None]]:
+        """Every recorded interval: (fact, start_ns, end_ns or None while it holds)."""
+        for fact, spans in self._closed.items():
+            for start, end in spans:
+                yield fact, start, end
+        for fact, start in self._open.items():
+            yield fact, start, None
+
+    def __len__(self) -> int:
+        return len(self._open) + len(self._order)

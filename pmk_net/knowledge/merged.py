@@ -1,0 +1,97 @@
+"""The merged view of a replica: the union of every writer's graph, where for a functional
+property the most recent assertion wins and a tie goes to the writer whose name sorts first
+(PROTOCOL.md §4)."""
+
+from __future__ import annotations
+
+from typing import Iterable
+
+from rdflib import Graph, URIRef
+
+from pmk_net.knowledge.history import FactHistory
+from pmk_net.wire.codec import Term, Triple
+
+__all__ = ["MergedView"]
+
+
+class MergedView:
+    """Kept up to date one triple at a time; ``graph`` is the rdflib graph queries read."""
+
+    def __init__(self, functional: Iterable[URIRef] = (), history: FactHistory | None = None) -> None:
+        self.functional = frozenset(functional)
+        self.graph = Graph()
+        self.history = history if history is not None else FactHistory()
+        self._count: dict[Triple, int] = {}
+        # (s, p) of a functional p -> {(writer, o): time_ns}
+        self._candidates: dict[tuple[URIRef, URIRef], dict[tuple[str, Term], int]] = {}
+        self._winner: dict[tuple[URIRef, URIRef], Term] = {}
+        self._dirty: set[tuple[URIRef, URIRef]] = set()
+
+    def apply(self, writer: str, remove: Iterable[Triple], add: Iterable[tuple[Triple, int]], time_ns: int) -> None:
+        """Apply one writer's change: removals first, then additions (with their times); a
+        functional property is resolved once per change, so a replaced value never flickers."""
+        for triple in remove:
+            self.remove(writer, triple, time_ns, flush=False)
+        for triple, t in add:
+            self.add(writer, triple, t, flush=False)
+        self.flush(time_ns)
+
+    def flush(self, time_ns: int) -> None:
+        dirty, self._dirty = self._dirty, set()
+        for s, p in dirty:
+            self._resolve(s, p, time_ns)
+
+    def add(self, writer: str, triple: Triple, time_ns: int, flush: bool = True) -> None:
+        s, p, o = triple
+        if p in self.functional:
+            self._candidates.setdefault((s, p), {})[(writer, o)] = time_ns
+            self._dirty.add((s, p))
+            if flush:
+                self.flush(time_ns)
+            return
+        n = self._count.get(triple, 0)
+        self._count[triple] = n + 1
+        if n == 0:
+            self.graph.add(triple)
+            self.history.began(triple, time_ns)
+
+    def remove(self, writer: str, triple: Triple, time_ns: int, flush: bool = True) -> None:
+        s, p, o = triple
+        if p in self.functional:
+            cands = self._candidates.get((s, p))
+            if cands is not None and cands.pop((writer, o), None) is not None:
+                if not cands:
+                    del self._candidates[(s, p)]
+                self._dirty.add((s, p))
+                if flush:
+                    self.flush(time_ns)
+            return
+        n = self._count.get(triple, 0)
+        if n <= 1:
+            if n == 1:
+                del self._count[triple]
+                self.graph.remove(triple)
+                self.history.ended(triple, time_ns)
+        else:
+            self._count[triple] = n - 1
+
+    def _resolve(self, s: URIRef, p: URIRef, time_ns: int) -> None:
+        cands = self._candidates.get((s, p))
+        old = self._winner.get((s, p))
+        new = None
+        if cands:
+            # most recent first; then writer name ascending; then the term, for determinism
+            (_, new), _ = min(cands.items(), key=lambda kv: (-kv[1], kv[0][0], str(kv[0][1])))
+        if new == old:
+            return
+        if old is not None:
+            self.graph.remove((s, p, old))
+            self.history.ended((s, p, old), time_ns)
+            del self._winner[(s, p)]
+        if new is not None:
+            self.graph.add((s, p, new))
+            self._winner[(s, p)] = new
+            self.history.began((s, p, new), time_ns)
+
+    def __len__(self) -> int:
+        return len(self.graph)

@@ -1,0 +1,255 @@
+"""One agent's local PMK replica: one graph per writer, applied in seq order (PROTOCOL.md §4, §6).
+
+>>> from rdflib import URIRef
+>>> r = Replica("lab", "yumi")
+>>> d = r.commit(add=[(URIRef("http://x/glass"), URIRef("http://x/on"), URIRef("http://x/table"))])
+>>> (d.seq, r.vv(), len(r.merged.graph))
+(1, {'yumi': 1}, 1)
+>>> other = Replica("lab", "tiago")
+>>> other.offer(d).status
+'applied'
+>>> other.hashes() == r.hashes()
+True
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Literal as Lit
+
+from rdflib import Dataset, Graph, URIRef
+
+from pmk_net.errors import ProtocolError, WrongWriter
+from pmk_net.knowledge.history import FactHistory
+from pmk_net.knowledge.merged import MergedView
+from pmk_net.vocab import agent_of_graph, check_name, graph_iri
+from pmk_net.wire.codec import MOD, Triple, hex256, triple_hash
+from pmk_net.wire.messages import Delta, Digest, Snapshot, Source
+
+__all__ = ["Replica", "Offer", "Impersonation", "WriterState", "MAX_AHEAD"]
+
+#: a delta this far beyond a writer's applied seq is rejected: no gap that large is fetched
+MAX_AHEAD = 1_000_000
+
+
+class Impersonation(WrongWriter):
+    """A delta for this replica's own writer that this replica did not write."""
+
+
+@dataclass
+class WriterState:
+    seq: int = 0
+    triples: dict[Triple, int] = field(default_factory=dict)  # triple -> time_ns asserted
+    hash: int = 0
+    held: dict[int, Delta] = field(default_factory=dict)
+    log: dict[int, Delta] = field(default_factory=dict)
+    #: the lowest seq the log can serve (after a snapshot, older deltas are not known here)
+    log_from: int = 1
+
+
+@dataclass(frozen=True)
+class Offer:
+    status: Lit["applied", "duplicate", "held"]
+    applied: tuple[Delta, ...] = ()
+    gap: tuple[int, int] | None = None  # inclusive seq range of writer still missing
+
+
+class Replica:
+    """Not thread-safe by design: one loop thread owns it (STYLE.md)."""
+
+    def __init__(self, world: str, agent: str, *, functional: Iterable[URIRef] = (),
+                 max_log: int = 1_000_000, history: FactHistory | None = None) -> None:
+        self.world = check_name("world", world)
+        self.agent = check_name("agent", agent)
+        self.writers: dict[str, WriterState] = {}
+        self.merged = MergedView(functional, history)
+        self.max_log = max_log
+        self.observers: list[Callable[[Delta], None]] = []
+        self._last_time = 0
+
+    # --- state ---------------------------------------------------------------------------
+    @property
+    def history(self) -> FactHistory:
+        return self.merged.history
+
+    def state(self, writer: str) -> WriterState:
+        ws = self.writers.get(writer)
+        if ws is None:
+            ws = self.writers[writer] = WriterState()
+        return ws
+
+    def seq(self, writer: str) -> int:
+        ws = self.writers.get(writer)
+        return ws.seq if ws else 0
+
+    def vv(self) -> dict[str, int]:
+        return {w: s.seq for w, s in sorted(self.writers.items()) if s.seq > 0}
+
+    def hashes(self) -> dict[str, str]:
+        return {w: hex256(s.hash) for w, s in sorted(self.writers.items()) if s.seq > 0}
+
+    def triples(self, writer: str) -> frozenset[Triple]:
+        ws = self.writers.get(writer)
+        return frozenset(ws.triples) if ws else frozenset()
+
+    def gaps(self) -> dict[str, tuple[int, int]]:
+        """Per writer with held deltas: the inclusive seq range still missing before them."""
+        return {w: (s.seq + 1, min(s.held) - 1) for w, s in self.writers.items() if s.held}
+
+    def digest(self, ontology: str, time_ns: int | None = None) -> Digest:
+        return Digest(agent=self.agent, time_ns=time_ns or time.time_ns(), ontology=ontology,
+                      vv=self.vv(), hashes=self.hashes())
+
+    # --- writing -------------------------------------------------------------------------
+    def commit(self, add: Iterable[Triple] = (), remove: Iterable[Triple] = (),
+               source: Source | None = None, time_ns: int | None = None) -> Delta:
+        """Make, apply and log this agent's next delta; the caller publishes it."""
+        now = time_ns if time_ns is not None else time.time_ns()
+        now = self._last_time = max(now, self._last_time + 1)
+        ws = self.state(self.agent)
+        delta = Delta(agent=self.agent, seq=ws.seq + 1, time_ns=now, graph=graph_iri(self.world, self.agent),
+                      add=tuple(add), remove=tuple(remove), source=source)
+        self._apply(ws, delta)
+        return delta
+
+    def check(self, delta: Delta) -> None:
+        """Raise :class:`WrongWriter` unless ``delta`` writes its own writer's graph."""
+        expected = graph_iri(self.world, delta.agent)
+        if delta.graph != expected:
+            raise WrongWriter(f"delta of {delta.agent} writes graph {delta.graph} (expected {expected})")
+
+    def offer(self, delta: Delta) -> Offer:
+        """Apply ``delta`` if it is the writer's next, hold it if early, drop it if seen."""
+        self.check(delta)
+        ws = self.state(delta.agent)
+        if delta.agent == self.agent:
+            if ws.log.get(delta.seq) == delta:
+                return Offer("duplicate")
+            raise Impersonation(f"a delta of {self.agent} (seq {delta.seq}) that {self.agent} did not write")
+        if delta.seq <= ws.seq or delta.seq in ws.held:
+            return Offer("duplicate", gap=self._gap(ws))
+        if delta.seq > ws.seq + MAX_AHEAD:
+            raise ProtocolError(f"seq {delta.seq} of {delta.agent} is far beyond its applied seq {ws.seq} "
+                                f"(more than {MAX_AHEAD} ahead)")
+        if delta.seq != ws.seq + 1:
+            ws.held[delta.seq] = delta
+            return Offer("held", gap=self._gap(ws))
+        applied = [delta]
+        self._apply(ws, delta)
+        applied += self._drain(ws)
+        return Offer("applied", tuple(applied), self._gap(ws))
+
+    def _drain(self, ws: WriterState) -> list[Delta]:
+        out = []
+        for seq in [s for s in ws.held if s <= ws.seq]:
+            del ws.held[seq]
+        while ws.seq + 1 in ws.held:
+            d = ws.held.pop(ws.seq + 1)
+            self._apply(ws, d)
+            out.append(d)
+        return out
+
+    @staticmethod
+    def _gap(ws: WriterState) -> tuple[int, int] | None:
+        return (ws.seq + 1, min(ws.held) - 1) if ws.held else None
+
+    def _apply(self, ws: WriterState, delta: Delta) -> None:
+        removed, added = [], []
+        triples, h = ws.triples, ws.hash
+        for t in delta.remove:
+            if triples.pop(t, None) is not None:
+                h -= triple_hash(t)
+                removed.append(t)
+        for t in delta.add:
+            if t not in triples:
+                h += triple_hash(t)
+                added.append((t, delta.time_ns))
+            elif t[1] in self.merged.functional and triples[t] != delta.time_ns:
+                # re-asserted: its time moves on, which decides functional properties
+                added.append((t, delta.time_ns))
+            triples[t] = delta.time_ns
+        ws.hash = h % MOD
+        ws.seq = delta.seq
+        ws.log[delta.seq] = delta
+        if len(ws.log) > self.max_log:
+            oldest = min(ws.log)
+            del ws.log[oldest]
+            ws.log_from = oldest + 1
+        self.merged.apply(delta.agent, removed, added, delta.time_ns)
+        for observer in self.observers:
+            observer(delta)
+
+    # --- log and snapshot -----------------------------------------------------------------
+    def log(self, writer: str, start: int = 1, end: int | None = None) -> list[Delta]:
+        """This replica's copies of ``writer``'s deltas with start <= seq <= end, in order."""
+        ws = self.writers.get(writer)
+        if ws is None:
+            return []
+        end = ws.seq if end is None else min(end, ws.seq)
+        return [ws.log[s] for s in range(max(start, 1), end + 1) if s in ws.log]
+
+    def snapshot(self) -> Snapshot:
+        graphs, times = {}, {}
+        for writer, ws in sorted(self.writers.items()):
+            if ws.seq == 0:
+                continue
+            g = graph_iri(self.world, writer)
+            items = list(ws.triples.items())
+            graphs[g] = tuple(t for t, _ in items)
+            times[g] = tuple(ti for _, ti in items)
+        return Snapshot(agent=self.agent, vv=self.vv(), graphs=graphs, times=times)
+
+    def load_snapshot(self, snap: Snapshot) -> list[Delta]:
+        """Take every writer's graph that the snapshot has newer than this replica; return the
+        held deltas that could be applied after it. A snapshot never rolls a writer back."""
+        applied: list[Delta] = []
+        for g, triples in snap.graphs.items():
+            writer = agent_of_graph(self.world, g)
+            if writer is None:
+                raise WrongWriter(f"snapshot graph {g} is not an agent graph of world {self.world}")
+            if writer not in snap.vv:
+                raise ProtocolError(f"snapshot has graph {g} but no seq for {writer} in its vv")
+        for writer, seq in snap.vv.items():
+            ws = self.state(writer)
+            if seq <= ws.seq:
+                continue
+            g = graph_iri(self.world, writer)
+            new_triples = snap.graphs.get(g, ())
+            new_times = snap.times.get(g) or (0,) * len(new_triples)
+            self._replace(writer, ws, dict(zip(new_triples, new_times)))
+            ws.seq = seq
+            ws.log_from = seq + 1
+            if writer == self.agent:
+                self._last_time = max([self._last_time, *new_times])
+            applied += self._drain(ws)
+        return applied
+
+    def _replace(self, writer: str, ws: WriterState, target: dict[Triple, int]) -> None:
+        now = max(target.values(), default=0)
+        removed = [t for t in ws.triples if t not in target]
+        added = [(t, ti) for t, ti in target.items()
+                 if t not in ws.triples or (t[1] in self.merged.functional and ws.triples[t] != ti)]
+        ws.triples = dict(target)
+        h = 0
+        for t in ws.triples:
+            h += triple_hash(t)
+        ws.hash = h % MOD
+        self.merged.apply(writer, removed, added, now)
+
+    # --- views ------------------------------------------------------------------------------
+    def dataset(self) -> Dataset:
+        """The replica as an rdflib Dataset, one named graph per writer (for export and
+        GRAPH-aware SPARQL). Built on demand: the merged view is what queries read."""
+        ds = Dataset()
+        for writer, ws in sorted(self.writers.items()):
+            g = ds.graph(URIRef(graph_iri(self.world, writer)))
+            for t in ws.triples:
+                g.add(t)
+        return ds
+
+    def graph_of(self, writer: str) -> Graph:
+        g = Graph()
+        for t in self.triples(writer):
+            g.add(t)
+        return g

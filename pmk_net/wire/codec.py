@@ -1,0 +1,204 @@
+"""RDF terms on the wire (PROTOCOL.md §3) and their canonical lines (§6).
+
+>>> from rdflib import URIRef, Literal
+>>> decode_term(0.1)
+rdflib.term.Literal('0.1', datatype=rdflib.term.URIRef('http://www.w3.org/2001/XMLSchema#double'))
+>>> encode_term(decode_term(["glass", None, "en"]))
+['glass', None, 'en']
+>>> canonical_line((URIRef("http://a/s"), URIRef("http://a/p"), Literal('say "hi"')))
+'<http://a/s> <http://a/p> "say \\\\"hi\\\\"" .'
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import re
+from typing import Any, Iterable, Tuple, Union
+
+import msgpack
+from rdflib import BNode, Literal, URIRef
+from rdflib.namespace import XSD
+
+from pmk_net.errors import BadTerm, PayloadTooLarge, ProtocolError, UnsupportedVersion
+from pmk_net.vocab import PROTOCOL_VERSION
+
+__all__ = [
+    "Term", "Triple", "encode_term", "decode_term", "encode_triple", "decode_triple",
+    "canonical_term", "canonical_line", "triple_hash", "hex256", "MOD", "pack", "unpack",
+    "float_lexical", "MAX_PAYLOAD",
+]
+
+Term = Union[URIRef, Literal]
+Triple = Tuple[URIRef, URIRef, Term]
+
+MOD = 1 << 256
+#: default size limit of one payload; snapshots and log replies are allowed more
+MAX_PAYLOAD = 8 * 1024 * 1024
+
+_IRI_RE = re.compile(r"[A-Za-z][A-Za-z0-9+.\-]*:[^\s<>\"{}|\\^`]*\Z")
+_LANG_RE = re.compile(r"[A-Za-z]{1,8}(-[A-Za-z0-9]{1,8})*\Z")
+_INT64 = (-(1 << 63), (1 << 64) - 1)
+_LEXICAL_CHECKS = {
+    XSD.integer: re.compile(r"[+-]?[0-9]+\Z"),
+    XSD.double: re.compile(r"([+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?|INF|-INF|\+INF|NaN)\Z"),
+    XSD.float: re.compile(r"([+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?|INF|-INF|\+INF|NaN)\Z"),
+    XSD.decimal: re.compile(r"[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)\Z"),
+    XSD.boolean: re.compile(r"(true|false|1|0)\Z"),
+}
+_TRUE = Literal("true", datatype=XSD.boolean, normalize=False)
+_FALSE = Literal("false", datatype=XSD.boolean, normalize=False)
+
+
+def float_lexical(value: float) -> str:
+    """The lexical form §6 gives a native float: Python's repr, INF/-INF/NaN for the specials."""
+    if math.isnan(value):
+        return "NaN"
+    if math.isinf(value):
+        return "INF" if value > 0 else "-INF"
+    return repr(value)
+
+
+def _iri(value: str, role: str) -> URIRef:
+    if value.startswith("_:"):
+        raise BadTerm(f"blank node in {role} (deltas carry no blank nodes; give the node an IRI)", value)
+    if not _IRI_RE.match(value):
+        raise BadTerm(f"{role} is not an absolute IRI", value)
+    return URIRef(value)
+
+
+def decode_term(value: Any, role: str = "object") -> Term:
+    """A msgpack value of §3 → an rdflib term; :class:`BadTerm` when it breaks §3."""
+    if isinstance(value, str):
+        return _iri(value, role)
+    if isinstance(value, bool):
+        return _TRUE if value else _FALSE
+    if isinstance(value, int):
+        return Literal(str(value), datatype=XSD.integer, normalize=False)
+    if isinstance(value, float):
+        return Literal(float_lexical(value), datatype=XSD.double, normalize=False)
+    if isinstance(value, (list, tuple)) and 1 <= len(value) <= 3 and isinstance(value[0], str):
+        lex = value[0]
+        if len(value) == 1:
+            return Literal(lex)
+        if len(value) == 2 and isinstance(value[1], str):
+            dt = _iri(value[1], "datatype")
+            if dt == XSD.string:
+                return Literal(lex)
+            check = _LEXICAL_CHECKS.get(dt)
+            if check is not None and not check.match(lex):
+                raise BadTerm(f"ill-typed literal for {dt}", lex)
+            return Literal(lex, datatype=dt, normalize=False)
+        if len(value) == 3 and value[1] is None and isinstance(value[2], str):
+            if not _LANG_RE.match(value[2]):
+                raise BadTerm("bad language tag", value[2])
+            return Literal(lex, lang=value[2], normalize=False)
+    raise BadTerm(f"not an RDF term of PROTOCOL.md §3 in {role}", value)
+
+
+def encode_term(term: Term) -> Any:
+    """An rdflib term → its msgpack value; native numbers where the lexical form allows it."""
+    if isinstance(term, URIRef):
+        return str(term)
+    if isinstance(term, BNode):
+        raise BadTerm("blank node (deltas carry no blank nodes)", str(term))
+    if not isinstance(term, Literal):
+        raise BadTerm("not an RDF term", term)
+    lex = str(term)
+    if term.language is not None:
+        return [lex, None, term.language]
+    dt = term.datatype
+    if dt is None or dt == XSD.string:
+        return [lex]
+    if dt == XSD.integer and _LEXICAL_CHECKS[XSD.integer].match(lex) and str(int(lex)) == lex \
+            and _INT64[0] <= int(lex) <= _INT64[1]:
+        return int(lex)
+    if dt == XSD.double and _LEXICAL_CHECKS[XSD.double].match(lex):
+        f = {"INF": math.inf, "-INF": -math.inf, "NaN": math.nan}.get(lex)
+        f = float(lex) if f is None else f
+        if float_lexical(f) == lex:
+            return f
+    if dt == XSD.boolean and lex in ("true", "false"):
+        return lex == "true"
+    return [lex, str(dt)]
+
+
+def decode_triple(value: Any) -> Triple:
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise BadTerm("a triple must be a list [s, p, o]", value)
+    s, p, o = value
+    if not isinstance(s, str):
+        raise BadTerm("subject must be an IRI (a literal cannot be a subject)", s)
+    if not isinstance(p, str):
+        raise BadTerm("predicate must be an IRI", p)
+    return (_iri(s, "subject"), _iri(p, "predicate"), decode_term(o, "object"))  # type: ignore[return-value]
+
+
+def encode_triple(triple: Triple) -> list[Any]:
+    s, p, o = triple
+    if not isinstance(s, URIRef) or not isinstance(p, URIRef):
+        raise BadTerm("subject and predicate must be IRIs", (s, p))
+    return [str(s), str(p), encode_term(o)]
+
+
+def _quote(lex: str) -> str:
+    return '"' + lex.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\r", "\\r") + '"'
+
+
+def canonical_term(term: Term) -> str:
+    if isinstance(term, URIRef):
+        return f"<{term}>"
+    if isinstance(term, Literal):
+        if term.language is not None:
+            return f"{_quote(str(term))}@{term.language}"
+        if term.datatype is None or term.datatype == XSD.string:
+            return _quote(str(term))
+        return f"{_quote(str(term))}^^<{term.datatype}>"
+    raise BadTerm("not an RDF term", term)
+
+
+def canonical_line(triple: Triple) -> str:
+    """The §6 line of a triple: ``S P O .`` with single spaces, no newline."""
+    s, p, o = triple
+    return f"{canonical_term(s)} {canonical_term(p)} {canonical_term(o)} ."
+
+
+def triple_hash(triple: Triple) -> int:
+    """SHA-256 of the canonical line as an integer: a graph's hash is the sum of these mod 2^256."""
+    return int.from_bytes(hashlib.sha256(canonical_line(triple).encode("utf-8")).digest(), "big")
+
+
+def hex256(value: int) -> str:
+    return format(value % MOD, "064x")
+
+
+def pack(message: dict[str, Any]) -> bytes:
+    return msgpack.packb(message, use_bin_type=True)
+
+
+def unpack(payload: bytes | bytearray | memoryview, *, limit: int = MAX_PAYLOAD) -> dict[str, Any]:
+    """Decode one payload: a msgpack map with ``"v": 1``; :class:`ProtocolError` otherwise."""
+    size = len(payload)
+    if size > limit:
+        raise PayloadTooLarge(size, limit)
+    try:
+        message = msgpack.unpackb(bytes(payload), raw=False, strict_map_key=True)
+    except Exception as exc:  # msgpack raises several unrelated types on garbage
+        raise ProtocolError(f"payload is not valid msgpack ({type(exc).__name__}: {exc})") from None
+    if not isinstance(message, dict):
+        raise ProtocolError(f"payload must be a msgpack map, got {type(message).__name__}")
+    if "v" not in message:
+        raise ProtocolError("payload has no 'v' field (expected \"v\": 1)")
+    if message["v"] != PROTOCOL_VERSION or isinstance(message["v"], bool):
+        raise UnsupportedVersion(message["v"], PROTOCOL_VERSION)
+    return message
+
+
+def decode_triples(values: Any, field: str) -> tuple[Triple, ...]:
+    if not isinstance(values, (list, tuple)):
+        raise BadTerm(f"'{field}' must be a list of triples", values)
+    return tuple(decode_triple(v) for v in values)
+
+
+def encode_triples(triples: Iterable[Triple]) -> list[list[Any]]:
+    return [encode_triple(t) for t in triples]

@@ -1,0 +1,296 @@
+"""The records of PROTOCOL.md as frozen dataclasses with symmetric msgpack codecs.
+
+>>> from rdflib import URIRef
+>>> d = Delta(agent="yumi", seq=1, time_ns=5, graph="https://w3id.org/pmk-net/world/w/graph/yumi",
+...           add=((URIRef("http://a/s"), URIRef("http://a/p"), URIRef("http://a/o")),))
+>>> Delta.from_msgpack(d.to_msgpack()) == d
+True
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from pmk_net.errors import BadName, BadTerm, ProtocolError, UnsupportedVersion
+from pmk_net.vocab import NAME_RE, PROTOCOL_VERSION
+from pmk_net.wire.codec import (
+    MAX_PAYLOAD, Triple, decode_triples, encode_triples, pack, unpack, _iri,
+)
+
+__all__ = [
+    "Source", "Delta", "Digest", "Snapshot", "LogReply", "QueryRequest", "QueryReply",
+    "QueryError", "AnswerRecord", "MAX_SNAPSHOT_PAYLOAD", "ERROR_CODES",
+]
+
+MAX_SNAPSHOT_PAYLOAD = 512 * 1024 * 1024
+ERROR_CODES = ("bad_request", "unknown_predicate", "unknown_individual", "timeout", "internal")
+
+
+def _field(message: Mapping[str, Any], name: str, kind: type | tuple[type, ...], what: str) -> Any:
+    if name not in message:
+        raise ProtocolError(f"missing field '{name}' ({what})")
+    value = message[name]
+    if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+        raise ProtocolError(f"field '{name}' must be {what}, got {type(value).__name__}")
+    return value
+
+
+def _agent(message: Mapping[str, Any]) -> str:
+    name = _field(message, "agent", str, "an agent name")
+    if not NAME_RE.match(name):
+        raise BadName("agent", name)
+    return name
+
+
+def _uint(message: Mapping[str, Any], name: str, what: str, minimum: int = 0) -> int:
+    value = _field(message, name, int, what)
+    if value < minimum or value >= 1 << 64:
+        raise ProtocolError(f"field '{name}' must be {what} (>= {minimum}), got {value}")
+    return value
+
+
+def _vv(value: Any, name: str = "vv") -> dict[str, int]:
+    if not isinstance(value, dict):
+        raise ProtocolError(f"field '{name}' must be a map writer -> seq")
+    out: dict[str, int] = {}
+    for writer, seq in value.items():
+        if not isinstance(writer, str) or not NAME_RE.match(writer):
+            raise BadName("agent", writer)
+        if not isinstance(seq, int) or isinstance(seq, bool) or seq < 0:
+            raise ProtocolError(f"'{name}' seq of {writer} must be a non-negative integer, got {seq!r}")
+        out[writer] = seq
+    return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class Source:
+    """Where a delta's knowledge came from (PROTOCOL.md §4, optional)."""
+
+    sensor: str | None = None
+    algorithm: str | None = None
+    note: str | None = None
+
+    def to_wire(self) -> dict[str, str]:
+        return {k: v for k, v in (("sensor", self.sensor), ("algorithm", self.algorithm), ("note", self.note)) if v is not None}
+
+    @classmethod
+    def from_wire(cls, value: Any) -> "Source | None":
+        if value is None:
+            return None
+        if not isinstance(value, dict):
+            raise ProtocolError("field 'source' must be a map")
+        for key in ("sensor", "algorithm"):
+            if value.get(key) is not None:
+                if not isinstance(value[key], str):
+                    raise ProtocolError(f"source.{key} must be an IRI string")
+                _iri(value[key], f"source.{key}")
+        if value.get("note") is not None and not isinstance(value["note"], str):
+            raise ProtocolError("source.note must be a string")
+        return cls(sensor=value.get("sensor"), algorithm=value.get("algorithm"), note=value.get("note"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Delta:
+    """One change of one writer's graph (PROTOCOL.md §4): ``remove`` applies before ``add``."""
+
+    agent: str
+    seq: int
+    time_ns: int
+    graph: str
+    add: tuple[Triple, ...] = ()
+    remove: tuple[Triple, ...] = ()
+    source: Source | None = None
+
+    def to_wire(self) -> dict[str, Any]:
+        msg: dict[str, Any] = {"v": PROTOCOL_VERSION, "agent": self.agent, "seq": self.seq,
+                               "time_ns": self.time_ns, "graph": self.graph,
+                               "add": encode_triples(self.add), "remove": encode_triples(self.remove)}
+        if self.source is not None:
+            msg["source"] = self.source.to_wire()
+        return msg
+
+    def to_msgpack(self) -> bytes:
+        return pack(self.to_wire())
+
+    @classmethod
+    def from_wire(cls, msg: Mapping[str, Any]) -> "Delta":
+        if msg.get("v") != PROTOCOL_VERSION or isinstance(msg.get("v"), bool):
+            raise UnsupportedVersion(msg.get("v"), PROTOCOL_VERSION)
+        graph = _field(msg, "graph", str, "the writer's graph IRI")
+        _iri(graph, "graph")
+        return cls(agent=_agent(msg), seq=_uint(msg, "seq", "a sequence number", 1),
+                   time_ns=_uint(msg, "time_ns", "a time in ns"), graph=graph,
+                   add=decode_triples(msg.get("add", []), "add"),
+                   remove=decode_triples(msg.get("remove", []), "remove"),
+                   source=Source.from_wire(msg.get("source")))
+
+    @classmethod
+    def from_msgpack(cls, payload: bytes, *, limit: int = MAX_PAYLOAD) -> "Delta":
+        return cls.from_wire(unpack(payload, limit=limit))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Digest:
+    agent: str
+    time_ns: int
+    ontology: str
+    vv: dict[str, int]
+    hashes: dict[str, str]
+
+    def to_msgpack(self) -> bytes:
+        return pack({"v": PROTOCOL_VERSION, "agent": self.agent, "time_ns": self.time_ns,
+                     "ontology": self.ontology, "vv": self.vv, "hashes": self.hashes})
+
+    @classmethod
+    def from_msgpack(cls, payload: bytes) -> "Digest":
+        msg = unpack(payload)
+        hashes = _field(msg, "hashes", dict, "a map writer -> hex hash")
+        for w, h in hashes.items():
+            if not isinstance(h, str) or len(h) != 64 or any(c not in "0123456789abcdef" for c in h):
+                raise ProtocolError(f"hash of {w!r} must be 64 lower-case hex digits")
+        return cls(agent=_agent(msg), time_ns=_uint(msg, "time_ns", "a time in ns"),
+                   ontology=_field(msg, "ontology", str, "the ontology's sha256"),
+                   vv=_vv(msg.get("vv")), hashes=dict(hashes))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Snapshot:
+    """A whole replica. ``times`` (pmk_net extension, docs/protocol.md) gives each triple's
+    assertion time, parallel to ``graphs``, so that a joiner resolves functional properties as
+    the deltas' sender did."""
+
+    agent: str
+    vv: dict[str, int]
+    graphs: dict[str, tuple[Triple, ...]]
+    times: dict[str, tuple[int, ...]] = field(default_factory=dict)
+
+    def to_msgpack(self) -> bytes:
+        msg: dict[str, Any] = {"v": PROTOCOL_VERSION, "agent": self.agent, "vv": self.vv,
+                               "graphs": {g: encode_triples(ts) for g, ts in self.graphs.items()}}
+        if self.times:
+            msg["times"] = {g: list(t) for g, t in self.times.items()}
+        return pack(msg)
+
+    @classmethod
+    def from_msgpack(cls, payload: bytes) -> "Snapshot":
+        msg = unpack(payload, limit=MAX_SNAPSHOT_PAYLOAD)
+        graphs_in = _field(msg, "graphs", dict, "a map graph -> triples")
+        graphs = {}
+        for g, ts in graphs_in.items():
+            if not isinstance(g, str):
+                raise ProtocolError("graph names must be IRI strings")
+            _iri(g, "graph")
+            graphs[g] = decode_triples(ts, f"graphs[{g}]")
+        times: dict[str, tuple[int, ...]] = {}
+        for g, ts in (msg.get("times") or {}).items():
+            if g in graphs and isinstance(ts, list) and len(ts) == len(graphs[g]) \
+                    and all(isinstance(t, int) and not isinstance(t, bool) for t in ts):
+                times[g] = tuple(ts)
+        return cls(agent=_agent(msg), vv=_vv(msg.get("vv")), graphs=graphs, times=times)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LogReply:
+    agent: str
+    deltas: tuple[Delta, ...]
+
+    def to_msgpack(self) -> bytes:
+        return pack({"v": PROTOCOL_VERSION, "agent": self.agent,
+                     "deltas": [d.to_wire() for d in self.deltas]})
+
+    @classmethod
+    def from_msgpack(cls, payload: bytes) -> "LogReply":
+        msg = unpack(payload, limit=MAX_SNAPSHOT_PAYLOAD)
+        deltas = _field(msg, "deltas", list, "a list of deltas")
+        return cls(agent=_agent(msg), deltas=tuple(Delta.from_wire(d) if isinstance(d, dict) else _bad(d) for d in deltas))
+
+
+def _bad(value: Any) -> Delta:
+    raise BadTerm("a delta must be a map", value)
+
+
+@dataclass(frozen=True, kw_only=True)
+class QueryRequest:
+    args: dict[str, Any]
+
+    def to_msgpack(self) -> bytes:
+        return pack({"v": PROTOCOL_VERSION, "args": self.args})
+
+    @classmethod
+    def from_msgpack(cls, payload: bytes) -> "QueryRequest":
+        msg = unpack(payload)
+        args = msg.get("args", {})
+        if not isinstance(args, dict) or not all(isinstance(k, str) for k in args):
+            raise ProtocolError("field 'args' must be a map of argument name -> value")
+        return cls(args=dict(args))
+
+
+@dataclass(frozen=True, kw_only=True)
+class QueryReply:
+    predicate: str
+    agent: str
+    vv: dict[str, int]
+    answers: list[Any]
+    explanation: list[str]
+
+    def to_wire(self) -> dict[str, Any]:
+        return {"v": PROTOCOL_VERSION, "predicate": self.predicate, "agent": self.agent,
+                "vv": self.vv, "answers": self.answers, "explanation": self.explanation}
+
+    def to_msgpack(self) -> bytes:
+        return pack(self.to_wire())
+
+    @classmethod
+    def from_msgpack(cls, payload: bytes) -> "QueryReply":
+        msg = unpack(payload, limit=MAX_SNAPSHOT_PAYLOAD)
+        return cls(predicate=_field(msg, "predicate", str, "a predicate name"), agent=_agent(msg),
+                   vv=_vv(msg.get("vv")), answers=list(_field(msg, "answers", list, "a list")),
+                   explanation=[str(e) for e in msg.get("explanation", [])])
+
+
+@dataclass(frozen=True, kw_only=True)
+class QueryError:
+    error: str
+    message: str
+
+    def to_wire(self) -> dict[str, Any]:
+        return {"v": PROTOCOL_VERSION, "error": self.error, "message": self.message}
+
+    def to_msgpack(self) -> bytes:
+        return pack(self.to_wire())
+
+    @classmethod
+    def from_msgpack(cls, payload: bytes) -> "QueryError":
+        msg = unpack(payload)
+        return cls(error=_field(msg, "error", str, "an error code"), message=str(msg.get("message", "")))
+
+
+@dataclass(frozen=True, kw_only=True)
+class AnswerRecord:
+    """What an agent puts on ``answers/<agent>/<predicate>`` after each query (§5)."""
+
+    agent: str
+    predicate: str
+    args: dict[str, Any]
+    time_ns: int
+    duration_ns: int
+    reply: dict[str, Any] | None = None
+    error: dict[str, Any] | None = None
+
+    def to_msgpack(self) -> bytes:
+        msg: dict[str, Any] = {"v": PROTOCOL_VERSION, "agent": self.agent, "predicate": self.predicate,
+                               "args": self.args, "time_ns": self.time_ns, "duration_ns": self.duration_ns}
+        if self.reply is not None:
+            msg["reply"] = self.reply
+        if self.error is not None:
+            msg["error"] = self.error
+        return pack(msg)
+
+    @classmethod
+    def from_msgpack(cls, payload: bytes) -> "AnswerRecord":
+        msg = unpack(payload, limit=MAX_SNAPSHOT_PAYLOAD)
+        return cls(agent=_agent(msg), predicate=_field(msg, "predicate", str, "a predicate name"),
+                   args=dict(msg.get("args") or {}), time_ns=_uint(msg, "time_ns", "a time in ns"),
+                   duration_ns=_uint(msg, "duration_ns", "a duration in ns"),
+                   reply=msg.get("reply"), error=msg.get("error"))
