@@ -1,0 +1,212 @@
+"""The planner's initial situation, built from PMK's answers in the order of the paper (§5.9).
+
+1. perception: which sensors and algorithms to run;
+2. spatial: the situation (wineglass inside box, can on smallTable, …);
+3. robot-reachability-grasping: which arm reaches the target (and each obstacle);
+4. placement-region: where the target can be placed, and what occupies those regions;
+5. feasible: what can be done with each obstacle (pick or push);
+6. manipulation-constraints: how (grasp parts and their approach, push region, friction);
+7. robot-reachability-placement: where each arm can place.
+
+Nothing here names an object or class of a scene: the target, the goal surface and the robot
+come from the task knowledge and the agent; everything else is an answer.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Iterable
+
+from pmk_net.errors import MissingFact
+from pmk_net.planning.inquiry import Inquiry
+from pmk_net.planning.model import APPROACHES, Arm, Location, Robot, Situation
+
+__all__ = ["Survey", "survey", "base_place", "station", "spot", "interior"]
+
+
+def base_place(robot: str) -> str:
+    """The place a robot stands at before it moves (a fixed robot never leaves it)."""
+    return f"{robot}-base"
+
+
+def station(surface: str) -> str:
+    """The place in front of a surface from which a mobile robot's arm reaches it."""
+    return f"{surface}-station"
+
+
+def spot(artifact: str) -> str:
+    """The location an artifact stands at when it stands in no placement region."""
+    return f"{artifact}-spot"
+
+
+def interior(container: str) -> str:
+    """The location inside a container (the container itself is an artifact)."""
+    return f"{container}-inside"
+
+
+@dataclass
+class Survey:
+    """What the questions found, kept for the report and for execution (push parameters…)."""
+
+    spatial: list[dict] = field(default_factory=list)
+    obstacles: list[str] = field(default_factory=list)
+    feasible: dict[str, dict[str, bool]] = field(default_factory=dict)
+    constraints: dict[str, dict] = field(default_factory=dict)
+    regions_of: dict[str, str] = field(default_factory=dict)  # region -> surface
+    occupied: dict[str, list[str]] = field(default_factory=dict)
+
+
+def _arms(inq: Inquiry, robot: str) -> dict[str, Arm]:
+    rows = inq.sparql(
+        "SELECT ?arm ?side WHERE { { <%s> pmk:hasArm ?arm } UNION "
+        "{ <%s> a ?c . ?c pmk:hasArm ?arm } OPTIONAL { ?arm pmk:armSide ?side } }" % (robot, robot))
+    return {r["arm"]: Arm(iri=r["arm"], robot=robot, side=str(r.get("side") or ""))
+            for r in rows if "arm" in r}
+
+
+def _surfaces(inq: Inquiry, regions: Iterable[str]) -> dict[str, str]:
+    rows = inq.sparql(
+        "SELECT ?s ?r WHERE { { ?s pmk:hasPlacementRegion ?r } UNION "
+        "{ ?s a ?c . ?c pmk:hasPlacementRegion ?r . FILTER NOT EXISTS { ?c a ?meta } } }")
+    wanted, out = set(regions), {}
+    for row in rows:
+        if row.get("r") in wanted:
+            out.setdefault(row["r"], row["s"])
+    missing = wanted - set(out)
+    if missing:
+        raise MissingFact(sorted(missing)[0], "surface (no pmk:hasPlacementRegion points to it)")
+    return out
+
+
+def _approach(constraints: dict) -> str | None:
+    """The grasp of the first grasp part whose approach the planner knows."""
+    for part in constraints.get("grasp_parts") or []:
+        ap = part.get("approach") if isinstance(part, dict) else None
+        for a in ([ap] if isinstance(ap, str) else list(ap or [])):
+            if a in APPROACHES:
+                return a
+    return None
+
+
+def _container_of(artifact: str, spatial: list[dict]) -> str | None:
+    return next((r["object"] for r in spatial
+                 if r.get("subject") == artifact and r.get("relation") == "inside"), None)
+
+
+def _support_of(artifact: str, spatial: list[dict]) -> str | None:
+    return next((r["object"] for r in spatial
+                 if r.get("subject") == artifact and r.get("relation") == "on"), None)
+
+
+def _regions(inq: Inquiry, sv: Survey, artifact: str) -> list[str]:
+    found = []
+    for ans in inq("placement-region", artifact=artifact):
+        region = ans["region"]
+        found.append(region)
+        sv.occupied[region] = list(ans.get("occupied_by") or [])
+        if ans.get("surface"):
+            sv.regions_of[region] = ans["surface"]
+    return found
+
+
+def _locate(o: str, sv: Survey, locations: dict[str, Location], at: dict[str, str]) -> str:
+    """Where ``o`` stands for the planner: its region, its container, or a spot of its own."""
+    for region, who in sv.occupied.items():
+        if o in who:
+            at[o] = region
+            return region
+    box = _container_of(o, sv.spatial)
+    if box:
+        locations.setdefault(interior(box), Location(iri=interior(box), surface=box, container=True))
+        at[o] = interior(box)
+        return interior(box)
+    under = _support_of(o, sv.spatial)
+    if under is None:
+        raise MissingFact(o, "spatial relation to a surface or container (is it perceived?)")
+    locations[spot(o)] = Location(iri=spot(o), surface=under, label="where it stands")
+    at[o] = spot(o)
+    return spot(o)
+
+
+def _ask_obstacle(inq: Inquiry, sv: Survey, o: str) -> None:
+    inq.step = f"5. what can be done with {o}"
+    sv.feasible[o] = {a["action"]: bool(a["feasible"]) for a in inq("feasible", artifact=o)}
+    inq.step = f"6. how to manipulate {o}"
+    sv.constraints[o] = (inq("manipulation-constraints", artifact=o) or [{}])[0]
+
+
+def survey(inq: Inquiry, *, robot: str, target: str, mobile: bool = False,
+           customer: str | None = None) -> tuple[Situation, Survey]:
+    """Ask the paper's questions about ``target`` and build the planner's situation."""
+    sv = Survey()
+    inq.step = "1. which sensors and algorithms to run"
+    inq("perception")
+    inq.step = "2. the spatial situation"
+    sv.spatial = inq("spatial")
+    arms = _arms(inq, robot)
+    grasp_arms: set[str] = set()
+    if not mobile:  # a mobile robot reaches what it drives to
+        inq.step = f"3. which arm reaches {target}"
+        grasp_arms = {a["arm"] for a in inq("robot-reachability-grasping", artifact=target)
+                      if a.get("arm") in arms}
+    inq.step = f"4. where {target} can be placed"
+    target_regions = _regions(inq, sv, target)
+    sv.obstacles = sorted({o for r in target_regions for o in sv.occupied.get(r, []) if o != target})
+    for o in sv.obstacles:
+        _ask_obstacle(inq, sv, o)
+    inq.step = f"6. how to grasp {target}"
+    sv.constraints[target] = (inq("manipulation-constraints", artifact=target) or [{}])[0]
+    place_reach: dict[str, list[str]] = {}
+    if not mobile:
+        inq.step = "7. where each arm can place"
+        place_reach = {a: [x["region"] for x in inq("robot-reachability-placement", arm=a)]
+                       for a in sorted(arms)}
+    return _assemble(inq, sv, robot=robot, target=target, arms=arms, grasp_arms=grasp_arms,
+                     target_regions=target_regions, place_reach=place_reach,
+                     mobile=mobile, customer=customer), sv
+
+
+def _assemble(inq: Inquiry, sv: Survey, *, robot: str, target: str, arms: dict[str, Arm],
+              grasp_arms: set[str], target_regions: list[str], place_reach: dict[str, list[str]],
+              mobile: bool, customer: str | None) -> Situation:
+    obstacle_regions = {o: _regions(inq, sv, o) for o in sv.obstacles
+                        if sv.feasible[o].get("pick") and sv.feasible[o].get("place", True)}
+    all_regions = set(target_regions) | {r for rs in place_reach.values() for r in rs}
+    all_regions |= {r for rs in obstacle_regions.values() for r in rs}
+    surfaces = {**_surfaces(inq, all_regions - set(sv.regions_of)), **sv.regions_of}
+    locations = {r: Location(iri=r, surface=surfaces[r]) for r in all_regions}
+    at: dict[str, str] = {}
+    for o in [target, *sv.obstacles]:
+        _locate(o, sv, locations, at)
+    for region, who in sv.occupied.items():
+        for o in who:
+            at.setdefault(o, region)
+    home = base_place(robot)
+    reach = _reach(inq, at, arms, grasp_arms, target, sv, place_reach, home, mobile, surfaces,
+                   locations)
+    pickable = {target} | {o for o in sv.obstacles if sv.feasible[o].get("pick")}
+    # pushing is for what cannot be picked: a pick-and-place keeps the obstacle under control
+    pushable = {o for o in sv.obstacles if sv.feasible[o].get("push") and o not in pickable}
+    approach = {o: a for o in pickable if (a := _approach(sv.constraints.get(o, {})))}
+    placeable = {(target, r) for r in target_regions}
+    placeable |= {(o, r) for o, rs in obstacle_regions.items() for r in rs}
+    return Situation(
+        robots={robot: Robot(iri=robot, place=home, mobile=mobile)}, arms=arms,
+        locations=locations, at=at, pickable=frozenset(pickable), pushable=frozenset(pushable),
+        approach=approach, placeable=frozenset(placeable), reach=frozenset(reach),
+        customer_places=frozenset({customer} if customer else set()), places=frozenset({home}))
+
+
+def _reach(inq: Inquiry, at: dict[str, str], arms: dict[str, Arm], grasp_arms: set[str],
+           target: str, sv: Survey, place_reach: dict[str, list[str]], home: str, mobile: bool,
+           surfaces: dict[str, str], locations: dict[str, Location]) -> set[tuple[str, str, str]]:
+    if mobile:
+        # a mobile arm reaches a surface's locations from the station in front of it
+        return {(a, loc, station(l.surface)) for a in arms for loc, l in locations.items()}
+    reach = {(a, at[target], home) for a in grasp_arms}
+    for o in sv.obstacles:
+        inq.step = f"3. which arm reaches {o}"
+        reach |= {(x["arm"], at[o], home) for x in inq("robot-reachability-grasping", artifact=o)
+                  if x.get("arm") in arms}
+    reach |= {(a, r, home) for a, rs in place_reach.items() for r in rs}
+    return reach
