@@ -1,0 +1,255 @@
+"""Fiducial tags in an image: detection (OpenCV ArucoDetector, AprilTag 36h11) and tag pose.
+
+The fixes measured in ../shared/NOTES.md are applied here: APRILTAG corner refinement with its
+half-pixel offset removed, a SUBPIX pass for tags too small for it, IPPE_SQUARE with an IPPE
+fallback when it returns NaN, and the choice between the two planar solutions by the face
+normal the caller expects (a tag on a top face points up); a pose whose normal is still off
+is rejected rather than believed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Mapping
+
+import cv2
+import numpy as np
+
+from pmk_net.errors import PerceptionError
+from pmk_net.geometry import Frame, apply, rotation_z, transform
+
+__all__ = ["FAMILY", "FAMILY_CELLS", "tag_dictionary", "Detection", "TagPose", "Rejection",
+           "TagDetector"]
+
+FAMILY = "apriltag-36h11"
+#: cells across the black square: 6 data cells and a one-cell black border on each side
+FAMILY_CELLS = 8
+#: APRILTAG refinement reports corners this far right of and below the true ones (NOTES.md
+#: says 0.5; against projected ground truth in both renderers it measured 0.42-0.45)
+APRILTAG_OFFSET_PX = 0.43
+
+
+def tag_dictionary() -> cv2.aruco.Dictionary:
+    return cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)
+
+
+@dataclass(frozen=True, eq=False)
+class Detection:
+    """A decoded tag: id and its four corners (4, 2) in pixels, OpenCV's order
+    (the marker's top-left, top-right, bottom-right, bottom-left)."""
+
+    tag_id: int
+    corners: np.ndarray
+    refine: str
+
+    @property
+    def side_px(self) -> float:
+        c = self.corners
+        return float(np.mean(np.linalg.norm(c - np.roll(c, -1, axis=0), axis=1)))
+
+
+@dataclass(frozen=True, eq=False)
+class TagPose:
+    """A tag's pose: ``tag2camera`` and, through the frame, ``tag2world``."""
+
+    detection: Detection
+    tag2camera: np.ndarray
+    tag2world: np.ndarray
+    reprojection_px: float
+
+    @property
+    def distance(self) -> float:
+        return float(np.linalg.norm(self.tag2camera[:3, 3]))
+
+
+@dataclass(frozen=True)
+class Rejection:
+    """A tag that was seen but yields no fact, and why."""
+
+    tag_id: int
+    reason: str
+
+
+class TagDetector:
+    """Finds tags in images and estimates their poses.
+
+    ``min_side_px``: smaller tags are rejected (their poses flip and wander);
+    ``max_normal_deg``: the largest angle allowed between the tag's normal and the expected one;
+    ``upright``: refine the pose with its normal fixed to the expected one (x, y, z and yaw
+    only) — tags lie flat on the top faces of upright objects, and fixing the tilt removes most
+    of the depth error of small tags.
+    """
+
+    def __init__(self, *, min_side_px: float = 12.0, max_normal_deg: float = 25.0,
+                 apriltag_min_px: float = 20.0, upright: bool = True) -> None:
+        if min_side_px <= 0 or not 0 < max_normal_deg <= 180:
+            raise PerceptionError(f"detector: expected min_side_px > 0 and 0 < max_normal_deg "
+                                  f"<= 180, got {min_side_px}, {max_normal_deg}")
+        self.min_side_px = min_side_px
+        self.max_normal_rad = math.radians(max_normal_deg)
+        self.apriltag_min_px = apriltag_min_px
+        self.upright = upright
+        self._april = self._detector(cv2.aruco.CORNER_REFINE_APRILTAG)
+        self._subpix = self._detector(cv2.aruco.CORNER_REFINE_SUBPIX)
+
+    @staticmethod
+    def _detector(method: int) -> cv2.aruco.ArucoDetector:
+        params = cv2.aruco.DetectorParameters()
+        params.cornerRefinementMethod = method
+        return cv2.aruco.ArucoDetector(tag_dictionary(), params)
+
+    def detect(self, image: np.ndarray) -> list[Detection]:
+        """Every decodable tag in an RGB (H, W, 3) or grey (H, W) uint8 image, by id."""
+        grey = _grey(image)
+        found: dict[int, Detection] = {}
+        corners, ids, _ = self._april.detectMarkers(grey)
+        for c, i in zip(corners, _ids(ids)):
+            d = Detection(i, c.reshape(4, 2).astype(float) - APRILTAG_OFFSET_PX, "apriltag")
+            if d.side_px >= self.apriltag_min_px:
+                found[i] = d
+        # APRILTAG refinement drops or misplaces small tags; SUBPIX handles them
+        corners, ids, _ = self._subpix.detectMarkers(grey)
+        for c, i in zip(corners, _ids(ids)):
+            if i not in found:
+                found[i] = Detection(i, c.reshape(4, 2).astype(float), "subpix")
+        return [found[i] for i in sorted(found)]
+
+    def pose(self, frame: Frame, det: Detection, tag_size: float,
+             expected_normal: np.ndarray | None = None) -> TagPose | Rejection:
+        """The pose of one detected tag of side ``tag_size`` metres, or why there is none.
+
+        ``expected_normal`` (world frame, default +z) picks the right one of the two planar
+        solutions and rejects a pose that matches neither.
+        """
+        if not tag_size > 0:
+            raise PerceptionError(f"tag {det.tag_id}: expected a positive tag size, got "
+                                  f"{tag_size!r}")
+        if det.side_px < self.min_side_px:
+            return Rejection(det.tag_id, f"too small: {det.side_px:.1f} px across "
+                                         f"(minimum {self.min_side_px:g})")
+        normal = np.array([0.0, 0.0, 1.0]) if expected_normal is None else \
+            np.asarray(expected_normal, float) / np.linalg.norm(expected_normal)
+        candidates = _solve(det.corners, frame.K, tag_size)
+        if not candidates:
+            return Rejection(det.tag_id, "no finite pose from solvePnP")
+        best = None
+        for tag2camera, err in candidates:
+            tag2world = frame.camera2world @ tag2camera
+            angle = _angle(tag2world[:3, 2], normal)
+            if best is None or angle < best[0]:
+                best = (angle, tag2camera, tag2world, err)
+        angle, tag2camera, tag2world, err = best
+        if angle > self.max_normal_rad:
+            return Rejection(det.tag_id, f"implausible pose: normal {math.degrees(angle):.0f}° "
+                                         f"from the expected one")
+        if tag2camera[2, 3] <= 0:
+            return Rejection(det.tag_id, "implausible pose: behind the camera")
+        if self.upright:
+            tag2world, err = refine_upright(det.corners, frame, tag_size, tag2world, normal)
+            tag2camera = frame.world2camera @ tag2world
+        return TagPose(det, tag2camera, tag2world, err)
+
+    def poses(self, frame: Frame, tag_sizes: Mapping[int, float],
+              expected_normals: Mapping[int, np.ndarray] | None = None,
+              ) -> tuple[list[TagPose], list[Rejection]]:
+        """Detect and estimate every tag of ``frame`` whose id has a size in ``tag_sizes``."""
+        found, rejected = [], []
+        for det in self.detect(frame.rgb):
+            if det.tag_id not in tag_sizes:
+                rejected.append(Rejection(det.tag_id, "not in the catalogue"))
+                continue
+            normal = (expected_normals or {}).get(det.tag_id)
+            result = self.pose(frame, det, tag_sizes[det.tag_id], normal)
+            (found if isinstance(result, TagPose) else rejected).append(result)
+        return found, rejected
+
+
+def object_points(tag_size: float) -> np.ndarray:
+    """The tag's corners in its own frame (z out of the face), in OpenCV's corner order."""
+    h = tag_size / 2.0
+    return np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
+
+
+def _solve(corners: np.ndarray, K: np.ndarray, tag_size: float) -> list[tuple[np.ndarray, float]]:
+    obj = object_points(tag_size)
+    img = corners.reshape(4, 1, 2).astype(np.float64)
+    out = []
+    for flag in (cv2.SOLVEPNP_IPPE_SQUARE, cv2.SOLVEPNP_IPPE):
+        try:
+            n, rvecs, tvecs, errs = cv2.solvePnPGeneric(obj, img, K, None, flags=flag)
+        except cv2.error:
+            continue
+        errs = np.asarray(errs).reshape(-1) if errs is not None else np.zeros(n)
+        for rvec, tvec, e in zip(rvecs, tvecs, errs):
+            if np.all(np.isfinite(rvec)) and np.all(np.isfinite(tvec)):
+                R, _ = cv2.Rodrigues(rvec)
+                out.append((transform(R, tvec.reshape(3)), float(e)))
+        if out:  # IPPE only when IPPE_SQUARE gave nothing finite (fronto-parallel NaN)
+            return out
+    return out
+
+
+def _normal_frame(normal: np.ndarray) -> np.ndarray:
+    """A rotation taking +z to ``normal`` (the identity for +z)."""
+    z = normal / np.linalg.norm(normal)
+    x = np.cross([0.0, 1.0, 0.0], z) if abs(z[0]) > 0.9 else np.cross(z, [1.0, 0.0, 0.0])
+    x = np.cross(x, z) if abs(z[0]) <= 0.9 else x
+    if np.dot(z, [0.0, 0.0, 1.0]) > 1 - 1e-12:
+        return np.eye(3)
+    x = x / np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def refine_upright(corners: np.ndarray, frame: Frame, tag_size: float, tag2world: np.ndarray,
+                   normal: np.ndarray, iterations: int = 8) -> tuple[np.ndarray, float]:
+    """Gauss-Newton on (x, y, z, yaw) with the tag's normal held at ``normal``;
+    returns ``tag2world`` and the RMS reprojection error in pixels."""
+    base = _normal_frame(normal)
+    local = base.T @ tag2world[:3, :3]
+    params = np.array([*tag2world[:3, 3], math.atan2(local[1, 0], local[0, 0])])
+    world2camera = frame.world2camera
+
+    def residual(q: np.ndarray) -> np.ndarray:
+        T = transform(base @ rotation_z(q[3]), q[:3])
+        return (reprojection(world2camera @ T, frame.K, tag_size) - corners).reshape(-1)
+
+    steps = np.array([1e-5, 1e-5, 1e-5, 1e-5])
+    for _ in range(iterations):
+        r = residual(params)
+        J = np.column_stack([(residual(params + np.eye(4)[k] * steps[k]) - r) / steps[k]
+                             for k in range(4)])
+        delta, *_ = np.linalg.lstsq(J, -r, rcond=None)
+        params = params + delta
+        if np.max(np.abs(delta[:3])) < 1e-7 and abs(delta[3]) < 1e-7:
+            break
+    r = residual(params)
+    return transform(base @ rotation_z(params[3]), params[:3]), float(np.sqrt(np.mean(r ** 2)))
+
+
+def reprojection(tag2camera: np.ndarray, K: np.ndarray, tag_size: float) -> np.ndarray:
+    """The corners (4, 2) in pixels that a tag at ``tag2camera`` projects to."""
+    pts = apply(tag2camera, object_points(tag_size))
+    uv = pts[:, :2] / pts[:, 2:3]
+    return uv @ K[:2, :2].T + K[:2, 2]
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    c = float(np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b)))
+    return math.acos(max(-1.0, min(1.0, c)))
+
+
+def _ids(ids: np.ndarray | None) -> list[int]:
+    return [] if ids is None else [int(i) for i in np.asarray(ids).reshape(-1)]
+
+
+def _grey(image: np.ndarray) -> np.ndarray:
+    if not isinstance(image, np.ndarray) or image.dtype != np.uint8:
+        raise PerceptionError(f"image: expected a uint8 array, got "
+                              f"{getattr(image, 'dtype', type(image).__name__)}")
+    if image.ndim == 2:
+        return image
+    if image.ndim == 3 and image.shape[2] in (3, 4):
+        return cv2.cvtColor(image[:, :, :3], cv2.COLOR_RGB2GRAY)
+    raise PerceptionError(f"image: expected shape (H, W), (H, W, 3) or (H, W, 4), got "
+                          f"{image.shape}")
