@@ -54,6 +54,8 @@ class Survey:
     constraints: dict[str, dict] = field(default_factory=dict)
     regions_of: dict[str, str] = field(default_factory=dict)  # region -> surface
     occupied: dict[str, list[str]] = field(default_factory=dict)
+    approaches: dict[str, list[str]] = field(default_factory=dict)
+    grasp_arms: dict[str, list[str]] = field(default_factory=dict)
 
 
 def _arms(inq: Inquiry, robot: str) -> dict[str, Arm]:
@@ -78,8 +80,11 @@ def _surfaces(inq: Inquiry, regions: Iterable[str]) -> dict[str, str]:
     return out
 
 
-def _approach(constraints: dict) -> str | None:
-    """The grasp of the first grasp part whose approach the planner knows."""
+def _approach(constraints: dict, feasible: list[str]) -> str | None:
+    """The grasp PMK found feasible, else that of the first grasp part the planner knows."""
+    for a in feasible:
+        if a in APPROACHES:
+            return a
     for part in constraints.get("grasp_parts") or []:
         ap = part.get("approach") if isinstance(part, dict) else None
         for a in ([ap] if isinstance(ap, str) else list(ap or [])):
@@ -128,9 +133,14 @@ def _locate(o: str, sv: Survey, locations: dict[str, Location], at: dict[str, st
     return spot(o)
 
 
-def _ask_obstacle(inq: Inquiry, sv: Survey, o: str) -> None:
+def _ask_obstacle(inq: Inquiry, sv: Survey, o: str, robot: str) -> None:
+    inq.step = f"3. which arm reaches {o}"
+    sv.grasp_arms[o] = [x["arm"] for x in inq("robot-reachability-grasping", artifact=o,
+                                              robot=robot)]
     inq.step = f"5. what can be done with {o}"
-    sv.feasible[o] = {a["action"]: bool(a["feasible"]) for a in inq("feasible", artifact=o)}
+    found = inq("feasible", artifact=o, robot=robot)
+    sv.feasible[o] = {a["action"]: bool(a["feasible"]) for a in found}
+    sv.approaches[o] = [ap for a in found if a["action"] == "pick" for ap in a.get("approaches", [])]
     inq.step = f"6. how to manipulate {o}"
     sv.constraints[o] = (inq("manipulation-constraints", artifact=o) or [{}])[0]
 
@@ -147,20 +157,25 @@ def survey(inq: Inquiry, *, robot: str, target: str, mobile: bool = False,
     grasp_arms: set[str] = set()
     if not mobile:  # a mobile robot reaches what it drives to
         inq.step = f"3. which arm reaches {target}"
-        grasp_arms = {a["arm"] for a in inq("robot-reachability-grasping", artifact=target)
-                      if a.get("arm") in arms}
+        grasp_arms = {a["arm"] for a in inq("robot-reachability-grasping", artifact=target,
+                                            robot=robot) if a.get("arm") in arms}
     inq.step = f"4. where {target} can be placed"
     target_regions = _regions(inq, sv, target)
     sv.obstacles = sorted({o for r in target_regions for o in sv.occupied.get(r, []) if o != target})
     for o in sv.obstacles:
-        _ask_obstacle(inq, sv, o)
+        _ask_obstacle(inq, sv, o, robot)
     inq.step = f"6. how to grasp {target}"
     sv.constraints[target] = (inq("manipulation-constraints", artifact=target) or [{}])[0]
+    found = inq("feasible", artifact=target, action="pick", robot=robot)
+    sv.feasible[target] = {a["action"]: bool(a["feasible"]) for a in found}
+    sv.approaches[target] = [ap for a in found for ap in a.get("approaches", [])]
     place_reach: dict[str, list[str]] = {}
     if not mobile:
         inq.step = "7. where each arm can place"
-        place_reach = {a: [x["region"] for x in inq("robot-reachability-placement", arm=a)]
-                       for a in sorted(arms)}
+        for a in sorted(arms):
+            found = inq("robot-reachability-placement", arm=a, robot=robot)
+            place_reach[a] = [x["region"] for x in found]
+            sv.regions_of.update({x["region"]: x["surface"] for x in found if x.get("surface")})
     return _assemble(inq, sv, robot=robot, target=target, arms=arms, grasp_arms=grasp_arms,
                      target_regions=target_regions, place_reach=place_reach,
                      mobile=mobile, customer=customer), sv
@@ -173,7 +188,8 @@ def _assemble(inq: Inquiry, sv: Survey, *, robot: str, target: str, arms: dict[s
                         if sv.feasible[o].get("pick") and sv.feasible[o].get("place", True)}
     all_regions = set(target_regions) | {r for rs in place_reach.values() for r in rs}
     all_regions |= {r for rs in obstacle_regions.values() for r in rs}
-    surfaces = {**_surfaces(inq, all_regions - set(sv.regions_of)), **sv.regions_of}
+    missing = all_regions - set(sv.regions_of)
+    surfaces = {**(_surfaces(inq, missing) if missing else {}), **sv.regions_of}
     locations = {r: Location(iri=r, surface=surfaces[r]) for r in all_regions}
     at: dict[str, str] = {}
     for o in [target, *sv.obstacles]:
@@ -182,12 +198,12 @@ def _assemble(inq: Inquiry, sv: Survey, *, robot: str, target: str, arms: dict[s
         for o in who:
             at.setdefault(o, region)
     home = base_place(robot)
-    reach = _reach(inq, at, arms, grasp_arms, target, sv, place_reach, home, mobile, surfaces,
-                   locations)
-    pickable = {target} | {o for o in sv.obstacles if sv.feasible[o].get("pick")}
+    reach = _reach(at, arms, grasp_arms, target, sv, place_reach, home, mobile, locations)
+    pickable = {o for o in [target, *sv.obstacles] if sv.feasible[o].get("pick")}
     # pushing is for what cannot be picked: a pick-and-place keeps the obstacle under control
     pushable = {o for o in sv.obstacles if sv.feasible[o].get("push") and o not in pickable}
-    approach = {o: a for o in pickable if (a := _approach(sv.constraints.get(o, {})))}
+    approach = {o: a for o in pickable
+                if (a := _approach(sv.constraints.get(o, {}), sv.approaches.get(o, [])))}
     placeable = {(target, r) for r in target_regions}
     placeable |= {(o, r) for o, rs in obstacle_regions.items() for r in rs}
     return Situation(
@@ -197,16 +213,13 @@ def _assemble(inq: Inquiry, sv: Survey, *, robot: str, target: str, arms: dict[s
         customer_places=frozenset({customer} if customer else set()), places=frozenset({home}))
 
 
-def _reach(inq: Inquiry, at: dict[str, str], arms: dict[str, Arm], grasp_arms: set[str],
-           target: str, sv: Survey, place_reach: dict[str, list[str]], home: str, mobile: bool,
-           surfaces: dict[str, str], locations: dict[str, Location]) -> set[tuple[str, str, str]]:
+def _reach(at: dict[str, str], arms: dict[str, Arm], grasp_arms: set[str], target: str,
+           sv: Survey, place_reach: dict[str, list[str]], home: str, mobile: bool,
+           locations: dict[str, Location]) -> set[tuple[str, str, str]]:
     if mobile:
         # a mobile arm reaches a surface's locations from the station in front of it
         return {(a, loc, station(l.surface)) for a in arms for loc, l in locations.items()}
     reach = {(a, at[target], home) for a in grasp_arms}
-    for o in sv.obstacles:
-        inq.step = f"3. which arm reaches {o}"
-        reach |= {(x["arm"], at[o], home) for x in inq("robot-reachability-grasping", artifact=o)
-                  if x.get("arm") in arms}
+    reach |= {(a, at[o], home) for o in sv.obstacles for a in sv.grasp_arms.get(o, ()) if a in arms}
     reach |= {(a, r, home) for a, rs in place_reach.items() for r in rs}
     return reach

@@ -85,11 +85,11 @@ class GeoPmk:
             return [{"arm": a, "side": [a.rsplit("/", 1)[-1]]} for a in self.w.arms]
         return [{"s": g.surface, "r": r} for r, g in self.w.regions.items()]
 
-    def robot_reachability_grasping(self, artifact: str) -> list[dict]:
+    def robot_reachability_grasping(self, artifact: str, robot: str) -> list[dict]:
         return [{"robot": W + "yumi", "arm": a} for a in self.w.arms
                 if self.w.reaches(a, self.w.things[artifact].xy)]
 
-    def robot_reachability_placement(self, arm: str) -> list[dict]:
+    def robot_reachability_placement(self, arm: str, robot: str) -> list[dict]:
         return [{"region": r} for r, g in self.w.regions.items() if self.w.reaches(arm, g.xy)]
 
     def placement_region(self, artifact: str) -> list[dict]:
@@ -97,11 +97,13 @@ class GeoPmk:
         return [{"region": r, "occupied_by": [t for t in self.w.things if self.w.region_of(t) == r]}
                 for r, g in self.w.regions.items() if not g.for_class or cls in g.for_class]
 
-    def feasible(self, artifact: str) -> list[dict]:
+    def feasible(self, artifact: str, robot: str, action: str | None = None) -> list[dict]:
         t = self.w.things[artifact]
         pick = t.grasp_width <= self.w.aperture and t.mass <= self.w.payload
-        return [{"action": "pick", "feasible": pick, "reasons": []},
-                {"action": "push", "feasible": t.mass * 9.81 * 0.5 <= self.w.push_force, "reasons": []}]
+        out = [{"action": "pick", "feasible": pick, "reasons": [],
+                "approaches": [t.approach] if pick else []},
+               {"action": "push", "feasible": t.mass * 9.81 * 0.5 <= self.w.push_force, "reasons": []}]
+        return [a for a in out if action in (None, a["action"])]
 
     def manipulation_constraints(self, artifact: str) -> list[dict]:
         t = self.w.things[artifact]
