@@ -103,15 +103,21 @@ def _support_of(artifact: str, spatial: list[dict]) -> str | None:
                  if r.get("subject") == artifact and r.get("relation") == "on"), None)
 
 
-def _regions(inq: Inquiry, sv: Survey, artifact: str) -> list[str]:
-    found = []
+def _regions(inq: Inquiry, sv: Survey, artifact: str, tagged: bool = True) -> list[str]:
+    """The regions PMK admits ``artifact`` to, those tagged for its class first.
+
+    ``tagged=True`` keeps only the tagged ones when there are any (a drink goes where drinks
+    go); ``tagged=False`` prefers the untagged ones (an obstacle moved out of the way should
+    not take a region tagged for something else).
+    """
+    found: dict[bool, list[str]] = {True: [], False: []}
     for ans in inq("placement-region", artifact=artifact):
         region = ans["region"]
-        found.append(region)
+        found[bool(ans.get("tagged_for"))].append(region)
         sv.occupied[region] = list(ans.get("occupied_by") or [])
         if ans.get("surface"):
             sv.regions_of[region] = ans["surface"]
-    return found
+    return found[tagged] or found[not tagged]
 
 
 def _locate(o: str, sv: Survey, locations: dict[str, Location], at: dict[str, str]) -> str:
@@ -184,7 +190,7 @@ def survey(inq: Inquiry, *, robot: str, target: str, mobile: bool = False,
 def _assemble(inq: Inquiry, sv: Survey, *, robot: str, target: str, arms: dict[str, Arm],
               grasp_arms: set[str], target_regions: list[str], place_reach: dict[str, list[str]],
               mobile: bool, customer: str | None) -> Situation:
-    obstacle_regions = {o: _regions(inq, sv, o) for o in sv.obstacles
+    obstacle_regions = {o: _regions(inq, sv, o, tagged=False) for o in sv.obstacles
                         if sv.feasible[o].get("pick") and sv.feasible[o].get("place", True)}
     all_regions = set(target_regions) | {r for rs in place_reach.values() for r in rs}
     all_regions |= {r for rs in obstacle_regions.values() for r in rs}

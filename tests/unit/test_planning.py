@@ -94,7 +94,8 @@ class GeoPmk:
 
     def placement_region(self, artifact: str) -> list[dict]:
         cls = self.w.things[artifact].cls
-        return [{"region": r, "occupied_by": [t for t in self.w.things if self.w.region_of(t) == r]}
+        return [{"region": r, "tagged_for": list(g.for_class),
+                 "occupied_by": [t for t in self.w.things if self.w.region_of(t) == r]}
                 for r, g in self.w.regions.items() if not g.for_class or cls in g.for_class]
 
     def feasible(self, artifact: str, robot: str, action: str | None = None) -> list[dict]:
@@ -151,8 +152,11 @@ def lab(obstacle: Thing, target: Thing, tagged_for: tuple[str, ...]) -> World:
     return World(
         things={W + "box": Thing("Box", (0.40, -0.30), container=True), W + "drink": target,
                 W + "obstacle": obstacle},
-        regions={W + "st-pr": Region(W + "smallTable", (0.45, 0.0), for_class=tagged_for),
-                 W + "sv-pr": Region(W + "servingTable", (0.35, 0.50)),
+        regions={W + "st-pr": Region(W + "smallTable", (0.45, -0.02), half=0.04,
+                                     for_class=tagged_for),
+                 # untagged, reached by both arms: a drink still goes where drinks are tagged
+                 W + "st-free": Region(W + "smallTable", (0.45, 0.06), half=0.04),
+                 W + "sv-pr": Region(W + "servingTable", (0.35, 0.50), for_class=tagged_for),
                  W + "mt-pr1": Region(W + "mainTable", (0.55, -0.35))},
         inside={W + "drink": W + "box"})
 
@@ -167,7 +171,7 @@ def solve(world: World, target: str = W + "drink", surface: str = W + "servingTa
 
 
 def test_case1_the_can_in_the_way_is_pushed() -> None:
-    can = Thing("Can", (0.45, 0.0), grasp_width=0.055, mass=0.55)
+    can = Thing("Can", (0.45, -0.02), grasp_width=0.055, mass=0.55)
     world = lab(can, wineglass(), ("WineGlass",))
     p, sv = solve(world)
     assert sv.obstacles == [W + "obstacle"]
@@ -181,7 +185,7 @@ def test_case1_the_can_in_the_way_is_pushed() -> None:
 
 
 def test_case2_the_glass_in_the_way_is_picked_and_placed_elsewhere() -> None:
-    glass = Thing("WineGlass", (0.45, 0.0), grasp_width=0.01, mass=0.15)
+    glass = Thing("WineGlass", (0.45, -0.02), grasp_width=0.01, mass=0.15)
     cup = Thing("Cup", (0.40, -0.30), grasp_width=0.08, mass=0.3, approach="top")
     cup.grasp_width = 0.04  # the rim part the fingers close on
     world = lab(glass, cup, ("WineGlass", "Cup"))
@@ -195,9 +199,9 @@ def test_case2_the_glass_in_the_way_is_picked_and_placed_elsewhere() -> None:
 
 def test_a_third_scene_with_another_obstacle_elsewhere() -> None:
     # the drink stands on the mainTable's right (no box), a light bottle blocks the smallTable
-    bottle = Thing("Bottle", (0.46, 0.01), grasp_width=0.03, mass=0.3)
+    bottle = Thing("Bottle", (0.46, -0.01), grasp_width=0.03, mass=0.3)
     drink = Thing("Glass", (0.55, -0.35), grasp_width=0.02, mass=0.2)
-    world = lab(bottle, drink, ())
+    world = lab(bottle, drink, ("Glass",))
     world.inside.clear()
     world.regions[W + "mt-pr2"] = Region(W + "mainTable", (0.30, -0.50))
     p, sv = solve(world)
@@ -209,14 +213,14 @@ def test_a_third_scene_with_another_obstacle_elsewhere() -> None:
 
 def test_no_solution_is_a_clear_error() -> None:
     # an anvil: too heavy to pick, too heavy to push
-    anvil = Thing("Anvil", (0.45, 0.0), grasp_width=0.2, mass=20.0)
+    anvil = Thing("Anvil", (0.45, -0.02), grasp_width=0.2, mass=20.0)
     world = lab(anvil, wineglass(), ("WineGlass",))
     with pytest.raises(NoPlan, match="no plan reaches .*drink on .*servingTable"):
         solve(world)
 
 
 def test_unreachable_goal_surface_is_explained() -> None:
-    can = Thing("Can", (0.45, 0.0), grasp_width=0.055, mass=0.55)
+    can = Thing("Can", (0.45, -0.02), grasp_width=0.055, mass=0.55)
     world = lab(can, wineglass(), ("WineGlass",))
     world.arms = {W + "right": (-0.70, 0.08)}  # a one-armed robot cannot reach the servingTable
     with pytest.raises(NoPlan, match="no arm reaches a placement region on .*servingTable"):
@@ -224,7 +228,7 @@ def test_unreachable_goal_surface_is_explained() -> None:
 
 
 def test_functions_come_from_knowledge() -> None:
-    can = Thing("Can", (0.45, 0.0), grasp_width=0.055, mass=0.55)
+    can = Thing("Can", (0.45, -0.02), grasp_width=0.055, mass=0.55)
     world = lab(can, wineglass(), ("WineGlass",))
     sit, _ = survey(Inquiry(GeoPmk(world)), robot=W + "yumi", target=W + "drink")
     goal = Goal(artifact=W + "drink", surface=W + "servingTable")
@@ -235,7 +239,7 @@ def test_functions_come_from_knowledge() -> None:
 
 
 def test_questions_follow_the_papers_order() -> None:
-    can = Thing("Can", (0.45, 0.0), grasp_width=0.055, mass=0.55)
+    can = Thing("Can", (0.45, -0.02), grasp_width=0.055, mass=0.55)
     inq = Inquiry(GeoPmk(lab(can, wineglass(), ("WineGlass",))))
     survey(inq, robot=W + "yumi", target=W + "drink")
     asked = [e.predicate for e in inq.transcript if e.predicate != "sparql"]
