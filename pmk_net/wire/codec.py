@@ -48,6 +48,21 @@ _LEXICAL_CHECKS = {
 }
 _TRUE = Literal("true", datatype=XSD.boolean, normalize=False)
 _FALSE = Literal("false", datatype=XSD.boolean, normalize=False)
+_XSD_DOUBLE, _XSD_INTEGER, _XSD_STRING = XSD.double, XSD.integer, XSD.string
+_IRI_CACHE: dict[str, URIRef] = {}
+_IRI_CACHE_MAX = 200_000
+
+
+def _number_literal(lexical: str, datatype: URIRef, value: int | float) -> Literal:
+    """A numeric Literal built without rdflib re-parsing a lexical form we produced ourselves
+    (decoding is the hot path of every delta). tests/unit/test_wire.py holds it equal to
+    ``Literal(lexical, datatype=datatype, normalize=False)``."""
+    inst = str.__new__(Literal, lexical)
+    inst._language = None
+    inst._datatype = datatype
+    inst._value = value
+    inst._ill_typed = False
+    return inst
 
 
 def float_lexical(value: float) -> str:
@@ -60,11 +75,18 @@ def float_lexical(value: float) -> str:
 
 
 def _iri(value: str, role: str) -> URIRef:
+    cached = _IRI_CACHE.get(value)
+    if cached is not None:
+        return cached
     if value.startswith("_:"):
         raise BadTerm(f"blank node in {role} (deltas carry no blank nodes; give the node an IRI)", value)
     if not _IRI_RE.match(value):
         raise BadTerm(f"{role} is not an absolute IRI", value)
-    return URIRef(value)
+    iri = URIRef(value)
+    if len(_IRI_CACHE) >= _IRI_CACHE_MAX:
+        _IRI_CACHE.clear()
+    _IRI_CACHE[value] = iri
+    return iri
 
 
 def decode_term(value: Any, role: str = "object") -> Term:
@@ -74,9 +96,9 @@ def decode_term(value: Any, role: str = "object") -> Term:
     if isinstance(value, bool):
         return _TRUE if value else _FALSE
     if isinstance(value, int):
-        return Literal(str(value), datatype=XSD.integer, normalize=False)
+        return _number_literal(str(value), _XSD_INTEGER, value)
     if isinstance(value, float):
-        return Literal(float_lexical(value), datatype=XSD.double, normalize=False)
+        return _number_literal(float_lexical(value), _XSD_DOUBLE, value)
     if isinstance(value, (list, tuple)) and 1 <= len(value) <= 3 and isinstance(value[0], str):
         lex = value[0]
         if len(value) == 1:

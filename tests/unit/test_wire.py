@@ -100,3 +100,14 @@ def test_digest_snapshot_and_query_round_trip():
 def test_bad_terms_name_the_role_they_played():
     with pytest.raises(BadTerm, match="subject must be an IRI"):
         Delta.from_msgpack(wire_delta(add=[[["lit"], P, 1]]))
+
+
+@pytest.mark.parametrize("value", [0, -7, 2**62, 0.25, -1e-9, float("inf"), float("nan")])
+def test_fast_number_literals_equal_rdflibs_own(value):
+    from pmk_net.wire.codec import float_lexical
+    term = decode_term(value)
+    lex = float_lexical(value) if isinstance(value, float) else str(value)
+    slow = Literal(lex, datatype=XSD.double if isinstance(value, float) else XSD.integer, normalize=False)
+    assert term == slow and hash(term) == hash(slow) and term.datatype == slow.datatype
+    assert (term.value == slow.value) or (value != value)
+    assert term.language is None and not term.ill_typed
