@@ -230,6 +230,8 @@ class Intrinsics:
     height: int
 
     def __post_init__(self) -> None:
+        for name in ("fx", "fy", "cx", "cy"):
+            object.__setattr__(self, name, float(getattr(self, name)))
         if not (self.fx > 0 and self.fy > 0 and math.isfinite(self.fx) and math.isfinite(self.fy)):
             raise GeometryError(f"intrinsics: expected positive focal lengths, got "
                                 f"fx={self.fx}, fy={self.fy}")

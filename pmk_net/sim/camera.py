@@ -119,8 +119,8 @@ def intrinsics_from_projection(projection: list[float], width: int, height: int,
     """Pinhole intrinsics (pixels, OpenCV convention) of a GL projection for ``renderer``.
 
     >>> K = intrinsics_from_projection(gl_projection_matrix(90, 64, 48, 0.1, 10), 64, 48, "egl")
-    >>> (K.fx, K.fy, K.cx, K.cy)
-    (24.0, 24.0, 31.5, 23.5)
+    >>> [round(v, 6) for v in (K.fx, K.fy, K.cx, K.cy)]
+    [24.0, 24.0, 31.5, 23.5]
     """
     if renderer not in _PRINCIPAL_OFFSET:
         raise SimulationError(f"unknown renderer {renderer!r} (expected one of {RENDERERS})")

@@ -1,0 +1,117 @@
+"""Successive observations → the add/remove lists of a delta.
+
+An object that leaves the view keeps everything last asserted about it (a missed frame is not
+evidence that it is gone); an object that moved beyond a threshold has its pose replaced (old
+values removed, new added); a still object only has ``pmk:lastSeenNs`` refreshed, at most every
+``refresh_ns``. Thresholds are against the last *asserted* pose, so slow drift is caught too.
+
+>>> from pmk_net.perception.observe import Observation
+>>> o = Observation(iri="urn:x:a", class_iri="urn:x:A", tag=1, position=(0.0, 0.0, 0.0),
+...                 yaw=0.0, aabb_min=(0.0, 0.0, 0.0), aabb_max=(0.1, 0.1, 0.1),
+...                 sensor="urn:x:cam", algorithm="urn:x:alg", time_ns=1, distance=1.0,
+...                 side_px=30.0)
+>>> t = Tracker()
+>>> len(t.update([o]).add), t.update([o]).empty
+(14, True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Iterable
+
+from rdflib import URIRef
+
+from pmk_net.errors import PerceptionError
+from pmk_net.perception.observe import Observation, observation_triples, yaw_difference
+
+__all__ = ["Tracker", "TrackUpdate"]
+
+Triple = tuple[URIRef, URIRef, object]
+
+
+@dataclass
+class TrackUpdate:
+    """What to put in one delta: ``remove`` first, then ``add``; ``source`` for the delta."""
+
+    add: list[Triple] = field(default_factory=list)
+    remove: list[Triple] = field(default_factory=list)
+    sensors: set[str] = field(default_factory=set)
+    algorithms: set[str] = field(default_factory=set)
+
+    @property
+    def empty(self) -> bool:
+        return not self.add and not self.remove
+
+    @property
+    def source(self) -> dict[str, str]:
+        out: dict[str, str] = {}
+        if len(self.sensors) == 1:
+            out["sensor"] = next(iter(self.sensors))
+        if len(self.algorithms) == 1:
+            out["algorithm"] = next(iter(self.algorithms))
+        if len(self.sensors) > 1:
+            out["note"] = "sensors: " + ", ".join(sorted(self.sensors))
+        return out
+
+
+class Tracker:
+    """The facts one agent has asserted from perception, and how each new frame changes them."""
+
+    def __init__(self, *, min_move_m: float = 0.003, min_turn_rad: float = math.radians(2.0),
+                 refresh_ns: int = 1_000_000_000) -> None:
+        if min_move_m < 0 or min_turn_rad < 0 or refresh_ns < 0:
+            raise PerceptionError(f"tracker: expected non-negative thresholds, got "
+                                  f"{min_move_m}, {min_turn_rad}, {refresh_ns}")
+        self.min_move_m, self.min_turn_rad, self.refresh_ns = min_move_m, min_turn_rad, refresh_ns
+        self._asserted: dict[str, Observation] = {}
+        self._facts: dict[str, list[Triple]] = {}
+
+    def known(self) -> dict[str, Observation]:
+        """The last asserted observation of every individual seen so far."""
+        return dict(self._asserted)
+
+    def facts(self) -> set[Triple]:
+        """Every triple currently asserted (what the agent's graph holds from perception)."""
+        return {t for ts in self._facts.values() for t in ts}
+
+    def update(self, observations: Iterable[Observation]) -> TrackUpdate:
+        """The change that brings the asserted facts up to these observations."""
+        out = TrackUpdate()
+        for obs in _nearest_each(observations).values():
+            before = self._asserted.get(obs.iri)
+            if before is None or self._moved(before, obs) or before.class_iri != obs.class_iri:
+                self._set(obs, out)
+            elif (obs.sensor != before.sensor
+                  or obs.time_ns - before.time_ns >= self.refresh_ns):
+                # still: keep the asserted pose, say only who saw it and when
+                self._set(replace(before, sensor=obs.sensor, algorithm=obs.algorithm,
+                                  time_ns=obs.time_ns), out)
+        return out
+
+    def _moved(self, a: Observation, b: Observation) -> bool:
+        d = math.dist(a.position, b.position)
+        return d > self.min_move_m or yaw_difference(a.yaw, b.yaw) > self.min_turn_rad
+
+    def _set(self, obs: Observation, out: TrackUpdate) -> None:
+        new = observation_triples(obs)
+        old = self._facts.get(obs.iri, [])
+        out.remove.extend(t for t in old if t not in new)
+        out.add.extend(t for t in new if t not in old)
+        self._asserted[obs.iri] = obs
+        self._facts[obs.iri] = new
+        out.sensors.add(obs.sensor)
+        out.algorithms.add(obs.algorithm)
+
+
+def _nearest_each(observations: Iterable[Observation]) -> dict[str, Observation]:
+    """One observation per individual: the closest view wins (the most accurate pose)."""
+    best: dict[str, Observation] = {}
+    for obs in observations:
+        if not isinstance(obs, Observation):
+            raise PerceptionError(f"expected Observation, got {type(obs).__name__}")
+        cur = best.get(obs.iri)
+        if cur is None or obs.distance < cur.distance:
+            best[obs.iri] = obs
+    return best
