@@ -1,0 +1,101 @@
+"""Read-only SPARQL (SELECT and ASK) over facts ∪ ontology.
+
+>>> from rdflib import Graph
+>>> from pmk_net.reasoning.context import Context
+>>> run_query(Context("w", Graph(), Graph()), "ASK { ?s ?p ?o }").answers
+[{'boolean': False}]
+"""
+
+from __future__ import annotations
+
+from rdflib import BNode, Literal, URIRef
+from rdflib.graph import ReadOnlyGraphAggregate
+from rdflib.plugins.sparql import prepareQuery
+from rdflib.plugins.sparql.parserutils import CompValue
+
+from pmk_net.errors import BadArguments
+from pmk_net.reasoning.args import Arg
+from pmk_net.reasoning.context import Answer
+from pmk_net.vocab import IOC, OWL, PMK, RDF, RDFS, XSD, world_ns
+
+__all__ = ["SPEC", "run", "run_query", "encode_term", "union"]
+
+SPEC = {"query": Arg("string", required=True), "limit": Arg("number", default=10000)}
+MAX_QUERY_CHARS = 20000
+_NATIVE = {XSD.integer, XSD.int, XSD.long, XSD.double, XSD.float, XSD.decimal, XSD.boolean}
+
+
+def encode_term(t) -> object:
+    """A term as PROTOCOL.md §3 encodes it (blank nodes as ``"_:id"``)."""
+    if isinstance(t, URIRef):
+        return str(t)
+    if isinstance(t, BNode):
+        return f"_:{t}"
+    if isinstance(t, Literal):
+        if t.language:
+            return [str(t), None, t.language]
+        if t.datatype is None or t.datatype == XSD.string:
+            return [str(t)]
+        if t.datatype in _NATIVE:
+            v = t.toPython()
+            if isinstance(v, (bool, int, float)):
+                return float(v) if t.datatype == XSD.decimal else v
+        return [str(t), str(t.datatype)]
+    return str(t)
+
+
+def _walk(node, found: set) -> None:
+    if isinstance(node, CompValue):
+        found.add(node.name)
+        for v in node.values():
+            _walk(v, found)
+    elif isinstance(node, (list, tuple)):
+        for v in node:
+            _walk(v, found)
+
+
+def union(ctx) -> ReadOnlyGraphAggregate:
+    return ReadOnlyGraphAggregate([ctx.facts, ctx.ontology])
+
+
+def _prepare(text: str, world: str):
+    ns = {"pmk": PMK, "ioc": IOC, "rdf": RDF, "rdfs": RDFS, "owl": OWL, "xsd": XSD,
+          "w": world_ns(world)}
+    try:
+        q = prepareQuery(text, initNs=ns)
+    except Exception as err:  # the parser raises many types; any of them is a bad query
+        raise BadArguments(f"sparql: not a SELECT or ASK query that parses: "
+                           f"{type(err).__name__}: {str(err)[:200]}") from None
+    kind = q.algebra.name
+    if kind not in ("SelectQuery", "AskQuery"):
+        raise BadArguments(f"sparql: only SELECT and ASK are allowed, got {kind}")
+    names: set = set()
+    _walk(q.algebra, names)
+    if "ServiceGraphPattern" in names or q.algebra.get("datasetClause"):
+        raise BadArguments("sparql: SERVICE and FROM clauses are not allowed (read-only, "
+                           "over this replica only)")
+    return q, kind
+
+
+def run_query(ctx, text: str, limit: int = 10000) -> Answer:
+    if len(text) > MAX_QUERY_CHARS:
+        raise BadArguments(f"sparql: query of {len(text)} characters exceeds "
+                           f"{MAX_QUERY_CHARS}")
+    q, kind = _prepare(text, ctx.world)
+    result = union(ctx).query(q)
+    if kind == "AskQuery":
+        return Answer([{"boolean": bool(result.askAnswer)}],
+                      [f"ASK over {len(ctx.facts)} facts and {len(ctx.ontology)} ontology "
+                       f"triples: {bool(result.askAnswer)}"])
+    rows = []
+    for row in result:
+        if len(rows) >= limit:
+            break
+        rows.append({str(v): encode_term(row[v]) for v in result.vars if row[v] is not None})
+    lines = [f"SELECT over {len(ctx.facts)} facts and {len(ctx.ontology)} ontology triples: "
+             f"{len(rows)} rows" + (f" (limited to {limit})" if len(rows) >= limit else "")]
+    return Answer(rows, lines)
+
+
+def run(ctx, kb, args: dict) -> Answer:
+    return run_query(ctx, args["query"], int(args["limit"]))

@@ -1,0 +1,105 @@
+"""The spatial situation (paper Table 1): on, inside, left, right between located artifacts.
+
+"right" means greater world x: an observer facing +y has +x on the right (the authors'
+Prolog orders by x and compares the y and z ranges).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pmk_net.errors import MissingFact
+from pmk_net.reasoning.args import Arg
+from pmk_net.reasoning.context import Answer
+from pmk_net.reasoning.geometry import RELATIONS, Tolerances, relation_matrices
+from pmk_net.reasoning.kb import Kb
+from pmk_net.reasoning.scene import Located, locate
+
+__all__ = ["SPEC", "run", "EXPLAIN_LIMIT", "rows_of"]
+
+_T = Tolerances()
+SPEC = {
+    "subject": Arg("individual"),
+    "relation": Arg("choice", choices=RELATIONS),
+    "object": Arg("individual"),
+    "tol_within": Arg("number", default=_T.within),
+    "tol_contact": Arg("number", default=_T.contact),
+    "tol_overlap": Arg("number", default=_T.overlap),
+}
+EXPLAIN_LIMIT = 100
+
+RULES = {
+    "on": "x and y ranges of the subject within the object's (±{w}), "
+          "subject's bottom within {c} of the object's top",
+    "inside": "x and y ranges of the subject within the object's (±{w}), "
+              "z ranges overlapping by more than {o}",
+    "right": "subject's min x ≥ object's max x − {c}, y and z ranges overlapping by more than {o}",
+    "left": "subject's max x ≤ object's min x + {c}, y and z ranges overlapping by more than {o}",
+}
+
+
+def _fmt(lo: float, hi: float) -> str:
+    return f"[{lo:.3f}, {hi:.3f}]"
+
+
+def _why(rel: str, a: np.ndarray, b: np.ndarray) -> str:
+    xs = f"x {_fmt(a[0], a[3])} vs {_fmt(b[0], b[3])}"
+    ys = f"y {_fmt(a[1], a[4])} vs {_fmt(b[1], b[4])}"
+    if rel == "on":
+        return f"{xs}, {ys}, bottom {a[2]:.3f} meets top {b[5]:.3f}"
+    zs = f"z {_fmt(a[2], a[5])} vs {_fmt(b[2], b[5])}"
+    return f"{xs}, {ys}, {zs}"
+
+
+def rows_of(loc: Located, kb: Kb, iri, role: str) -> np.ndarray:
+    """The row of one named individual, or MissingFact saying what it lacks."""
+    if iri is None:
+        return np.arange(len(loc.iris))
+    idx = loc.index().get(iri)
+    if idx is None:
+        what = loc.skipped.get(iri) or _missing_pose(kb, iri)
+        raise MissingFact(kb.name(iri), f"box for {role}: {what}")
+    return np.array([idx])
+
+
+def _missing_pose(kb: Kb, iri) -> str:
+    located = locate(kb, only={iri})
+    if located.skipped.get(iri):
+        return located.skipped[iri]
+    if located.iris:
+        return "it is a robot, sensor or region, not an artifact"
+    return "no pmk:positionX/Y/Z and no pmk:aabb* facts"
+
+
+def run(ctx, kb: Kb, args: dict) -> Answer:
+    tol = Tolerances(args["tol_within"], args["tol_contact"], args["tol_overlap"])
+    loc = locate(kb)
+    a_idx = rows_of(loc, kb, args["subject"], "subject")
+    b_idx = rows_of(loc, kb, args["object"], "object")
+    same = a_idx[:, None] == b_idx[None, :]
+    mats = relation_matrices(loc.boxes[a_idx], loc.boxes[b_idx], tol, same)
+    rels = [args["relation"]] if args["relation"] else list(RELATIONS)
+    answers, lines = [], []
+    for rel in rels:
+        lines.append(f"{rel}(a, b): " + RULES[rel].format(w=tol.within, c=tol.contact,
+                                                          o=tol.overlap))
+    for rel in rels:
+        ii, jj = np.nonzero(mats[rel])
+        for i, j in zip(ii.tolist(), jj.tolist()):
+            s, o = loc.iris[a_idx[i]], loc.iris[b_idx[j]]
+            answers.append({"subject": str(s), "relation": rel, "object": str(o)})
+            if len(lines) < EXPLAIN_LIMIT + len(rels):
+                lines.append(f"{kb.name(s)} {rel} {kb.name(o)}: "
+                             + _why(rel, loc.boxes[a_idx[i]], loc.boxes[b_idx[j]]))
+    if len(answers) > EXPLAIN_LIMIT:
+        lines.append(f"... and {len(answers) - EXPLAIN_LIMIT} more relations")
+    boxes_from = {"pose": 0, "aabb": 0}
+    for h in loc.how:
+        boxes_from[h] += 1
+    lines.append(f"boxes of {len(loc.iris)} artifacts: {boxes_from['pose']} from pose and "
+                 f"size, {boxes_from['aabb']} from asserted pmk:aabb*")
+    for iri, why in sorted(loc.skipped.items(), key=lambda kv: str(kv[0]))[:20]:
+        lines.append(f"left out {kb.name(iri)}: {why}")
+    if not answers:
+        lines.append("no pair satisfies the rule")
+    return Answer(answers, lines)

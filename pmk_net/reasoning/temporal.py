@@ -1,0 +1,156 @@
+"""Temporal context: Allen's before, after, meets and overlaps between validity intervals.
+
+An interval is ``(start_ns, end_ns)``, end None while it still holds. ``a`` and ``b`` name
+either a fact (``{"subject", "predicate", "object"?}``) whose intervals the replica's history
+keeps, or a spatial relation (``{"subject", "relation", "object"}``) whose intervals are
+recomputed from the history of both artifacts' pose facts.
+
+>>> allen((0, 5), (7, 9), 0), allen((0, 5), (5, 9), 0), allen((0, 6), (5, None), 0)
+(['before'], ['meets'], ['overlaps'])
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from rdflib import Literal, URIRef
+
+from pmk_net.errors import BadArguments, MissingFact
+from pmk_net.reasoning.args import Arg, resolve
+from pmk_net.reasoning.context import Answer
+from pmk_net.reasoning.geometry import RELATIONS, Tolerances, boxes_from_pose, relation_matrices
+from pmk_net.reasoning.kb import Kb, to_float
+from pmk_net.reasoning.scene import AABB_PROPS, POSE_PROPS, _size_of
+from pmk_net.vocab import IOC, OWL, PMK, RDF, RDFS, XSD
+
+__all__ = ["SPEC", "ALLEN", "allen", "run", "fact_intervals", "relation_intervals"]
+
+ALLEN = ("before", "after", "meets", "overlaps")
+SPEC = {"a": Arg("spec", required=True), "b": Arg("spec", required=True),
+        "relation": Arg("choice", choices=ALLEN), "tol_ns": Arg("number", default=0)}
+_PREFIX = {"pmk:": str(PMK), "ioc:": str(IOC), "rdf:": str(RDF), "rdfs:": str(RDFS),
+           "owl:": str(OWL), "xsd:": str(XSD)}
+
+
+def allen(a: tuple, b: tuple, tol: float) -> list[str]:
+    """The relations among ALLEN that hold from interval a to interval b."""
+    a0, a1 = a[0], math.inf if a[1] is None else a[1]
+    b0, b1 = b[0], math.inf if b[1] is None else b[1]
+    out = []
+    if a1 < b0 - tol:
+        out.append("before")
+    if a0 > b1 + tol:
+        out.append("after")
+    if abs(a1 - b0) <= tol:
+        out.append("meets")
+    if a0 < b0 - tol and b0 < a1 - tol and a1 < b1 - tol:
+        out.append("overlaps")
+    return out
+
+
+def fact_intervals(history, s, p, o) -> list[tuple]:
+    """(triple, start_ns, end_ns) of every fact matching (s, p, o), None a wildcard."""
+    if history is None:
+        raise MissingFact("this replica", "fact history (Context.history) for temporal "
+                                          "reasoning")
+    out = [(f, a, b) for f, a, b in history.all()
+           if (s is None or f[0] == s) and (p is None or f[1] == p) and (o is None or f[2] == o)]
+    return sorted(out, key=lambda t: (t[1], str(t[0])))
+
+
+def _state_at(ivs: list[tuple], t: int) -> dict:
+    state = {}
+    for triple, start, end in ivs:
+        if start <= t and (end is None or t < end):
+            state[triple[1]] = triple[2]
+    return state
+
+
+def _box_at(kb: Kb, x, state: dict, cache: dict):
+    box = [to_float(state.get(p)) for p in AABB_PROPS]
+    if all(v is not None for v in box):
+        return np.array(box)
+    pos = [to_float(state.get(p)) for p in POSE_PROPS]
+    if any(v is None for v in pos):
+        return None
+    size = _size_of(kb, x, [{} for _ in range(4)], cache)
+    if isinstance(size, str):
+        raise MissingFact(kb.name(x), size)
+    return boxes_from_pose([pos], [to_float(state.get(PMK.yaw)) or 0.0], [size[0]],
+                           [size[1]])[0]
+
+
+def relation_intervals(kb: Kb, history, s, rel: str, o, tol: Tolerances) -> list[tuple]:
+    """When ``s rel o`` held, replaying both artifacts' pose facts through time."""
+    props = POSE_PROPS + AABB_PROPS + (PMK.yaw,)
+    ivs = {x: [iv for iv in fact_intervals(history, x, None, None) if iv[0][1] in props]
+           for x in (s, o)}
+    times = sorted({t for x in ivs for _, a, b in ivs[x] for t in (a, b) if t is not None})
+    out, start, cache = [], None, {}
+    for t in times:
+        bs = [_box_at(kb, x, _state_at(ivs[x], t), cache) for x in (s, o)]
+        holds = all(b is not None for b in bs) and bool(
+            relation_matrices(bs[0][None, :], bs[1][None, :], tol)[rel][0, 0])
+        if holds and start is None:
+            start = t
+        elif not holds and start is not None:
+            out.append(((s, URIRef(rel), o), start, t))
+            start = None
+    if start is not None:
+        out.append(((s, URIRef(rel), o), start, None))
+    return out
+
+
+def _term(kb: Kb, world: str, v, name: str):
+    if not isinstance(v, str):
+        return Literal(v)  # a number or bool object
+    for pre, ns in _PREFIX.items():
+        if v.startswith(pre):
+            return URIRef(ns + v[len(pre):])
+    return resolve(v, world, kb, name, must_exist=False)
+
+
+def _intervals_of(ctx, kb: Kb, spec: object, name: str) -> list[tuple]:
+    if not isinstance(spec, dict) or "subject" not in spec:
+        raise BadArguments(f"temporal: {name!r} must be a map with 'subject' and 'predicate' "
+                           f"(a fact) or 'relation' and 'object' (a spatial relation)")
+    extra = sorted(set(spec) - {"subject", "predicate", "object", "relation"})
+    if extra:
+        raise BadArguments(f"temporal: {name!r} has unknown keys {extra}")
+    s = resolve(spec["subject"], ctx.world, kb, f"{name}.subject")
+    if "relation" in spec:
+        if spec["relation"] not in RELATIONS or "object" not in spec:
+            raise BadArguments(f"temporal: {name!r}.relation must be one of "
+                               f"{', '.join(RELATIONS)}, with an 'object'")
+        o = resolve(spec["object"], ctx.world, kb, f"{name}.object")
+        return relation_intervals(kb, ctx.history, s, spec["relation"], o, Tolerances())
+    if "predicate" not in spec:
+        raise BadArguments(f"temporal: {name!r} needs 'predicate' or 'relation'")
+    p = _term(kb, ctx.world, spec["predicate"], f"{name}.predicate")
+    o = _term(kb, ctx.world, spec["object"], f"{name}.object") if "object" in spec else None
+    return fact_intervals(ctx.history, s, p, o)
+
+
+def _show(kb: Kb, iv: tuple) -> str:
+    (s, p, o), a, b = iv
+    return f"{kb.name(s)} {kb.name(p)} {kb.name(o)} [{a}, {'now' if b is None else b})"
+
+
+def run(ctx, kb: Kb, args: dict) -> Answer:
+    a = _intervals_of(ctx, kb, args["a"], "a")
+    b = _intervals_of(ctx, kb, args["b"], "b")
+    wanted = [args["relation"]] if args["relation"] else list(ALLEN)
+    answers, lines = [], []
+    for ia in a:
+        for ib in b:
+            for rel in allen(ia[1:], ib[1:], args["tol_ns"]):
+                if rel in wanted:
+                    answers.append({"a": {"start_ns": ia[1], "end_ns": ia[2]}, "relation": rel,
+                                    "b": {"start_ns": ib[1], "end_ns": ib[2]}})
+                    lines.append(f"{_show(kb, ia)} {rel} {_show(kb, ib)}")
+    if not a or not b:
+        lines.append(f"no interval for {'a' if not a else 'b'} in the history")
+    elif not answers:
+        lines.append("no pair of intervals is in the relation asked")
+    return Answer(answers, lines)

@@ -1,0 +1,247 @@
+"""Each predicate on the two case-study scenes: the paper's answers, computed from geometry."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+from rdflib import Literal
+
+from pmk_net.reasoning import answer
+from pmk_net.vocab import IOC, PMK
+from test_reasoning_scene import (CASE1, CASE2, ONTO, arm_reaches, box_of, context, num,
+                                  region_centre, robot_pose, w)
+
+RIGHT, LEFT = IOC.YuMi_RightArm, IOC.YuMi_LeftArm
+
+
+def triples(ans):
+    return {(a["subject"], a["relation"], a["object"]) for a in ans.answers}
+
+
+def expected_relations(objects, tol=0.01):
+    """Table 1 written out plainly, pair by pair."""
+    boxes = {w(i): box_of(c, p, y) for i, c, p, y in objects}
+    out = set()
+    for (a, A), (b, B) in itertools.permutations(boxes.items(), 2):
+        within = all(A[k] >= B[k] - tol and A[k + 3] <= B[k + 3] + tol for k in (0, 1))
+        over = [A[k] < B[k + 3] - tol and B[k] < A[k + 3] - tol for k in range(3)]
+        if within and abs(A[2] - B[5]) <= tol:
+            out.add((str(a), "on", str(b)))
+        if within and over[2]:
+            out.add((str(a), "inside", str(b)))
+        if over[1] and over[2] and A[0] >= B[3] - tol:
+            out.add((str(a), "right", str(b)))
+        if over[1] and over[2] and A[3] <= B[0] + tol:
+            out.add((str(a), "left", str(b)))
+    return out
+
+
+@pytest.mark.parametrize("objects", [CASE1, CASE2], ids=["wine", "coffee"])
+def test_spatial_situation_is_table_1_on_the_scene(objects):
+    got = answer(context(objects), "spatial", {})
+    assert triples(got) == expected_relations(objects)
+    assert got.explanation
+
+
+def test_case1_spatial_facts_of_the_paper():
+    rel = triples(answer(context(CASE1), "spatial", {}))
+    assert (str(w("wineglass01")), "inside", str(w("box01"))) in rel
+    assert (str(w("box01")), "on", str(w("maintable01"))) in rel
+    assert (str(w("can01")), "on", str(w("smalltable01"))) in rel
+    assert (str(w("smalltable01")), "left", str(w("box01"))) in rel
+
+
+def test_spatial_filters_by_subject_relation_and_object():
+    ctx = context(CASE1)
+    one = answer(ctx, "spatial", {"subject": "wineglass01", "relation": "inside"})
+    assert triples(one) == {t for t in expected_relations(CASE1)
+                            if t[0] == str(w("wineglass01")) and t[1] == "inside"}
+    assert any("inside" in line for line in one.explanation)
+    both = answer(ctx, "spatial", {"subject": "box01", "object": "maintable01"})
+    assert triples(both) == {(str(w("box01")), "on", str(w("maintable01")))}
+
+
+def test_case1_the_can_occupies_the_glass_region_on_the_small_table():
+    ctx = context(CASE1)
+    regions = answer(ctx, "placement-region", {"artifact": "wineglass01"}).answers
+    drinks = [r for r in regions if r["region"] == str(IOC.SmallTable_DrinksRegion)]
+    assert drinks and drinks[0]["occupied_by"] == [str(w("can01"))]
+    assert drinks[0]["surface"] == str(w("smalltable01"))
+    # the region's centre from the smallTable's pose and the region's offset
+    centre = region_centre("SmallTable", (-0.01, 0.40, 0.765), 0.0, IOC.SmallTable_DrinksRegion)
+    assert drinks[0]["centre"] == pytest.approx(list(centre))
+    # only regions tagged for wineglasses or untagged ones; never on a drink
+    for r in regions:
+        tags = r["tagged_for"]
+        assert not tags or str(IOC.WineGlass) in tags
+    occ = answer(ctx, "occupied-placement-region", {}).answers
+    assert {(r["region"], tuple(r["occupied_by"])) for r in occ} >= {
+        (str(IOC.SmallTable_DrinksRegion), (str(w("can01")),))}
+    assert all(r["occupied_by"] for r in occ)
+
+
+def test_occupied_region_named_and_free():
+    ctx = context(CASE2)
+    one = answer(ctx, "occupied-placement-region", {"region": str(IOC.SmallTable_FreeRegion)})
+    assert [a["occupied_by"] for a in one.answers] == [[]]
+    drinks = answer(ctx, "occupied-placement-region",
+                    {"region": str(IOC.SmallTable_DrinksRegion)}).answers
+    assert drinks[0]["occupied_by"] == [str(w("wineglass01"))]
+
+
+@pytest.mark.parametrize("objects,target", [(CASE1, "wineglass01"), (CASE2, "cup01"),
+                                            (CASE1, "can01"), (CASE2, "wineglass01")])
+def test_reachability_grasping_from_workspace_geometry(objects, target):
+    got = answer(context(objects), "robot-reachability-grasping", {"artifact": target})
+    (_, cls, pos, yaw), = [o for o in objects if o[0] == target]
+    b = box_of(cls, pos, yaw)
+    point = ((b[0] + b[3]) / 2, (b[1] + b[4]) / 2)
+    expect = {(str(w("yumi")), str(arm)) for arm in (RIGHT, LEFT)
+              if arm_reaches(arm, robot_pose("yumi"), point)}
+    expect |= {(str(w("tiago")), str(IOC.TIAGo_Arm))
+               for _ in [0] if arm_reaches(IOC.TIAGo_Arm, robot_pose("tiago"), point)}
+    assert {(a["robot"], a["arm"]) for a in got.answers} == expect
+    assert len(got.explanation) >= 3
+
+
+def test_case1_right_arm_reaches_the_glass_in_the_box_left_does_not():
+    arms = {a["arm"] for a in answer(context(CASE1), "robot-reachability-grasping",
+                                     {"artifact": "wineglass01"}).answers}
+    assert str(RIGHT) in arms and str(LEFT) not in arms
+
+
+def _placements(ctx, arm):
+    return answer(ctx, "robot-reachability-placement", {"arm": str(arm), "robot": "yumi"})
+
+
+@pytest.mark.parametrize("arm", [RIGHT, LEFT])
+def test_reachability_placement_from_workspace_geometry(arm):
+    ctx = context(CASE1)
+    got = {(a["region"], a["surface"]) for a in _placements(ctx, arm).answers}
+    declared = {r for ws in ONTO.objects(arm, PMK.hasWorkspaceRegion)
+                for r in ONTO.objects(ws, PMK.containsRegion)}
+    expect = set()
+    for ident, cls, pos, yaw in CASE1:
+        for region in ONTO.objects(IOC[cls], PMK.hasPlacementRegion):
+            c = region_centre(cls, pos, yaw, region)
+            if arm_reaches(arm, robot_pose("yumi"), c) or region in declared:
+                expect.add((str(region), str(w(ident))))
+    assert got == expect
+
+
+def test_case1_left_arm_places_on_the_serving_table_right_on_the_small_table():
+    ctx = context(CASE1)
+    left = {a["region"] for a in _placements(ctx, LEFT).answers}
+    right = {a["region"] for a in _placements(ctx, RIGHT).answers}
+    assert str(IOC.ServingTable_DrinksRegion) in left
+    assert str(IOC.ServingTable_DrinksRegion) not in right
+    assert str(IOC.SmallTable_DrinksRegion) in left & right   # the hand-over place
+
+
+def test_placement_arm_by_local_name():
+    got = answer(context(CASE1), "robot-reachability-placement", {"arm": "YuMi_LeftArm"})
+    assert str(IOC.ServingTable_DrinksRegion) in {a["region"] for a in got.answers}
+
+
+def _feasible(ctx, artifact, robot="yumi"):
+    got = answer(ctx, "feasible", {"artifact": artifact, "robot": robot})
+    return {a["action"]: a for a in got.answers}, got
+
+
+def test_case1_the_can_is_not_pickable_too_wide_and_too_heavy_but_pushable():
+    acts, got = _feasible(context(CASE1), "can01")
+    aperture = num(IOC.YuMi_RightGripper, PMK.maxAperture)
+    payload = num(RIGHT, PMK.payload)
+    width = num(IOC.Can_Body, PMK.graspWidth)
+    mass, mu = num(IOC.Can, PMK.mass), num(IOC.Can, PMK.frictionCoefficient)
+    assert width > aperture and mass > payload      # the scene is what the paper says
+    assert acts["pick"]["feasible"] is False
+    reasons = " ".join(acts["pick"]["reasons"])
+    assert f"{width:.3f} m >" in reasons and f"{mass:.3f} kg >" in reasons
+    force = num(IOC.YuMi_RightGripper, PMK.maxForce)
+    assert (mu * mass * 9.80665 <= force) is acts["push"]["feasible"] is True
+    assert any("manipulation region" in r for r in acts["push"]["reasons"])
+    assert got.explanation
+
+
+def test_case1_the_glass_is_pickable_laterally():
+    acts, _ = _feasible(context(CASE1), "wineglass01")
+    assert acts["pick"]["feasible"] and acts["pick"]["approaches"] == ["lateral"]
+    assert set(acts["pick"]["arms"]) == {str(RIGHT), str(LEFT)}
+
+
+def test_case2_cup_graspable_from_the_top_only():
+    acts, _ = _feasible(context(CASE2), "cup01")
+    assert acts["pick"]["feasible"] and acts["pick"]["approaches"] == ["top"]
+    mc = answer(context(CASE2), "manipulation-constraints", {"artifact": "cup01"}).answers[0]
+    assert {a for p in mc["grasp_parts"] for a in p["approach"]} == {"top"}
+
+
+def test_a_full_cup_is_pushable_not_graspable():
+    full = [(w("cup01"), PMK.hasState, PMK.Full)]
+    acts, _ = _feasible(context(CASE2, extra=full), "cup01")
+    assert acts["pick"]["feasible"] is False
+    assert any("needs state" in r for r in acts["pick"]["reasons"])
+    assert acts["push"]["feasible"] is True
+
+
+def test_case2_the_glass_in_the_way_can_be_picked_and_placed_elsewhere():
+    ctx = context(CASE2)
+    regions = answer(ctx, "placement-region", {"artifact": "cup01"}).answers
+    drinks = [r for r in regions if r["region"] == str(IOC.SmallTable_DrinksRegion)][0]
+    assert drinks["occupied_by"] == [str(w("wineglass01"))]
+    acts, _ = _feasible(ctx, "wineglass01")
+    assert acts["pick"]["feasible"]
+    free = [r for r in answer(ctx, "placement-region", {"artifact": "wineglass01"}).answers
+            if r["free"]]
+    reach = {a["region"] for arm in (RIGHT, LEFT) for a in _placements(ctx, arm).answers}
+    assert any(r["region"] in reach for r in free)
+
+
+def test_manipulation_constraints_of_the_can():
+    got = answer(context(CASE1), "manipulation-constraints", {"artifact": "can01"})
+    mc = got.answers[0]
+    assert mc["material"] == str(ONTO.value(IOC.Can, PMK.hasMaterial))
+    assert mc["mass"] == num(IOC.Can, PMK.mass)
+    assert mc["friction"] == num(IOC.Can, PMK.frictionCoefficient)
+    assert mc["damping"] == num(IOC.Can, PMK.dampingCoefficient)
+    assert mc["restitution"] == num(IOC.Can, PMK.restitutionCoefficient)
+    assert [r["region"] for r in mc["manipulation_regions"]] == [str(IOC.Can_PushRegion)]
+    # the push region lies below the centre of mass (half the height)
+    assert mc["manipulation_regions"][0]["height"] < num(IOC.Can, PMK.height) / 2
+    assert any("from ioc:Can" in line for line in got.explanation)
+
+
+def test_an_individual_value_overrides_its_class():
+    heavy = [(w("wineglass01"), PMK.mass, Literal(0.9))]
+    acts, _ = _feasible(context(CASE1, extra=heavy), "wineglass01")
+    assert acts["pick"]["feasible"] is False
+    mc = answer(context(CASE1, extra=heavy), "manipulation-constraints",
+                {"artifact": "wineglass01"})
+    assert mc.answers[0]["mass"] == 0.9 and "mass 0.9 from wineglass01" in mc.explanation
+
+
+def test_perception_sensors_and_the_fixed_camera_node():
+    ctx = context(CASE1)
+    got = answer(ctx, "perception", {"property": str(IOC.Location)})
+    by = {a["sensor"]: a for a in got.answers}
+    fixed = by[str(IOC.FixedCamera)]
+    assert fixed["process"] == [str(IOC.FixedCameraNode)]
+    assert fixed["algorithm"] == str(IOC.ArucoTagDetection)
+    assert set(fixed["observes"]) >= {str(IOC.Location), str(IOC.Identity)}
+    assert fixed["range"] == [num(IOC.FixedCamera, PMK.minRange), num(IOC.FixedCamera, PMK.maxRange)]
+    area = answer(ctx, "perception", {"region": str(IOC.ServingTable)}).answers
+    assert [a["sensor"] for a in area] == [str(IOC.AttachedCamera)]
+
+
+def test_perception_stand_in_for_a_failed_sensor():
+    failed = [(IOC.FixedCamera, PMK.sensorStatus, Literal("failed"))]
+    got = answer(context(CASE1, extra=failed), "perception", {"sensor": str(IOC.FixedCamera)})
+    d = got.answers[0]
+    assert d["status"] == "failed"
+    group = set(ONTO.objects(IOC.FixedCamera, PMK.memberOf))
+    expect = {str(s) for s in ONTO.subjects(PMK.memberOf, None) if s != IOC.FixedCamera
+              and set(ONTO.objects(s, PMK.memberOf)) & group}
+    assert set(d["stand_in"]) == expect and expect
+    assert "stand-in" in got.explanation[0]
