@@ -128,14 +128,13 @@ class Goal:
 class Step:
     """One grounded action of a plan, with the IRIs of its arguments.
 
-    ``action`` is one of push, pick, place, handover, navigate, serve; ``approach`` is the
-    grasp (lateral/top) of a pick or handover; ``arm2`` the receiving arm of a handover.
+    ``action`` is one of push, pick, place, navigate, serve; ``approach`` is the grasp
+    (lateral/top) of a pick.
     """
 
     action: str
     robot: str
     arm: str | None = None
-    arm2: str | None = None
     artifact: str | None = None
     location: str | None = None
     surface: str | None = None

@@ -3,7 +3,9 @@
 Each atomic function of the task ontology (``ioc:Push``, ``ioc:Pick``, …) names one action
 schema below; the domain holds the schemas of the functions the sub-task lists, so what a robot
 may do is decided by the knowledge, not by this module. STRIPS with types only: pyperplan has
-no negative preconditions or costs, so "free" and "handempty" are facts of their own.
+no negative preconditions or costs, so "free" and "handempty" are facts of their own. A
+hand-over between arms is a place on a region both reach followed by a pick (the task ontology's
+"transfer via the smallTable"); ``serve`` gives the held artifact to the customer.
 
 >>> print(domain(["navigate"]).splitlines()[0])
 (define (domain pmk-serve)
@@ -33,15 +35,6 @@ def _pick(approach: str) -> str:
                (not (at ?o ?l)) (not (on-surface ?o ?s)) (not (handempty ?a))))"""
 
 
-def _handover(approach: str) -> str:
-    return f"""(:action handover-{approach}
-  :parameters (?r - robot ?a - arm ?b - arm ?o - artifact ?l - location ?s - artifact ?p - place)
-  :precondition (and (arm-of ?a ?r) (arm-of ?b ?r) (robot-at ?r ?p) (location-of ?l ?s)
-                     (reach ?a ?l ?p) (reach ?b ?l ?p) (holding ?a ?o) (handempty ?b)
-                     (free ?l) (placeable ?o ?l) (grasp-{approach} ?o))
-  :effect (and (holding ?b ?o) (handempty ?a) (not (holding ?a ?o)) (not (handempty ?b))))"""
-
-
 #: schema name -> PDDL action text
 SCHEMAS: dict[str, str] = {
     "pick-lateral": _pick("lateral"),
@@ -55,8 +48,6 @@ SCHEMAS: dict[str, str] = {
   :parameters {_COMMON[0]}
   :precondition (and {_COMMON[1]} (at ?o ?l) (handempty ?a) (pushable ?o))
   :effect (and (free ?l) (not (at ?o ?l))))""",
-    "handover-lateral": _handover("lateral"),
-    "handover-top": _handover("top"),
     "navigate": """(:action navigate
   :parameters (?r - robot ?from - place ?to - place)
   :precondition (and (mobile ?r) (robot-at ?r ?from))
@@ -72,7 +63,6 @@ FUNCTIONS: dict[str, tuple[str, ...]] = {
     "pick": ("pick-lateral", "pick-top"),
     "place": ("place",),
     "push": ("push",),
-    "handover": ("handover-lateral", "handover-top"),
     "navigate": ("navigate",),
     "serve": ("serve",),
 }

@@ -114,7 +114,9 @@ def _regions(inq: Inquiry, sv: Survey, artifact: str, tagged: bool = True) -> li
     for ans in inq("placement-region", artifact=artifact):
         region = ans["region"]
         found[bool(ans.get("tagged_for"))].append(region)
-        sv.occupied[region] = list(ans.get("occupied_by") or [])
+        # the union over answers: PMK leaves the asked artifact out of its own regions
+        known = sv.occupied.setdefault(region, [])
+        known += [o for o in ans.get("occupied_by") or [] if o not in known]
         if ans.get("surface"):
             sv.regions_of[region] = ans["surface"]
     return found[tagged] or found[not tagged]

@@ -104,10 +104,6 @@ def _step(op: str, n: pddl.Names) -> Step:
         r, a, o, loc, surf, p = iris
         return Step(action=action, robot=r, arm=a, artifact=o, location=loc, surface=surf,
                     place=p, approach=approach or None, pddl=op)
-    if action == "handover":
-        r, a, b, o, loc, surf, p = iris
-        return Step(action=action, robot=r, arm=a, arm2=b, artifact=o, location=loc,
-                    surface=surf, place=p, approach=approach, pddl=op)
     if action == "navigate":
         r, frm, to = iris
         return Step(action=action, robot=r, place=frm, target=to, pddl=op)

@@ -1,45 +1,80 @@
 """Task → SubTask → AtomicFunction knowledge (paper Figure 10), read from the ontology graph.
 
 A task names the class it serves (``pmk:targetClass``) and its sub-tasks (``pmk:hasSubTask``,
-ordered by ``pmk:order``); each sub-task names the robot class that performs it
-(``pmk:performedBy``), its goal (``pmk:goalSurface`` or ``pmk:goalPlace``) and its atomic
-functions, which become the PDDL domain's actions (:data:`pmk_net.planning.pddl.FUNCTIONS`).
-A value may sit on an individual or, by punning, on its class.
+ordered by ``pmk:order``). A sub-task names the robot class that performs it
+(``pmk:performedBy``; one without it is done by the performer of the next one that has one)
+and its steps: atomic functions whose class (``ioc:Pick``, ``ioc:Push``…) says which action,
+``pmk:objectRole`` on what (``target`` / ``obstacle``) and ``pmk:destinationClass`` where to.
+The steps become the PDDL domain's actions; the last destination becomes the goal.
 
 >>> from rdflib import Graph, Literal
->>> from pmk_net.vocab import IOC, PMK, RDF
+>>> from pmk_net.vocab import IOC, PMK, RDF, RDFS
 >>> g = Graph()
 >>> for t in [(IOC.serveX, RDF.type, PMK.Task), (IOC.serveX, PMK.targetClass, IOC.Cup),
 ...           (IOC.serveX, PMK.hasSubTask, IOC.prepX), (IOC.prepX, PMK.order, Literal(1)),
-...           (IOC.prepX, PMK.hasAtomicFunction, IOC.Pick),
+...           (IOC.prepX, PMK.performedBy, IOC.YuMi), (IOC.Place, RDFS.subClassOf, PMK.AtomicFunction),
+...           (IOC.prepX, PMK.hasAtomicFunction, IOC.prepX_1), (IOC.prepX_1, RDF.type, IOC.Place),
+...           (IOC.prepX_1, PMK.objectRole, Literal("target")),
 ...           (IOC.prepX, PMK.goalSurface, IOC.ServingTable)]:
 ...     _ = g.add(t)
->>> task = load_task(g, "serveX")
->>> task.subtasks[0].functions, task.subtasks[0].goal_surface == str(IOC.ServingTable)
-(('pick',), True)
+>>> scope = load_task(g, "serveX").scope({str(IOC.YuMi)})
+>>> scope.functions, scope.destination == str(IOC.ServingTable)
+(('place',), True)
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from rdflib import Graph, Literal, URIRef
 
 from pmk_net.errors import MissingFact, UnknownIndividual
-from pmk_net.planning.pddl import FUNCTIONS
-from pmk_net.vocab import IOC, PMK, RDF, RDFS
+from pmk_net.vocab import PMK, RDF, RDFS
 
-__all__ = ["SubTask", "Task", "load_task", "task_names", "function_name"]
+__all__ = ["Function", "SubTask", "Task", "Scope", "load_task", "task_names", "KINDS"]
+
+#: the class local name of an atomic function -> the planner's action family
+KINDS = {"pick": "pick", "pickup": "pick", "place": "place", "push": "push",
+         "navigate": "navigate", "handover": "serve", "serve": "serve", "perceive": "perceive"}
+
+
+@dataclass(frozen=True)
+class Function:
+    iri: str
+    kind: str
+    order: int = 0
+    role: str | None = None
+    destination: str | None = None
+    alternative: str | None = None
 
 
 @dataclass(frozen=True)
 class SubTask:
     iri: str
     order: int
-    functions: tuple[str, ...]
+    label: str
+    steps: tuple[Function, ...]
     performer: str | None = None
     goal_surface: str | None = None
     goal_place: str | None = None
+
+    @property
+    def perceptual(self) -> bool:
+        return bool(self.steps) and all(f.kind == "perceive" for f in self.steps)
+
+
+@dataclass(frozen=True)
+class Scope:
+    """What one robot plans for: its sub-tasks, their actions and the final destination."""
+
+    subtasks: tuple[SubTask, ...]
+    functions: tuple[str, ...]
+    destination: str | None
+    served: bool = False
+
+    @property
+    def mobile(self) -> bool:
+        return "navigate" in self.functions
 
 
 @dataclass(frozen=True)
@@ -48,46 +83,56 @@ class Task:
     target_class: str
     subtasks: tuple[SubTask, ...]
 
-    def for_robot(self, robot_classes: set[str]) -> list[SubTask]:
-        """The sub-tasks a robot of one of ``robot_classes`` performs, in order."""
-        return [st for st in self.subtasks if st.performer in robot_classes]
+    def scope(self, robot_classes: set[str]) -> Scope:
+        """The sub-tasks a robot of one of ``robot_classes`` performs (perception aside)."""
+        mine = [st for st in self.subtasks if st.performer in robot_classes and not st.perceptual]
+        fns: list[str] = []
+        for f in (f for st in mine for f in st.steps):
+            if f.kind not in fns and f.kind != "perceive":
+                fns.append(f.kind)
+        last = mine[-1] if mine else None
+        if last is not None and (last.goal_place or last.goal_surface):
+            return Scope(tuple(mine), tuple(fns), last.goal_place or last.goal_surface,
+                         served=bool(last.goal_place))
+        # no goal stated: the last place a step takes the target to
+        dest = next((f.destination for st in reversed(mine) for f in reversed(st.steps)
+                     if f.destination and f.role == "target"), None)
+        return Scope(tuple(mine), tuple(fns), dest, served="serve" in fns)
+
+    def perceive_steps(self) -> list[Function]:
+        return [f for st in self.subtasks for f in st.steps if f.kind == "perceive"]
 
 
 def _local(iri: object) -> str:
     return str(iri).rsplit("#", 1)[-1].rsplit("/", 1)[-1]
 
 
-def function_name(g: Graph, f: URIRef) -> str | None:
-    """The action schema family an atomic function stands for, by its name or its class's."""
-    for name in [_local(f), *(_local(c) for c in g.objects(f, RDF.type))]:
-        low = name.lower()
-        for key in sorted(FUNCTIONS, key=len, reverse=True):
-            if low == key or (low.startswith(key) and not low[len(key):len(key) + 1].isalpha()) \
-                    or low in (f"{key}action", f"{key}function", f"{key}up"):
-                return key
+def _kind(g: Graph, f: URIRef) -> str | None:
+    for c in [*g.objects(f, RDF.type), f]:
+        k = KINDS.get(_local(c).lower())
+        if k:
+            return k
     return None
 
 
-def _values(g: Graph, x: URIRef, p: URIRef) -> list:
-    """Values on x, else on its classes (punning)."""
-    out = list(g.objects(x, p))
-    if not out:
-        for c in g.objects(x, RDF.type):
-            out = list(g.objects(c, p))
-            if out:
-                break
-    return out
-
-
 def _one(g: Graph, x: URIRef, p: URIRef) -> str | None:
-    vals = _values(g, x, p)
-    return str(vals[0]) if vals else None
+    v = g.value(x, p)
+    if v is None:
+        for c in g.objects(x, RDF.type):
+            v = g.value(c, p)
+            if v is not None:
+                break
+    return None if v is None else str(v)
+
+
+def _int(g: Graph, x: URIRef, p: URIRef) -> int:
+    v = g.value(x, p)
+    return int(v.toPython()) if isinstance(v, Literal) else 0
 
 
 def task_names(g: Graph) -> list[str]:
-    """Every task the ontology describes (individuals or classes with sub-tasks)."""
-    found = {s for s in g.subjects(PMK.hasSubTask, None)}
-    found |= {s for s in g.subjects(RDF.type, PMK.Task)}
+    """Every task the ontology describes."""
+    found = set(g.subjects(PMK.hasSubTask, None)) | set(g.subjects(RDF.type, PMK.Task))
     found |= {s for s in g.subjects(RDFS.subClassOf, PMK.Task) if (s, PMK.hasSubTask, None) in g}
     return sorted(_local(s) for s in found if isinstance(s, URIRef))
 
@@ -95,37 +140,51 @@ def task_names(g: Graph) -> list[str]:
 def _resolve(g: Graph, name: str) -> URIRef:
     if "://" in name:
         return URIRef(name)
-    for s in g.subjects(PMK.hasSubTask, None):
-        if _local(s).lower() == name.lower().replace("-", ""):
+    want = name.lower().replace("-", "")
+    for s in set(g.subjects(PMK.hasSubTask, None)):
+        if _local(s).lower() == want:
             return s
-    for cand in (IOC[name], PMK[name]):
-        if (cand, None, None) in g:
-            return cand
     raise UnknownIndividual(name, f"no such task (tasks: {', '.join(task_names(g)) or 'none'})")
 
 
 def _subtask(g: Graph, st: URIRef) -> SubTask:
-    order = _values(g, st, PMK.order)
-    fns = sorted(_values(g, st, PMK.hasAtomicFunction),
-                 key=lambda f: (int(_one(g, f, PMK.order) or 0), str(f)))
-    names: list[str] = []
-    for f in fns:
-        n = function_name(g, f)
-        if n and n not in names:
-            names.append(n)
-    return SubTask(iri=str(st), order=int(order[0].toPython()) if order and isinstance(order[0], Literal) else 0,
-                   functions=tuple(names), performer=_one(g, st, PMK.performedBy),
+    steps = []
+    for f in g.objects(st, PMK.hasAtomicFunction):
+        kind = _kind(g, f)
+        if kind is None:
+            raise MissingFact(_local(f), "a kind of atomic function the planner knows "
+                                         f"(one of {', '.join(sorted(set(KINDS)))})")
+        steps.append(Function(iri=str(f), kind=kind, order=_int(g, f, PMK.order),
+                              role=_one(g, f, PMK.objectRole),
+                              destination=_one(g, f, PMK.destinationClass),
+                              alternative=_one(g, f, PMK.alternative)))
+    steps.sort(key=lambda f: (f.order, f.iri))
+    return SubTask(iri=str(st), order=_int(g, st, PMK.order),
+                   label=str(g.value(st, RDFS.label) or _local(st)), steps=tuple(steps),
+                   performer=_one(g, st, PMK.performedBy),
                    goal_surface=_one(g, st, PMK.goalSurface), goal_place=_one(g, st, PMK.goalPlace))
 
 
+def _inherit_performers(subs: list[SubTask]) -> list[SubTask]:
+    """A sub-task with no performer is done by whoever performs the next one."""
+    out, nxt = [], None
+    for st in reversed(subs):
+        if st.performer is None and not st.perceptual and nxt is not None:
+            st = replace(st, performer=nxt)
+        nxt = st.performer or nxt
+        out.append(st)
+    return out[::-1]
+
+
 def load_task(g: Graph, name: str) -> Task:
-    """The task ``name`` (an IRI or a local name such as ``serveWine``) with its sub-tasks."""
+    """The task ``name`` (an IRI or a local name such as ``ServeWine``) with its sub-tasks."""
     iri = _resolve(g, name)
     target = _one(g, iri, PMK.targetClass)
     if target is None:
         raise MissingFact(_local(iri), "pmk:targetClass (the class of artifact it serves)")
-    subs = [_subtask(g, st) for st in _values(g, iri, PMK.hasSubTask) if isinstance(st, URIRef)]
+    subs = sorted((_subtask(g, st) for st in g.objects(iri, PMK.hasSubTask)
+                   if isinstance(st, URIRef)), key=lambda s: (s.order, s.iri))
     if not subs:
         raise MissingFact(_local(iri), "sub-tasks (pmk:hasSubTask)")
-    return Task(iri=str(iri), target_class=target,
-                subtasks=tuple(sorted(subs, key=lambda s: (s.order, s.iri))))
+    return Task(iri=str(iri), target_class=target, subtasks=tuple(_inherit_performers(subs)))
+

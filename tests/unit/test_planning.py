@@ -18,7 +18,7 @@ from pmk_net.planning.inquiry import Inquiry
 from pmk_net.planning.situation import interior, survey
 
 W = "https://w3id.org/pmk-net/world/t/"
-FUNCTIONS = ["push", "pick", "place", "handover"]
+FUNCTIONS = ["push", "pick", "place"]
 
 
 @dataclass
@@ -138,11 +138,6 @@ def replay(world: World, steps, target: str) -> str:
             assert st.location in world.regions and world.reaches(st.arm, xy(st.location))
             assert all(v != st.location for v in where.values()), f"{st.location} is occupied"
             where[st.artifact] = st.location
-        elif st.action == "handover":
-            assert held.pop(st.arm) == st.artifact and st.arm2 not in held
-            assert world.reaches(st.arm, xy(st.location)) and world.reaches(st.arm2, xy(st.location))
-            assert all(v != st.location for v in where.values())
-            held[st.arm2] = st.artifact
     loc = where[target]
     return world.regions[loc].surface if loc in world.regions else ""
 
@@ -179,8 +174,11 @@ def test_case1_the_can_in_the_way_is_pushed() -> None:
     assert actions[0] == ("push", W + "obstacle")
     assert ("pick", W + "drink") in actions and not any(a == "pick" and o == W + "obstacle"
                                                        for a, o in actions)
-    handover = next(s for s in p.steps if s.action == "handover")
-    assert handover.location == W + "st-pr" and handover.approach == "lateral"
+    # the hand-over: one arm places at the smallTable's tagged region, the other picks there
+    drops = [s for s in p.steps if s.artifact == W + "drink"]
+    assert [s.action for s in drops] == ["pick", "place", "pick", "place"]
+    assert drops[1].location == drops[2].location == W + "st-pr"
+    assert drops[1].arm != drops[2].arm and drops[0].approach == drops[2].approach == "lateral"
     assert replay(world, p.steps, W + "drink") == W + "servingTable"
 
 
@@ -233,7 +231,7 @@ def test_functions_come_from_knowledge() -> None:
     sit, _ = survey(Inquiry(GeoPmk(world)), robot=W + "yumi", target=W + "drink")
     goal = Goal(artifact=W + "drink", surface=W + "servingTable")
     with pytest.raises(NoPlan):  # without push the can stays in the way
-        plan(sit, goal, ["pick", "place", "handover"])
+        plan(sit, goal, ["pick", "place"])
     with pytest.raises(BadArguments, match="atomic function 'teleport' has no action schema"):
         plan(sit, goal, ["teleport"])
 
