@@ -18,7 +18,7 @@ from pmk_net.vocab import check_name
 __all__ = [
     "KeyInfo", "ROOT", "SIM_ROOT", "world_all", "agent_token", "agents_all", "delta", "delta_all",
     "digest", "digest_all", "log", "snapshot", "query", "answers", "answers_all", "parse",
-    "sim", "sim_all", "PREDICATE_RE",
+    "sim", "sim_all", "PREDICATE_RE", "last_chunk", "chunk",
 ]
 
 ROOT = "pmk"
@@ -126,3 +126,22 @@ def sim(world: str, *parts: str) -> str:
 
 def sim_all(world: str) -> str:
     return f"{SIM_ROOT}/{check_name('world', world)}/**"
+
+
+def last_chunk(key_expr: str) -> str:
+    """The last chunk of a key expression (the predicate of a query key, the agent of others).
+
+    >>> last_chunk("pmk/ioclab/query/*/sparql")
+    'sparql'
+    """
+    return str(key_expr).rsplit("/", 1)[-1]
+
+
+def chunk(key_expr: str, index: int) -> str | None:
+    """Chunk ``index`` of a key expression, or None when it has fewer chunks.
+
+    >>> chunk("pmk/ioclab/query/*/sparql", 3)
+    '*'
+    """
+    parts = str(key_expr).split("/")
+    return parts[index] if -len(parts) <= index < len(parts) else None

@@ -1,0 +1,376 @@
+"""The agent runtime: one process's replica, kept in step with the world over zenoh.
+
+One loop thread owns the replica; zenoh callbacks only enqueue events (transport/events.py);
+robot code in any thread uses the thread-safe API, which enqueues a call and waits for it:
+
+    with Agent("ioclab", "yumi", ZenohOptions(connect=("tcp/127.0.0.1:7447",))) as agent:
+        delta = agent.assert_facts(add=[(glass, PMK.isOn, table)])
+        reply = agent.ask("spatial", {"subject": "wineglass01"})
+        agent.wait_for(lambda replica: replica.seq("tiago") >= 3, timeout=5)
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from concurrent.futures import Future
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, TypeVar
+
+from rdflib import Graph
+
+from pmk_net.agent.answering import Answerer
+from pmk_net.agent.loading import load_knowledge_base
+from pmk_net.agent.membership import Membership
+from pmk_net.agent.serving import Server
+from pmk_net.agent.stats import Stats
+from pmk_net.agent.sync import Sync
+from pmk_net.errors import PmkError, WrongWriter
+from pmk_net.knowledge.replica import Impersonation, Replica
+from pmk_net.transport.config import ZenohOptions
+from pmk_net.transport.events import Fetched, Presence, Request, Sample
+from pmk_net.transport.link import Link
+from pmk_net.vocab import check_name
+from pmk_net.wire import Delta, Digest, LogReply, QueryReply, Snapshot, Source
+from pmk_net.wire.codec import Triple
+
+__all__ = ["Agent", "AgentTimeout"]
+
+log = logging.getLogger("pmk_net.agent")
+T = TypeVar("T")
+
+
+class AgentTimeout(PmkError, TimeoutError):
+    code = "timeout"
+
+
+@dataclass(frozen=True)
+class _Call:
+    fn: Callable[[], Any]
+    future: Future
+
+
+@dataclass
+class _Waiter:
+    condition: Callable[[Replica], bool]
+    done: threading.Event
+
+
+_STOP = object()
+
+
+class Agent:
+    """Start with ``with Agent(...)`` or :meth:`start`; :meth:`stop` closes the session."""
+
+    def __init__(self, world: str, name: str, opts: ZenohOptions | None = None, *,
+                 ontology: Graph | None = None, ontology_hash: str | None = None,
+                 digest_period: float = 1.0, join_timeout: float = 3.0, join_wait: float = 1.0) -> None:
+        self.world, self.name = check_name("world", world), check_name("agent", name)
+        self.opts = opts or ZenohOptions()
+        onto, self.ontology_hash, functional = load_knowledge_base(ontology, ontology_hash)
+        self.stats = Stats()
+        self.replica = Replica(world, name, functional=functional)
+        self.membership = Membership(name, time.time_ns())
+        self.peers: dict[str, Digest] = {}
+        self.answerer = Answerer(world, name, self.replica, onto, self.membership, self.stats, self.peers)
+        self.digest_period, self.join_timeout, self.join_wait = digest_period, join_timeout, join_wait
+        self._inbox: queue.SimpleQueue = queue.SimpleQueue()
+        self.link = Link(world, name, self.opts, self._inbox.put)
+        self.sync = Sync(name, self.replica, self._fetch_log, self._fetch_snapshot, stats=self.stats)
+        self.server = Server(self)
+        self._waiters: list[_Waiter] = []
+        self._thread: threading.Thread | None = None
+        self._joined = threading.Event()
+        self._peer_seen = threading.Event()
+        self._join_replies = 0
+        self._stopping = False
+
+    # --- lifecycle ---------------------------------------------------------------------
+    def start(self) -> "Agent":
+        """Subscribe, take a snapshot from the most advanced peers, then announce this agent."""
+        self.link.open()
+        self._thread = threading.Thread(target=self._run, name=f"pmk-agent-{self.name}", daemon=True)
+        self._thread.start()
+        try:
+            self._join()
+        except BaseException:
+            self.stop()
+            raise
+        self.link.announce()
+        self.call(self._put_digest)
+        log.info("agent %s joined world %s at vv %s", self.name, self.world, self.vv())
+        return self
+
+    def _join(self) -> None:
+        if self._join_once() == 0 and self._peer_seen.wait(self.join_wait):
+            self._join_once()
+
+    def _join_once(self) -> int:
+        self._joined.clear()
+        self.call(lambda: self.link.fetch_snapshot("*", self.join_timeout, ("snapshot", "*", "join")))
+        if not self._joined.wait(self.join_timeout + 2.0):
+            raise AgentTimeout(f"agent {self.name}: no snapshot round finished in {self.join_timeout + 2.0:.1f} s")
+        return self._join_replies
+
+    def stop(self) -> None:
+        if self._stopping:
+            return
+        self._stopping = True
+        if self._thread is not None:
+            self._inbox.put(_STOP)
+            self._thread.join(timeout=10.0)
+        self.link.close()
+        self._drain_after_stop()
+
+    def _drain_after_stop(self) -> None:
+        while True:
+            try:
+                ev = self._inbox.get_nowait()
+            except queue.Empty:
+                return
+            if isinstance(ev, Request):
+                ev.close()
+            elif isinstance(ev, _Call):
+                ev.future.set_exception(AgentTimeout(f"agent {self.name} stopped"))
+
+    def __enter__(self) -> "Agent":
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    # --- thread-safe API ---------------------------------------------------------------
+    def call(self, fn: Callable[[], T], timeout: float = 30.0) -> T:
+        """Run ``fn`` on the loop thread (where the replica may be read) and return its result."""
+        if threading.current_thread() is self._thread:
+            return fn()
+        if self._stopping or self._thread is None:
+            raise AgentTimeout(f"agent {self.name} is not running")
+        fut: Future = Future()
+        self._inbox.put(_Call(fn, fut))
+        try:
+            return fut.result(timeout)
+        except TimeoutError:
+            raise AgentTimeout(f"agent {self.name}'s loop did not run the call within {timeout} s") from None
+
+    def assert_facts(self, add: Iterable[Triple] = (), remove: Iterable[Triple] = (),
+                     source: Source | None = None, timeout: float = 30.0) -> Delta:
+        """Write this agent's next delta (remove, then add), apply and publish it."""
+        add, remove = tuple(add), tuple(remove)
+        return self.call(lambda: self._commit(add, remove, source), timeout)
+
+    def ask(self, predicate: str, args: dict[str, Any] | None = None, *, record: bool = True,
+            timeout: float = 60.0) -> QueryReply:
+        """Answer a predicate from the local replica; raises the PmkError of a bad question."""
+        return self.call(lambda: self.server.ask(predicate, dict(args or {}), record), timeout)
+
+    def wait_for(self, condition: Callable[[Replica], bool], timeout: float = 10.0) -> None:
+        """Block until ``condition(replica)`` holds (checked on the loop thread after each change)."""
+        waiter = _Waiter(condition, threading.Event())
+        self.call(lambda: self._add_waiter(waiter))
+        if not waiter.done.wait(timeout):
+            self.call(lambda: self._waiters.remove(waiter) if waiter in self._waiters else None)
+            raise AgentTimeout(f"agent {self.name}: condition not met within {timeout} s")
+
+    def observe(self, observer: Callable[[Delta], None]) -> None:
+        """Call ``observer(delta)`` on the loop thread for every delta applied (own ones too)."""
+        self.call(lambda: self.replica.observers.append(observer))
+
+    def vv(self) -> dict[str, int]:
+        return self.call(self.replica.vv)
+
+    def digest(self) -> Digest:
+        return self.call(lambda: self.replica.digest(self.ontology_hash))
+
+    def members(self) -> list[dict[str, Any]]:
+        return self.call(self.membership.to_wire)
+
+    def statistics(self) -> dict[str, Any]:
+        return self.call(self.stats.to_wire)
+
+    # --- the loop ------------------------------------------------------------------------
+    def _run(self) -> None:
+        next_tick = time.monotonic() + self.digest_period
+        while True:
+            try:
+                ev = self._inbox.get(timeout=max(0.0, next_tick - time.monotonic()))
+            except queue.Empty:
+                ev = None
+            if ev is _STOP:
+                return
+            if ev is not None:
+                self._dispatch(ev)
+                if self._waiters:
+                    self._check_waiters()
+            if time.monotonic() >= next_tick:
+                next_tick = time.monotonic() + self.digest_period
+                self._tick()
+
+    def _dispatch(self, ev: object) -> None:
+        try:
+            if isinstance(ev, Sample):
+                self._on_delta(ev) if ev.kind == "delta" else self._on_digest(ev)
+            elif isinstance(ev, Request):
+                self.server.handle(ev)
+            elif isinstance(ev, Presence):
+                self._on_presence(ev)
+            elif isinstance(ev, Fetched):
+                self._on_fetched(ev)
+            elif isinstance(ev, _Call):
+                self._on_call(ev)
+        except Exception:  # the loop must outlive any bug in one handler
+            log.exception("agent %s: handling %s failed", self.name, type(ev).__name__)
+            self.stats.count("loop.errors")
+
+    def _on_call(self, ev: _Call) -> None:
+        if not ev.future.set_running_or_notify_cancel():
+            return
+        try:
+            ev.future.set_result(ev.fn())
+        except BaseException as exc:
+            ev.future.set_exception(exc)
+
+    def _add_waiter(self, w: _Waiter) -> None:
+        self._waiters.append(w)
+        self._check_waiters()
+
+    def _check_waiters(self) -> None:
+        for w in list(self._waiters):
+            try:
+                met = w.condition(self.replica)
+            except Exception:
+                log.exception("agent %s: a wait_for condition raised", self.name)
+                met = True  # a broken condition must not hang its caller forever
+            if met:
+                self._waiters.remove(w)
+                w.done.set()
+
+    def _tick(self) -> None:
+        self._put_digest()
+        self.sync.tick()
+
+    def _put_digest(self) -> None:
+        self.link.put_digest(self.replica.digest(self.ontology_hash).to_msgpack())
+        self.stats.count("digests.sent")
+
+    # --- writing ----------------------------------------------------------------------------
+    def _commit(self, add: tuple, remove: tuple, source: Source | None) -> Delta:
+        delta = self.replica.commit(add, remove, source)
+        self.sync.committed = True
+        self.link.publish_delta(delta.to_msgpack())
+        self.stats.count("deltas.published")
+        return delta
+
+    # --- incoming -----------------------------------------------------------------------------
+    def _on_delta(self, s: Sample, who: str | None = None) -> None:
+        self.stats.count("deltas.received")
+        try:
+            if s.agent is None:
+                raise WrongWriter(f"a delta on key {s.key}, which names no valid agent")
+            delta = Delta.from_msgpack(s.payload)
+            if delta.agent != s.agent:
+                raise WrongWriter(f"a delta of {delta.agent} on the key of {s.agent}")
+        except PmkError as exc:
+            self.stats.reject("delta", exc)
+            return
+        self._offer(delta, s.agent)
+
+    def _offer(self, delta: Delta, who: str | None) -> None:
+        try:
+            offer = self.replica.offer(delta)
+        except Impersonation as exc:
+            self.stats.reject("delta", exc, "impersonation")
+            return
+        except PmkError as exc:
+            self.stats.reject("delta", exc)
+            return
+        self.stats.count(f"deltas.{offer.status}")
+        if offer.gap:
+            self.sync.on_gap(delta.agent, offer.gap, who)
+
+    def _on_digest(self, s: Sample) -> None:
+        try:
+            d = Digest.from_msgpack(s.payload)
+            if d.agent != s.agent:
+                raise WrongWriter(f"a digest of {d.agent} on the key of {s.agent}")
+        except PmkError as exc:
+            self.stats.reject("digest", exc)
+            return
+        self.stats.count("digests.received")
+        if d.agent == self.name:
+            self.stats.reject("digest", WrongWriter(f"a digest of {self.name} it did not send"), "impersonation")
+            return
+        known = self.peers.get(d.agent)
+        if d.ontology != self.ontology_hash and (known is None or known.ontology != d.ontology):
+            log.warning("agent %s loads another ontology release (%s…, here %s…)", d.agent,
+                        d.ontology[:12], self.ontology_hash[:12])
+            self.stats.count("digests.ontology_differs")
+        self.peers[d.agent] = d
+        self._peer_seen.set()
+        self.sync.on_digest(d)
+
+    def _on_presence(self, p: Presence) -> None:
+        if p.agent is None:
+            self.stats.reject("agents", WrongWriter(f"a liveliness token {p.key} that names no valid agent"),
+                              "bad_name")
+            return
+        self.membership.seen(p.agent, p.alive, time.time_ns())
+        if p.agent != self.name:
+            if p.alive:
+                self._peer_seen.set()
+            self.stats.count("members.joined" if p.alive else "members.left")
+
+    def _on_fetched(self, f: Fetched) -> None:
+        ctx = f.context
+        self.sync.release(ctx)
+        for raw in f.errors:
+            self.stats.count(f"fetch.{f.kind}.errors")
+            log.info("agent %s: a %s fetch got an error reply: %r", self.name, f.kind, raw[:200])
+        if f.kind == "log":
+            self._on_log_replies(f)
+        else:
+            self._on_snapshots(f)
+
+    def _on_log_replies(self, f: Fetched) -> None:
+        writer = f.context[1]
+        before = self.replica.seq(writer)
+        for key, raw in f.ok:
+            try:
+                reply = LogReply.from_msgpack(raw)
+            except PmkError as exc:
+                self.stats.reject("log_reply", exc)
+                continue
+            for delta in reply.deltas:
+                self._offer(delta, None)
+        self.sync.after_log(f.context, before)
+
+    def _on_snapshots(self, f: Fetched) -> None:
+        snaps = []
+        for key, raw in f.ok:
+            try:
+                snaps.append(Snapshot.from_msgpack(raw))
+            except PmkError as exc:
+                self.stats.reject("snapshot_reply", exc)
+        snaps = [s for s in snaps if s.agent != self.name]
+        # the most advanced first; the others can only add writers it lacks (never roll back)
+        snaps.sort(key=lambda s: (-sum(s.vv.values()), s.agent))
+        for snap in snaps:
+            try:
+                self.replica.load_snapshot(snap)
+                self.stats.count("snapshots.loaded")
+            except PmkError as exc:
+                self.stats.reject("snapshot_reply", exc)
+        for writer, gap in self.replica.gaps().items():
+            self.sync.on_gap(writer, gap, None)
+        if f.context and f.context[-1] == "join":
+            self._join_replies = len(snaps)
+            self._joined.set()
+
+    # --- fetches, run by the link in the background --------------------------------------------
+    def _fetch_log(self, writer: str, start: int, end: int, ctx: Any) -> None:
+        self.link.fetch_log(writer, start, end, timeout=5.0, context=ctx)
+
+    def _fetch_snapshot(self, holder: str, ctx: Any) -> None:
+        self.link.fetch_snapshot(holder, timeout=20.0, context=ctx)

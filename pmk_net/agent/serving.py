@@ -1,0 +1,138 @@
+"""Serving this agent's queryables (log/*, snapshot/<me>, query/<me>/*) on the loop thread.
+
+Every request is answered exactly once — a reply, a §5 reply_err, or (for a log of a writer
+this replica does not hold) nothing — and then released, so that askers never wait for the
+whole timeout (NOTES.md).
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import TYPE_CHECKING, Any
+
+from pmk_net.agent.answering import args_of
+from pmk_net.errors import BadArguments, PmkError, ProtocolError
+from pmk_net.transport import keys
+from pmk_net.transport.events import Request
+from pmk_net.vocab import NAME_RE
+from pmk_net.wire import LogReply, QueryError, QueryReply
+from pmk_net.wire.codec import unpack
+
+if TYPE_CHECKING:
+    from pmk_net.agent.runtime import Agent
+
+__all__ = ["Server", "LOG_CHUNK"]
+
+log = logging.getLogger("pmk_net.agent")
+
+#: deltas per log reply: a long range comes as several replies (§6)
+LOG_CHUNK = 1000
+
+
+class Server:
+    def __init__(self, agent: "Agent") -> None:
+        self.agent = agent
+
+    def handle(self, req: Request) -> None:
+        try:
+            if req.kind == "query":
+                self._query(req)
+            elif req.kind == "log":
+                self._log(req)
+            elif req.kind == "snapshot":
+                self._snapshot(req)
+        finally:
+            req.close()
+
+    def _error(self, req: Request, where: str, exc: PmkError) -> None:
+        self.agent.stats.reject(where, exc)
+        req.reply_err(QueryError(error=exc.code, message=str(exc)).to_msgpack())
+
+    # --- queries ----------------------------------------------------------------------------
+    def _query(self, req: Request) -> None:
+        a = self.agent
+        predicate, args, error = req.predicate or "", None, None
+        a.stats.count("queries.received")
+        if not keys.PREDICATE_RE.match(predicate):
+            error = BadArguments(f"ask one predicate by its kebab-case name: query/<agent>/<predicate>, "
+                                 f"got {req.key!r}")
+        else:
+            try:
+                args = args_of(req)
+            except ProtocolError as exc:
+                error = exc
+        if error is not None:
+            a.stats.reject("query", error)
+        reply, err, record, _ = a.answerer.handle(predicate, args, error)
+        if reply is not None:
+            req.reply(keys.query(a.world, a.name, predicate), reply.to_msgpack())
+        else:
+            req.reply_err(err.to_msgpack())
+        if keys.PREDICATE_RE.match(predicate):
+            a.link.put_answer(predicate, record.to_msgpack())
+
+    def ask(self, predicate: str, args: dict[str, Any], record: bool) -> QueryReply:
+        """A local question from robot code: answered like a query, recorded like one."""
+        a = self.agent
+        reply, _err, rec, exc = a.answerer.handle(predicate, args)
+        if record and keys.PREDICATE_RE.match(predicate):
+            a.link.put_answer(predicate, rec.to_msgpack())
+        if exc is not None:
+            raise exc
+        return reply
+
+    # --- log and snapshot --------------------------------------------------------------------
+    def _log(self, req: Request) -> None:
+        a = self.agent
+        writer = req.agent or ""
+        try:
+            if not NAME_RE.match(writer):
+                raise BadArguments(f"ask the log of one writer: log/<agent>, got {req.key!r}")
+            if req.payload:
+                unpack(req.payload)
+            if writer not in a.replica.writers or a.replica.seq(writer) == 0:
+                return  # other holders answer; silence here is not an error
+            start, end = _range(req.params, a.replica.seq(writer))
+        except PmkError as exc:
+            self._error(req, "log", exc)
+            return
+        deltas = a.replica.log(writer, start, end)
+        a.stats.count("log.served")
+        key = keys.log(a.world, writer)
+        for i in range(0, max(len(deltas), 1), LOG_CHUNK):
+            req.reply(key, LogReply(agent=a.name, deltas=tuple(deltas[i:i + LOG_CHUNK])).to_msgpack())
+
+    def _snapshot(self, req: Request) -> None:
+        a = self.agent
+        try:
+            if req.payload:
+                unpack(req.payload)
+            if "\0" in req.params:
+                raise ProtocolError(f"malformed selector parameters {req.params[chr(0)]!r}")
+        except PmkError as exc:
+            self._error(req, "snapshot", exc)
+            return
+        a.stats.count("snapshot.served")
+        req.reply(keys.snapshot(a.world, a.name), a.replica.snapshot().to_msgpack())
+
+
+def _range(params: dict[str, str], last: int) -> tuple[int, int]:
+    """The inclusive seq range ``from``..``to`` of a log request (defaults: 1..last)."""
+    if "\0" in params:
+        raise ProtocolError(f"malformed selector parameters {params[chr(0)]!r}")
+    out = []
+    for name, default in (("from", 1), ("to", last)):
+        raw = params.get(name)
+        if raw is None:
+            out.append(default)
+            continue
+        try:
+            value = int(raw)
+        except ValueError:
+            raise BadArguments(f"log parameter {name!r} must be a sequence number, got {raw!r}") from None
+        if value < 1:
+            raise BadArguments(f"log parameter {name!r} must be >= 1, got {value}")
+        out.append(value)
+    if out[0] > out[1] and "to" in params:
+        raise BadArguments(f"log range from={out[0]} to={out[1]} is empty")
+    return out[0], min(out[1], last)

@@ -1,0 +1,175 @@
+"""One agent's zenoh session: the keys of PROTOCOL.md §2 turned into typed inbox events.
+
+The link declares, for agent ``a`` of world ``w``: subscribers on ``delta/*`` and ``digest/*``,
+a liveliness subscriber on ``agents/*``, queryables on ``log/*``, ``snapshot/a`` and
+``query/a/*``, a reliable BLOCK publisher on ``delta/a`` and (on :meth:`announce`) the token
+``agents/a``. Every callback only builds an event and hands it to ``inbox`` (NOTES.md: zenoh
+callbacks run on zenoh's threads). Gets run in the background and report one
+:class:`~pmk_net.transport.events.Fetched` when their last reply arrived.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from typing import Any, Callable
+
+import zenoh
+
+from pmk_net.transport import keys
+from pmk_net.transport.config import ZenohOptions, zenoh_config
+from pmk_net.transport.events import Fetched, Presence, Request, Sample
+from pmk_net.vocab import check_name
+
+__all__ = ["Link"]
+
+log = logging.getLogger(__name__)
+
+Inbox = Callable[[object], None]
+
+
+def _cb(fn: Callable[[Any], None], drop: Callable[[], None] | None = None) -> zenoh.handlers.Callback:
+    # indirect=False: run on zenoh's own thread; our callbacks only enqueue, so no extra hop
+    return zenoh.handlers.Callback(fn, drop, indirect=False)
+
+
+def _agent_of(key: str) -> str | None:
+    name = keys.last_chunk(key)
+    try:
+        return check_name("agent", name)
+    except ValueError:
+        return None
+
+
+class Link:
+    """Open with :meth:`open` (or ``with``), announce with :meth:`announce`, :meth:`close` always."""
+
+    def __init__(self, world: str, agent: str, opts: ZenohOptions, inbox: Inbox) -> None:
+        self.world, self.agent, self.opts = world, agent, opts
+        self._inbox = inbox
+        self.session: zenoh.Session | None = None
+        self._entities: list[Any] = []
+        self._token: Any = None
+        self._publisher: Any = None
+        self._lock = threading.Lock()
+        self._closed = False
+
+    # --- lifecycle ---------------------------------------------------------------------
+    def open(self) -> "Link":
+        self.session = zenoh.open(zenoh_config(self.opts))
+        try:
+            self._declare(self.session)
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def _declare(self, s: zenoh.Session) -> None:
+        w, a = self.world, self.agent
+        self._publisher = s.declare_publisher(keys.delta(w, a), congestion_control=zenoh.CongestionControl.BLOCK,
+                                              reliability=zenoh.Reliability.RELIABLE)
+        self._entities += [
+            # REMOTE: this session's own puts need no echo; another session's on our keys do
+            s.declare_subscriber(keys.delta_all(w), _cb(self._on_sample("delta")), allowed_origin=zenoh.Locality.REMOTE),
+            s.declare_subscriber(keys.digest_all(w), _cb(self._on_sample("digest")), allowed_origin=zenoh.Locality.REMOTE),
+            s.liveliness().declare_subscriber(keys.agents_all(w), _cb(self._on_presence), history=True),
+            s.declare_queryable(keys.log(w, "*"), _cb(self._on_query("log"))),
+            s.declare_queryable(keys.snapshot(w, a), _cb(self._on_query("snapshot"))),
+            s.declare_queryable(keys.query(w, a, "*"), _cb(self._on_query("query"))),
+        ]
+
+    def announce(self) -> None:
+        """Declare this agent's liveliness token: others now see it as a member."""
+        if self.session is not None and self._token is None:
+            self._token = self.session.liveliness().declare_token(keys.agent_token(self.world, self.agent))
+
+    def close(self) -> None:
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+        for entity in [self._token, self._publisher, *self._entities]:
+            if entity is not None:
+                try:
+                    entity.undeclare()
+                except Exception:  # already gone with the session; nothing left to release
+                    pass
+        self._entities.clear()
+        if self.session is not None:
+            self.session.close()
+
+    def __enter__(self) -> "Link":
+        return self.open()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def zid(self) -> str:
+        return str(self.session.info.zid()) if self.session else ""
+
+    # --- callbacks: build an event, enqueue it, nothing more -----------------------------
+    def _on_sample(self, kind: str) -> Callable[[zenoh.Sample], None]:
+        def callback(sample: zenoh.Sample) -> None:
+            key = str(sample.key_expr)
+            self._inbox(Sample(kind, _agent_of(key), key, sample.payload.to_bytes(), time.time_ns()))
+        return callback
+
+    def _on_presence(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        self._inbox(Presence(_agent_of(key), key, sample.kind == zenoh.SampleKind.PUT))
+
+    def _on_query(self, kind: str) -> Callable[[zenoh.Query], None]:
+        def callback(query: zenoh.Query) -> None:
+            key = str(query.key_expr)
+            payload = query.payload.to_bytes() if query.payload is not None else None
+            try:
+                params = dict(query.parameters)
+            except Exception:  # malformed selector parameters: the loop answers bad_request
+                params = {"\0": str(query.parameters)}
+            if kind == "query":
+                agent, predicate = keys.chunk(key, -2), keys.last_chunk(key)
+            else:
+                agent, predicate = keys.last_chunk(key), None
+            self._inbox(Request(kind, key, agent, predicate, payload, params,
+                                _reply=lambda k, b: query.reply(k, b),
+                                _reply_err=lambda b: query.reply_err(b),
+                                _close=query.drop))
+        return callback
+
+    # --- output --------------------------------------------------------------------------
+    def publish_delta(self, payload: bytes) -> None:
+        self._publisher.put(payload)
+
+    def put_digest(self, payload: bytes) -> None:
+        self.session.put(keys.digest(self.world, self.agent), payload)
+
+    def put_answer(self, predicate: str, payload: bytes) -> None:
+        self.session.put(keys.answers(self.world, self.agent, predicate), payload,
+                         congestion_control=zenoh.CongestionControl.BLOCK)
+
+    # --- background gets ------------------------------------------------------------------
+    def fetch_log(self, writer: str, start: int, end: int, timeout: float, context: Any = None) -> None:
+        """Ask every holder of ``writer``'s graph for seqs start..end; one Fetched when done."""
+        self._get("log", writer, keys.log(self.world, writer) + f"?from={start};to={end}", timeout, context)
+
+    def fetch_snapshot(self, holder: str, timeout: float, context: Any = None) -> None:
+        """Ask ``holder`` (an agent, or ``*`` for all) for its whole replica."""
+        self._get("snapshot", holder, keys.snapshot(self.world, holder), timeout, context)
+
+    def _get(self, kind: str, target: str, selector: str, timeout: float, context: Any) -> None:
+        ok: list[tuple[str, bytes]] = []
+        errors: list[bytes] = []
+
+        def on_reply(reply: zenoh.Reply) -> None:
+            if reply.ok is not None:
+                ok.append((str(reply.ok.key_expr), reply.ok.payload.to_bytes()))
+            else:
+                errors.append(reply.err.payload.to_bytes())
+
+        def on_done() -> None:
+            self._inbox(Fetched(kind, target, ok, errors, context))
+
+        self.session.get(selector, _cb(on_reply, on_done), consolidation=zenoh.ConsolidationMode.NONE,
+                         timeout=timeout)

@@ -1,0 +1,98 @@
+"""A test driver: one agent in its own process, asserting facts on command.
+
+Reads JSON lines on stdin, answers each with one JSON line on stdout (stderr carries logs):
+
+    {"op": "assert", "add": [[s, p, o]], "remove": []}   -> {"ok": true, "seq": 3}
+    {"op": "bulk", "n": 10000, "prefix": "http://x/"}    -> {"ok": true, "seq": 10003}
+    {"op": "state"}                                      -> {"ok": true, "vv": …, "hashes": …, …}
+    {"op": "wait", "vv": {"a": 3}, "timeout": 10}        -> {"ok": true} once every seq is reached
+    {"op": "ask", "predicate": "sparql", "args": {…}}    -> {"ok": true, "reply": …}
+    {"op": "quit"}
+
+Triples use the wire encoding of PROTOCOL.md §3. For tests only: not part of the product.
+
+    python tests/integration/agent_driver.py NAME --world W --connect tcp/127.0.0.1:PORT
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import time
+
+from pmk_net.agent.runtime import Agent
+from pmk_net.errors import PmkError
+from pmk_net.transport.config import ZenohOptions
+from pmk_net.vocab import PMK
+from pmk_net.wire.codec import decode_triple
+from rdflib import Literal, URIRef
+
+
+def _reached(vv: dict[str, int]):
+    return lambda r: all(r.seq(w) >= s for w, s in vv.items())
+
+
+def _bulk(agent: Agent, n: int, prefix: str) -> int:
+    seq = 0
+    for i in range(n):
+        seq = agent.assert_facts(add=[(URIRef(f"{prefix}{agent.name}/s{i}"), PMK.mass, Literal(float(i)))]).seq
+    return seq
+
+
+def _state(agent: Agent) -> dict:
+    d = agent.digest()
+    return {"vv": d.vv, "hashes": d.hashes, "members": agent.members(), "stats": agent.statistics()}
+
+
+def handle(agent: Agent, cmd: dict) -> dict:
+    op = cmd.get("op")
+    if op == "assert":
+        delta = agent.assert_facts([decode_triple(t) for t in cmd.get("add", [])],
+                                   [decode_triple(t) for t in cmd.get("remove", [])])
+        return {"seq": delta.seq, "time_ns": delta.time_ns}
+    if op == "bulk":
+        t0 = time.perf_counter()
+        seq = _bulk(agent, int(cmd["n"]), cmd.get("prefix", "http://example.org/bulk/"))
+        return {"seq": seq, "seconds": time.perf_counter() - t0}
+    if op == "state":
+        return _state(agent)
+    if op == "wait":
+        agent.wait_for(_reached(cmd["vv"]), float(cmd.get("timeout", 10)))
+        return _state(agent)
+    if op == "ask":
+        reply = agent.ask(cmd["predicate"], cmd.get("args", {}))
+        return {"reply": {"answers": reply.answers, "explanation": reply.explanation, "vv": reply.vv}}
+    raise ValueError(f"unknown op {op!r}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("name")
+    ap.add_argument("--world", default="testworld")
+    ap.add_argument("--listen", action="append", default=[])
+    ap.add_argument("--connect", action="append", default=[])
+    ap.add_argument("--digest-period", type=float, default=1.0)
+    ns = ap.parse_args()
+    logging.basicConfig(level=logging.WARNING, stream=sys.stderr,
+                        format=f"%(asctime)s {ns.name} %(levelname).1s %(name)s: %(message)s")
+    opts = ZenohOptions(listen=tuple(ns.listen), connect=tuple(ns.connect))
+    with Agent(ns.world, ns.name, opts, digest_period=ns.digest_period) as agent:
+        print(json.dumps({"ok": True, "ready": True, "zid": agent.link.zid, "vv": agent.vv()}), flush=True)
+        for line in sys.stdin:
+            if not line.strip():
+                continue
+            cmd = json.loads(line)
+            if cmd.get("op") == "quit":
+                break
+            try:
+                out = {"ok": True, **handle(agent, cmd)}
+            except (PmkError, ValueError, KeyError) as exc:
+                out = {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
+            print(json.dumps(out), flush=True)
+    print(json.dumps({"ok": True, "stopped": True}), flush=True)
+
+
+if __name__ == "__main__":
+    main()
