@@ -8,10 +8,10 @@
 
 from __future__ import annotations
 
-from rdflib import BNode, Literal, URIRef
-from rdflib.graph import ReadOnlyGraphAggregate
+from rdflib import BNode, Graph, Literal, URIRef
 from rdflib.plugins.sparql import prepareQuery
 from rdflib.plugins.sparql.parserutils import CompValue
+from rdflib.store import Store
 
 from pmk_net.errors import BadArguments
 from pmk_net.reasoning.args import Arg
@@ -54,8 +54,34 @@ def _walk(node, found: set) -> None:
             _walk(v, found)
 
 
-def union(ctx) -> ReadOnlyGraphAggregate:
-    return ReadOnlyGraphAggregate([ctx.facts, ctx.ontology])
+class _UnionStore(Store):
+    """A read-only view of several graphs as one; a triple in several is seen once.
+
+    (rdflib's ReadOnlyGraphAggregate repeats solutions of property paths.)"""
+
+    def __init__(self, graphs) -> None:
+        super().__init__()
+        self.graphs = tuple(graphs)
+
+    def triples(self, pattern, context=None):
+        for i, g in enumerate(self.graphs):
+            for t in g.triples(pattern):
+                if not any(t in h for h in self.graphs[:i]):
+                    yield t, iter(())
+
+    def __len__(self, context=None) -> int:
+        return sum(len(g) for g in self.graphs)
+
+    def add(self, triple, context, quoted=False):
+        raise BadArguments("sparql: the merged view is read-only")
+
+    def remove(self, triple, context=None):
+        raise BadArguments("sparql: the merged view is read-only")
+
+
+def union(ctx) -> Graph:
+    """Facts ∪ ontology as one read-only rdflib Graph."""
+    return Graph(store=_UnionStore((ctx.facts, ctx.ontology)))
 
 
 def _prepare(text: str, world: str):

@@ -1,9 +1,10 @@
 """Temporal context: Allen's before, after, meets and overlaps between validity intervals.
 
 An interval is ``(start_ns, end_ns)``, end None while it still holds. ``a`` and ``b`` name
-either a fact (``{"subject", "predicate", "object"?}``) whose intervals the replica's history
-keeps, or a spatial relation (``{"subject", "relation", "object"}``) whose intervals are
-recomputed from the history of both artifacts' pose facts.
+either a fact (``{"subject", "predicate", "object"?}``, the object a term of PROTOCOL.md §3)
+whose intervals the replica's history keeps, or a spatial relation (``{"subject", "relation",
+"object"}``): the intervals of the asserted pmk:on/inside/rightOf/leftOf fact when an agent
+asserted it, else recomputed by replaying both artifacts' pose facts through time.
 
 >>> allen((0, 5), (7, 9), 0), allen((0, 5), (5, 9), 0), allen((0, 6), (5, None), 0)
 (['before'], ['meets'], ['overlaps'])
@@ -29,6 +30,8 @@ __all__ = ["SPEC", "ALLEN", "allen", "run", "fact_intervals", "relation_interval
 ALLEN = ("before", "after", "meets", "overlaps")
 SPEC = {"a": Arg("spec", required=True), "b": Arg("spec", required=True),
         "relation": Arg("choice", choices=ALLEN), "tol_ns": Arg("number", default=0)}
+#: where an agent asserts a spatial relation as a fact, its own intervals are used
+REL_IRI = {"on": PMK.on, "inside": PMK.inside, "right": PMK.rightOf, "left": PMK.leftOf}
 _PREFIX = {"pmk:": str(PMK), "ioc:": str(IOC), "rdf:": str(RDF), "rdfs:": str(RDFS),
            "owl:": str(OWL), "xsd:": str(XSD)}
 
@@ -103,8 +106,18 @@ def relation_intervals(kb: Kb, history, s, rel: str, o, tol: Tolerances) -> list
 
 
 def _term(kb: Kb, world: str, v, name: str):
+    """A term as PROTOCOL.md §3 writes it; also ``pmk:x`` and bare ids of the world."""
+    if isinstance(v, bool) or isinstance(v, (int, float)):
+        return Literal(v)
+    if isinstance(v, list) and v and isinstance(v[0], str) and len(v) <= 3:
+        if len(v) == 1 or (len(v) == 2 and v[1] == str(XSD.string)):
+            return Literal(v[0])
+        if len(v) == 2 and isinstance(v[1], str):
+            return Literal(v[0], datatype=URIRef(v[1]))
+        if len(v) == 3 and v[1] is None and isinstance(v[2], str):
+            return Literal(v[0], lang=v[2])
     if not isinstance(v, str):
-        return Literal(v)  # a number or bool object
+        raise BadArguments(f"temporal: {name!r} is not a term of PROTOCOL.md §3: {v!r}")
     for pre, ns in _PREFIX.items():
         if v.startswith(pre):
             return URIRef(ns + v[len(pre):])
@@ -124,7 +137,9 @@ def _intervals_of(ctx, kb: Kb, spec: object, name: str) -> list[tuple]:
             raise BadArguments(f"temporal: {name!r}.relation must be one of "
                                f"{', '.join(RELATIONS)}, with an 'object'")
         o = resolve(spec["object"], ctx.world, kb, f"{name}.object")
-        return relation_intervals(kb, ctx.history, s, spec["relation"], o, Tolerances())
+        asserted = fact_intervals(ctx.history, s, REL_IRI[spec["relation"]], o)
+        return asserted or relation_intervals(kb, ctx.history, s, spec["relation"], o,
+                                              Tolerances())
     if "predicate" not in spec:
         raise BadArguments(f"temporal: {name!r} needs 'predicate' or 'relation'")
     p = _term(kb, ctx.world, spec["predicate"], f"{name}.predicate")
