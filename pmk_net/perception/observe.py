@@ -29,7 +29,7 @@ __all__ = ["TAG_THICKNESS", "ROUND_M", "TaggedObject", "Sensor", "Observation", 
 
 #: the tag plate's thickness: its face is this far above the mounting point
 #: (the simulator's quads float as high: pmk_net.sim.tags.TAG_LIFT)
-TAG_THICKNESS = 0.001
+TAG_THICKNESS = 0.002
 #: asserted positions are rounded to 0.1 mm and angles to 0.1 mrad: below what the cameras
 #: resolve, and it keeps a still object's literals still
 ROUND_M = 1e-4

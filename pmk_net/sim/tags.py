@@ -21,10 +21,10 @@ from pmk_net.sim.camera import bullet
 __all__ = ["TAG_DIR", "tag_file", "tag_visual", "tagged_body", "TAG_LIFT"]
 
 TAG_DIR = Path(__file__).resolve().parent / "assets" / "tags"
-#: the tag plate's thickness: the quad floats this far above its face. Under EGL (16-bit depth
-#: through Mesa) 0.2 mm z-fought with the face at 1 m and 1 mm did not; perception adds the
-#: same thickness (pmk_net.perception.observe.TAG_THICKNESS) when it goes from tag to object.
-TAG_LIFT = 0.001
+#: the tag plate's thickness: the quad floats this far above its face. Under EGL (Mesa) 0.2 mm
+#: z-fought with a box top at 1 m, 1 mm still with a cylinder cap, 2 mm did not. Perception
+#: adds the same thickness (pmk_net.perception.observe.TAG_THICKNESS) from tag to object.
+TAG_LIFT = 0.002
 
 
 def tag_file(tag_id: int) -> Path:
