@@ -1,0 +1,80 @@
+"""How pmk lays knowledge traffic out in MCAP (docs/recording.md).
+
+One channel per zenoh key, topic = the key, message encoding ``msgpack``, no schema; the
+channel's metadata names the protocol and what the key is. Liveliness changes of
+``agents/<agent>`` get a channel of that key holding small msgpack records.
+
+>>> meta = channel_metadata(keys.delta("lab", "yumi"))
+>>> (meta["protocol"], meta["kind"], meta["agent"])
+('pmk/1', 'delta', 'yumi')
+>>> liveliness_record("yumi", True, 5) == unpack_liveliness(pack_liveliness("yumi", True, 5))
+True
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import msgpack
+
+from pmk_net.errors import ProtocolError
+from pmk_net.transport import keys
+from pmk_net.vocab import NAME_RE, PROTOCOL_VERSION
+
+__all__ = [
+    "PROFILE", "PROTOCOL", "MESSAGE_ENCODING", "Entry", "channel_metadata", "liveliness_record",
+    "pack_liveliness", "unpack_liveliness", "LIVELINESS",
+]
+
+PROFILE = "pmk"
+PROTOCOL = "/".join((keys.ROOT, str(PROTOCOL_VERSION)))
+MESSAGE_ENCODING = "msgpack"
+#: the kind of channel that holds liveliness records
+LIVELINESS = "agents"
+
+
+@dataclass(frozen=True, slots=True)
+class Entry:
+    """One recorded message: when the recorder received it, on which key, and its bytes."""
+
+    log_time: int
+    key: str
+    kind: str  # delta, digest, answers, agents, ... (keys.KeyInfo.kind) or "other"
+    agent: str | None
+    predicate: str | None
+    payload: bytes
+
+
+def channel_metadata(key: str) -> dict[str, str]:
+    """What a channel's metadata says about its key (MCAP metadata values are strings)."""
+    info = keys.parse(key)
+    meta = {"protocol": PROTOCOL, "key": key}
+    if info is None:
+        meta["kind"] = "other"
+        return meta
+    meta.update(world=info.world, kind=info.kind, agent=info.agent or "")
+    if info.predicate:
+        meta["predicate"] = info.predicate
+    return meta
+
+
+def liveliness_record(agent: str, alive: bool, time_ns: int) -> dict[str, object]:
+    return {"v": PROTOCOL_VERSION, "agent": agent, "alive": alive, "time_ns": time_ns}
+
+
+def pack_liveliness(agent: str, alive: bool, time_ns: int) -> bytes:
+    return msgpack.packb(liveliness_record(agent, alive, time_ns), use_bin_type=True)
+
+
+def unpack_liveliness(payload: bytes) -> dict[str, object]:
+    """The liveliness record in ``payload``; :class:`ProtocolError` when it is not one."""
+    try:
+        rec = msgpack.unpackb(payload, raw=False)
+    except Exception as exc:  # msgpack raises several unrelated types on garbage
+        raise ProtocolError(f"liveliness record is not msgpack ({type(exc).__name__})") from None
+    if not isinstance(rec, dict) or rec.get("v") != PROTOCOL_VERSION:
+        raise ProtocolError("liveliness record must be a map with \"v\": 1")
+    if not isinstance(rec.get("agent"), str) or not NAME_RE.match(rec["agent"]) \
+            or not isinstance(rec.get("alive"), bool) or not isinstance(rec.get("time_ns"), int):
+        raise ProtocolError("liveliness record needs agent (name), alive (bool), time_ns (int)")
+    return rec

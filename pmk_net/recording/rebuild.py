@@ -1,0 +1,132 @@
+"""The knowledge state of a recorded run at any time: every writer's graph, rebuilt from the
+recorded deltas exactly as a replica applies them (seq order only, duplicates dropped, a delta
+after a gap held), and — on demand — a full :class:`Replica` with its merged view and the facts'
+history, to ask any predicate.
+
+    rec = Recording.load("logs/run.mcap")
+    state = state_at(rec, rec.end)
+    state.hashes() == rec.digests_at(rec.end)["yumi"].hashes
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Iterable, Mapping
+
+from rdflib import Dataset, Graph, URIRef
+
+from pmk_net.knowledge.replica import Replica
+from pmk_net.recording.load import Recording
+from pmk_net.vocab import graph_iri
+from pmk_net.wire.codec import MOD, Triple, hex256, triple_hash
+from pmk_net.wire.messages import Delta
+
+__all__ = ["State", "WriterGraph", "state_at", "state_at_vv", "INSPECTOR"]
+
+#: the agent name of an offline replica (never a writer: it only reads)
+INSPECTOR = "pmk-inspect"
+
+
+@dataclass
+class WriterGraph:
+    seq: int = 0
+    triples: dict[Triple, int] = field(default_factory=dict)  # triple -> time_ns asserted
+    hash: int = 0
+    held: int = 0  # deltas received but waiting behind a gap
+
+
+@dataclass
+class State:
+    """Every writer's graph at one moment of a recording."""
+
+    world: str
+    at: int
+    writers: dict[str, WriterGraph]
+    deltas: dict[str, list[Delta]]  # each writer's applied deltas, in seq order
+
+    def vv(self) -> dict[str, int]:
+        return {w: g.seq for w, g in sorted(self.writers.items()) if g.seq > 0}
+
+    def hashes(self) -> dict[str, str]:
+        return {w: hex256(g.hash) for w, g in sorted(self.writers.items()) if g.seq > 0}
+
+    def triples(self, writer: str) -> frozenset[Triple]:
+        g = self.writers.get(writer)
+        return frozenset(g.triples) if g else frozenset()
+
+    def union(self) -> frozenset[Triple]:
+        return frozenset(t for g in self.writers.values() for t in g.triples)
+
+    def graph(self, writer: str) -> Graph:
+        out = Graph()
+        for t in self.triples(writer):
+            out.add(t)
+        return out
+
+    def dataset(self) -> Dataset:
+        """One named graph per writer (for TriG export and GRAPH-aware SPARQL)."""
+        ds = Dataset()
+        for writer, g in sorted(self.writers.items()):
+            named = ds.graph(URIRef(graph_iri(self.world, writer)))
+            for t in g.triples:
+                named.add(t)
+        return ds
+
+    def replica(self, functional: Iterable[URIRef] = ()) -> Replica:
+        """A replica that lived these deltas in time order: its merged view resolves functional
+        properties and its history holds when each fact began and ended."""
+        r = Replica(self.world, INSPECTOR, functional=functional)
+        for d in sorted((d for ds in self.deltas.values() for d in ds), key=lambda d: (d.time_ns, d.agent, d.seq)):
+            r.offer(d)  # one writer's deltas keep seq order: their time_ns only grows
+        return r
+
+
+def state_at(rec: Recording, t: int) -> State:
+    """What a replica that received exactly the recorded deltas had applied at receive time ``t``."""
+    limits = {}
+    for writer, items in rec.deltas.items():
+        limits[writer] = [d for log_time, d in items if log_time <= t]
+    return _build(rec, t, limits, None)
+
+
+def state_at_vv(rec: Recording, vv: Mapping[str, int]) -> State:
+    """Each writer's graph at the seq ``vv`` gives it (a digest's version vector)."""
+    limits = {w: [d for _, d in rec.deltas.get(w, ()) if d.seq <= seq] for w, seq in vv.items()}
+    return _build(rec, -1, limits, vv)
+
+
+def _build(rec: Recording, t: int, offered: dict[str, list[Delta]], vv: Mapping[str, int] | None) -> State:
+    writers, applied = {}, {}
+    memo = rec.hash_memo
+    for writer, deltas in offered.items():
+        g = writers[writer] = WriterGraph()
+        by_seq: dict[int, Delta] = {}
+        for d in deltas:
+            by_seq.setdefault(d.seq, d)  # a replica keeps the first of a seq and drops the rest
+        chain = applied[writer] = []
+        while g.seq + 1 in by_seq:
+            d = by_seq[g.seq + 1]
+            _apply(g, d, memo)
+            chain.append(d)
+        g.held = len(by_seq) - g.seq
+        if vv is not None and g.seq < vv[writer]:
+            raise LookupError(f"the recording lacks delta {g.seq + 1} of {writer} (digest vv wants {vv[writer]})")
+    return State(rec.world, t, writers, applied)
+
+
+def _apply(g: WriterGraph, d: Delta, memo: dict[Triple, int]) -> None:
+    """Replica._apply's bookkeeping without the merged view; the same pose triple comes back
+    often in a run, so each triple's hash is computed once per recording."""
+    triples, h = g.triples, g.hash
+    for t in d.remove:
+        if triples.pop(t, None) is not None:
+            h -= memo[t]
+    for t in d.add:
+        if t not in triples:
+            hv = memo.get(t)
+            if hv is None:
+                hv = memo[t] = triple_hash(t)
+            h += hv
+        triples[t] = d.time_ns
+    g.hash = h % MOD
+    g.seq = d.seq

@@ -1,0 +1,157 @@
+"""A synthetic writer: a plain :class:`Replica` that perceives made-up poses, publishes its
+deltas and digests in phases, and replicates its peers' deltas — load for recording tests and
+``bench/recording.py`` that crosses real zenoh sessions without the robot stack.
+
+    python -m pmk_net.recording.synthetic --world w --agent a --peer b --connect tcp/127.0.0.1:7447
+
+Phases end at a barrier: after its phase's deltas a writer waits until it holds every peer's
+deltas of that phase, publishes its digest, and waits for every peer's digest of the phase.
+Each digest it publishes is also printed as one JSON line on stdout.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import queue
+import random
+import sys
+import threading
+import time
+
+import click
+from rdflib import Literal, URIRef
+from rdflib.namespace import RDF, XSD
+
+from pmk_net.cliopts import world_options
+from pmk_net.errors import PmkError
+from pmk_net.knowledge.replica import Replica
+from pmk_net.transport import keys
+from pmk_net.transport.config import ZenohOptions
+from pmk_net.vocab import PMK, individual
+from pmk_net.wire.messages import Delta, Digest
+
+__all__ = ["SyntheticWriter", "ONTOLOGY"]
+
+#: stands in for the ontology release hash of real agents (a synthetic writer loads none)
+ONTOLOGY = hashlib.sha256(b"pmk_net synthetic writer").hexdigest()
+_SETTLE = 0.02  # a quiet gap after each barrier, so every phase has a moment with no traffic
+
+
+class SyntheticWriter:
+    def __init__(self, world: str, agent: str, peers: tuple[str, ...], opts: ZenohOptions, *,
+                 objects: int = 8, seed: int = 0) -> None:
+        self.world, self.agent, self.peers, self.opts = world, agent, peers, opts
+        self.replica = Replica(world, agent, functional=[PMK.positionX, PMK.positionY, PMK.positionZ])
+        self.rng = random.Random(f"{seed}:{agent}")
+        self.objects = [URIRef(individual(world, f"{agent}-obj{i}")) for i in range(objects)]
+        self.inbox: queue.SimpleQueue[tuple[str, bytes]] = queue.SimpleQueue()
+        self.digests: dict[str, Digest] = {}
+        self.rejected = 0
+
+    def _deliver(self, key: str, payload: bytes, _t: int, kind: str) -> None:
+        if kind == "put":
+            self.inbox.put((key, payload))
+
+    def observation(self, n: int) -> tuple[list, list]:
+        """``n`` triples of new observations, and the ones they replace."""
+        add, remove = [], []
+        for _ in range(max(1, n // 3)):
+            obj = self.rng.choice(self.objects)
+            for p in (PMK.positionX, PMK.positionY, PMK.positionZ):
+                for old in [t for t in self.replica.triples(self.agent) if t[0] == obj and t[1] == p]:
+                    remove.append(old)
+                add.append((obj, p, Literal(repr(round(self.rng.uniform(-1, 1), 6)), datatype=XSD.double)))
+        obj = self.rng.choice(self.objects)
+        add.append((obj, RDF.type, PMK.Artifact))
+        add.append((obj, PMK.colour, Literal(self.rng.choice(["red", "clear", 'say "hi"\n']))))
+        return add, remove
+
+    def run(self, phases: int, deltas: int, triples: int, out=sys.stdout) -> Digest:
+        from pmk_net.transport.tap import Tap, TapPublisher
+
+        with Tap(self.world, self.opts, self._deliver) as tap, \
+                TapPublisher(self.world, self.opts, session=tap.session) as pub:
+            pub.alive(self.agent)
+            # say hello until every peer has: a peer that joins later must hear it too
+            while not all(p in self.digests for p in self.peers):
+                self._publish_digest(pub, out)
+                self._wait(lambda: all(p in self.digests for p in self.peers), timeout=0.25, fail=False)
+            self._publish_digest(pub, out)
+            for phase in range(phases):
+                for _ in range(deltas):
+                    add, remove = self.observation(triples)
+                    d = self.replica.commit(add=add, remove=remove)
+                    pub.put(keys.delta(self.world, self.agent), d.to_msgpack())
+                    self._pump(block=False)
+                end = (phase + 1) * deltas
+                self._wait(lambda: all(self.replica.seq(p) >= end for p in self.peers))
+                final = self._publish_digest(pub, out)
+                team = (*self.peers, self.agent)
+                self._wait(lambda: all(p in self.digests and all(self.digests[p].vv.get(q, 0) >= end
+                                                                 for q in team) for p in self.peers))
+                time.sleep(_SETTLE)
+            pub.gone(self.agent)
+            return final if phases else self._publish_digest(pub, out)
+
+    def _publish_digest(self, pub, out) -> Digest:
+        digest = self.replica.digest(ONTOLOGY)
+        pub.put(keys.digest(self.world, self.agent), digest.to_msgpack())
+        print(json.dumps({"agent": self.agent, "time_ns": digest.time_ns, "vv": digest.vv,
+                          "hashes": digest.hashes}), file=out, flush=True)
+        return digest
+
+    def _wait(self, done, timeout: float = 60.0, fail: bool = True) -> None:
+        deadline = time.monotonic() + timeout
+        while not done():
+            if time.monotonic() > deadline:
+                if not fail:
+                    return
+                raise TimeoutError(f"{self.agent}: peers {self.peers} did not reach the barrier "
+                                   f"(vv {self.replica.vv()})")
+            self._pump(block=True)
+
+    def _pump(self, block: bool) -> None:
+        try:
+            item = self.inbox.get(timeout=0.05) if block else self.inbox.get_nowait()
+        except queue.Empty:
+            return
+        while True:
+            self._handle(*item)
+            try:
+                item = self.inbox.get_nowait()
+            except queue.Empty:
+                return
+
+    def _handle(self, key: str, payload: bytes) -> None:
+        info = keys.parse(key)
+        if info is None or info.agent == self.agent:
+            return
+        try:
+            if info.kind == "delta":
+                d = Delta.from_msgpack(payload)
+                if d.agent != info.agent:
+                    raise PmkError(f"delta of {d.agent} on the key of {info.agent}")
+                self.replica.offer(d)
+            elif info.kind == "digest":
+                self.digests[info.agent] = Digest.from_msgpack(payload)
+        except PmkError:
+            self.rejected += 1
+
+
+@click.command()
+@world_options
+@click.option("--agent", required=True)
+@click.option("--peer", "peers", multiple=True, help="Another synthetic writer to wait for.")
+@click.option("--phases", default=2, show_default=True)
+@click.option("--deltas", default=50, show_default=True, help="Deltas per phase.")
+@click.option("--triples", default=10, show_default=True, help="Triples per delta (about).")
+@click.option("--seed", default=0)
+def main(world: str, zenoh_opts: ZenohOptions, agent: str, peers: tuple[str, ...], phases: int,
+         deltas: int, triples: int, seed: int) -> None:
+    writer = SyntheticWriter(world, agent, peers, zenoh_opts, seed=seed)
+    writer.run(phases, deltas, triples)
+
+
+if __name__ == "__main__":
+    main()
