@@ -1,0 +1,50 @@
+"""``pmk ontology``: check the release with HermiT, or export it as one file."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from pmk_net.errors import OntologyError
+
+
+@click.group("ontology")
+def ontology() -> None:
+    """Check the PMK ontology with HermiT, or export it."""
+
+
+@ontology.command("check")
+def check() -> None:
+    """Run HermiT on every layer; exit 1 when inconsistent or a class is unsatisfiable."""
+    from pmk_net.knowledge.ontology import check_with_hermit, ontology_files, ontology_hash
+
+    try:
+        report = check_with_hermit()
+    except OntologyError as exc:
+        raise click.ClickException(str(exc)) from exc
+    click.echo("files: " + ", ".join(p.name for p in ontology_files()))
+    click.echo(f"release sha256: {ontology_hash()}")
+    click.echo(str(report))
+    if not report.ok:
+        sys.exit(1)
+
+
+@ontology.command("export")
+@click.option("--format", "fmt", type=click.Choice(["ttl", "xml"]), default="ttl",
+              show_default=True, help="Turtle, or RDF/XML (what owlready2 and old tools read).")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, writable=True), default=None,
+              help="File to write (default: standard output).")
+def export(fmt: str, output: str | None) -> None:
+    """Write all layers merged in one file, without the owl:imports between them."""
+    from pmk_net.knowledge.ontology import export_text
+
+    try:
+        text = export_text(fmt)
+    except OntologyError as exc:
+        raise click.ClickException(str(exc)) from exc
+    if output is None:
+        click.echo(text, nl=False)
+    else:
+        with open(output, "w", encoding="utf-8") as fh:
+            fh.write(text)

@@ -1,0 +1,200 @@
+"""The PMK ontology release: its files, one merged rdflib graph, its hash, and a HermiT check.
+
+Pure: rdflib and the standard library; owlready2 (and through it Java) only inside
+:func:`check_with_hermit`.
+
+>>> from pmk_net.vocab import PMK
+>>> graph = load_ontology()
+>>> PMK.mass in functional_properties(graph)
+True
+>>> len(ontology_hash())
+64
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.resources
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+from rdflib import Graph, URIRef
+
+from pmk_net.errors import JavaMissing, OntologyError
+from pmk_net.vocab import IOC, OWL, PMK, RDF
+
+__all__ = [
+    "ONTOLOGY_FILES", "HermitReport", "ontology_files", "load_ontology", "ontology_hash",
+    "functional_properties", "check_with_hermit", "export_text",
+]
+
+#: the layers of the release, lowest first (each imports the one before it)
+ONTOLOGY_FILES = ("ieee1872-stub.ttl", "pmk.ttl", "ioclab.ttl", "ioclab-tasks.ttl")
+
+
+def ontology_files() -> tuple[Path, ...]:
+    """The Turtle files of the release, lowest layer first.
+
+    >>> [p.name for p in ontology_files()][:2]
+    ['ieee1872-stub.ttl', 'pmk.ttl']
+    """
+    root = importlib.resources.files("pmk_net.ontology")
+    paths = []
+    for name in ONTOLOGY_FILES:
+        path = Path(str(root / name))
+        if not path.is_file():
+            raise OntologyError(f"ontology file {name} is missing from {root} (a broken install?)")
+        paths.append(path)
+    return tuple(paths)
+
+
+@lru_cache(maxsize=1)
+def _merged() -> Graph:
+    graph = Graph()
+    for path in ontology_files():
+        try:
+            graph.parse(path, format="turtle")
+        except Exception as exc:  # rdflib raises several unrelated types for bad syntax
+            raise OntologyError(f"{path.name} does not parse as Turtle: {exc}") from exc
+    _bind(graph)
+    return graph
+
+
+def _bind(graph: Graph) -> None:
+    graph.bind("pmk", PMK)
+    graph.bind("ioc", IOC)
+    graph.bind("sumo", "http://purl.org/ieee1872-owl/sumo-cora#")
+    graph.bind("cora", "http://purl.org/ieee1872-owl/cora-bare#")
+    graph.bind("corax", "http://purl.org/ieee1872-owl/corax#")
+    graph.bind("rparts", "http://purl.org/ieee1872-owl/rparts#")
+
+
+def load_ontology() -> Graph:
+    """All layers of the release merged in one graph: a fresh copy on each call.
+
+    The files are parsed once per process; callers may change their copy freely.
+
+    >>> from pmk_net.vocab import IOC, OWL, RDF
+    >>> (IOC.WineGlass, RDF.type, OWL.Class) in load_ontology()
+    True
+    """
+    copy = Graph()
+    _bind(copy)
+    for triple in _merged():
+        copy.add(triple)
+    return copy
+
+
+@lru_cache(maxsize=1)
+def ontology_hash() -> str:
+    """SHA-256 (hex) of the release: every file's name and bytes, in layer order.
+
+    Line endings are normalised so that a checkout with CRLF gives the same hash.
+
+    >>> ontology_hash() == ontology_hash()
+    True
+    """
+    digest = hashlib.sha256()
+    for path in ontology_files():
+        digest.update(path.name.encode() + b"\0")
+        digest.update(path.read_bytes().replace(b"\r\n", b"\n") + b"\0")
+    return digest.hexdigest()
+
+
+def functional_properties(graph: Graph | None = None) -> frozenset[URIRef]:
+    """Every property ``graph`` (default: the release) declares ``owl:FunctionalProperty``.
+
+    >>> from pmk_net.vocab import PMK
+    >>> PMK.hasArm in functional_properties()
+    False
+    """
+    graph = _merged() if graph is None else graph
+    return frozenset(p for p in graph.subjects(RDF.type, OWL.FunctionalProperty)
+                     if isinstance(p, URIRef))
+
+
+@dataclass(frozen=True, kw_only=True)
+class HermitReport:
+    """What HermiT said of a graph."""
+
+    consistent: bool
+    unsatisfiable: tuple[str, ...]
+    seconds: float
+    triples: int
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.consistent and not self.unsatisfiable
+
+    def __str__(self) -> str:
+        verdict = "consistent" if self.consistent else "INCONSISTENT"
+        lines = [f"HermiT: {verdict}, {len(self.unsatisfiable)} unsatisfiable classes, "
+                 f"{self.triples} triples, {self.seconds:.2f} s"]
+        lines += [f"  unsatisfiable: {iri}" for iri in self.unsatisfiable]
+        if self.message:
+            lines.append(f"  {self.message}")
+        return "\n".join(lines)
+
+
+def check_with_hermit(graph: Graph | None = None) -> HermitReport:
+    """Run the HermiT reasoner (owlready2, Java) on ``graph`` (default: the release).
+
+    Raises :class:`JavaMissing` when no Java runtime can be started.
+    """
+    if shutil.which("java") is None:
+        raise JavaMissing("no `java` on PATH")
+    import owlready2  # only here: it is heavy and needs Java
+
+    graph = _merged() if graph is None else graph
+    with tempfile.TemporaryDirectory(prefix="pmk-hermit-") as tmp:
+        path = Path(tmp) / "release.nt"
+        _without_imports(graph).serialize(path, format="nt", encoding="utf-8")
+        world = owlready2.World()
+        start = time.perf_counter()
+        try:
+            world.get_ontology(path.as_uri()).load()
+            owlready2.sync_reasoner_hermit(world, infer_property_values=False, debug=0)
+        except FileNotFoundError as exc:  # owlready2 starts `java` itself
+            raise JavaMissing(str(exc)) from exc
+        except owlready2.OwlReadyInconsistentOntologyError as exc:
+            return HermitReport(consistent=False, unsatisfiable=(),
+                                seconds=time.perf_counter() - start, triples=len(graph),
+                                message=str(exc).strip().splitlines()[-1] if str(exc).strip() else "")
+        except owlready2.OwlReadyJavaError as exc:
+            raise OntologyError(f"HermiT failed: {str(exc).strip()[-2000:]}") from exc
+        finally:
+            seconds = time.perf_counter() - start
+        unsat = tuple(sorted(c.iri for c in world.inconsistent_classes()
+                             if c.iri != str(OWL.Nothing)))
+        world.close()
+    return HermitReport(consistent=True, unsatisfiable=unsat, seconds=seconds, triples=len(graph))
+
+
+def _without_imports(graph: Graph) -> Graph:
+    # owlready2 would try to fetch every owl:imports from the web; the graph has them all
+    out = Graph()
+    for triple in graph:
+        if triple[1] != OWL.imports:
+            out.add(triple)
+    return out
+
+
+def export_text(fmt: str = "ttl") -> str:
+    """The merged release as one document, ``"ttl"`` (Turtle) or ``"xml"`` (RDF/XML).
+
+    The owl:imports between the layers are left out: the one document holds them all.
+
+    >>> export_text("ttl").startswith("@prefix")
+    True
+    """
+    formats = {"ttl": "turtle", "xml": "xml"}
+    if fmt not in formats:
+        raise OntologyError(f"unknown export format {fmt!r} (expected one of: ttl, xml)")
+    graph = _without_imports(_merged())
+    _bind(graph)
+    return graph.serialize(format=formats[fmt])
