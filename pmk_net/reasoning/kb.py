@@ -109,6 +109,15 @@ class Kb:
                     return v, holder
         return None
 
+    def class_value(self, x: Node, p: URIRef) -> Node | None:
+        """The value ``x`` inherits from its classes (its own value ignored)."""
+        for holder in self.lineage(x)[1:]:
+            for g in self.graphs:
+                v = g.value(holder, p)
+                if v is not None:
+                    return v
+        return None
+
     def value(self, x: Node, p: URIRef) -> Node | None:
         found = self.value_from(x, p)
         return None if found is None else found[0]

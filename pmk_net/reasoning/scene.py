@@ -48,7 +48,7 @@ def _column(kb: Kb, prop: URIRef) -> dict:
 def _class_sizes(kb: Kb, x: URIRef, cache: dict) -> tuple:
     key = tuple(sorted(map(str, kb.types(x))))
     if key not in cache:
-        cache[key] = tuple(kb.number(x, p) for p in SIZE_PROPS)
+        cache[key] = tuple(to_float(kb.class_value(x, p)) for p in SIZE_PROPS)
     return cache[key]
 
 
