@@ -1,0 +1,428 @@
+"""The actions a robot executes in the world. The agent says *where* (from what it perceived);
+the world does *how*, with physics, and reports the robot's own view of the outcome.
+
+An action is a dict with ``"type"`` and parameters (docs/architecture.md, "Simulation"):
+
+==========  =====================================================================================
+move        ``arm``, ``position`` (tool point), ``approach`` (tool x axis, optional)
+home        ``arm``
+gripper     ``arm``, ``open`` (bool)
+look        ``camera``, ``target``, ``eye`` (optional; YuMi wrist camera or TIAGo head)
+push        ``arm``, ``contact`` (point on the object's near side), ``direction``, ``distance``
+grasp       ``arm``, ``mode`` ("lateral" | "top"), ``position`` (grasp point), ``approach``,
+            ``closing`` (finger axis), ``width`` (what the fingers close on), ``lift``, ``slip``
+place       ``arm``, ``position`` (tool point at release), ``retreat``
+handover    ``position`` (tool point of the right arm's place), ``grasp`` (the left arm's grasp)
+drive       ``pose`` ([x, y, yaw], TIAGo)
+==========  =====================================================================================
+
+Every call returns ``{"ok": bool, "reason": str, "action": type, ...}``; malformed input raises
+:class:`BadArguments` before anything moves.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any, Callable
+
+import numpy as np
+
+from pmk_net.errors import BadArguments
+from pmk_net.geometry import look_at
+from pmk_net.sim import motion
+from pmk_net.sim.robots import Arm, Robot
+
+if TYPE_CHECKING:
+    from pmk_net.sim.world import World
+
+__all__ = ["execute", "ACTIONS"]
+
+Result = dict[str, Any]
+
+
+def _vec(action: dict[str, Any], key: str, n: int = 3, default: Any = None) -> np.ndarray:
+    v = action.get(key, default)
+    if v is None:
+        raise BadArguments(f"action {action.get('type')!r}: missing {key!r} ([{', '.join('xyz'[:n])}])")
+    try:
+        arr = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise BadArguments(f"action {action.get('type')!r}: {key!r} must be {n} numbers, got {v!r}") from None
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise BadArguments(f"action {action.get('type')!r}: {key!r} must be {n} finite numbers, got {v!r}")
+    return arr
+
+
+def _num(action: dict[str, Any], key: str, default: float, lo: float, hi: float) -> float:
+    v = action.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
+        raise BadArguments(f"action {action.get('type')!r}: {key!r} must be a number in [{lo}, {hi}], got {v!r}")
+    return float(v)
+
+
+def _unit(v: np.ndarray, what: str) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    if n < 1e-9:
+        raise BadArguments(f"{what} must be a non-zero direction")
+    return v / n
+
+
+def _result(ok: bool, reason: str, action: dict[str, Any], robot: Robot, arm: Arm | None = None,
+            **extra: Any) -> Result:
+    out: Result = {"ok": ok, "reason": reason or ("done" if ok else "failed"), "action": action["type"],
+                   "robot": robot.id}
+    if arm is not None:
+        tp, _ = robot.tcp_pose(arm)
+        out.update(arm=arm.name, tcp_position=tp.tolist(), holding=arm.held is not None)
+    out.update(extra)
+    return out
+
+
+def _shoulder(robot: Robot, arm: Arm) -> np.ndarray:
+    s = robot.client.getLinkState(robot.body, arm.joints[1], computeForwardKinematics=True)
+    return np.array(s[4])
+
+
+def _horizontal_from(robot: Robot, arm: Arm, point: np.ndarray) -> np.ndarray:
+    d = point - _shoulder(robot, arm)
+    d[2] = 0.0
+    return _unit(d, "the direction from the arm to the point")
+
+
+# -- simple moves --------------------------------------------------------------------------------
+def _move(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
+    arm = robot.arm(a.get("arm"))
+    p = _vec(a, "position")
+    R = None
+    if "approach" in a:
+        R = motion.tool_rotation(_unit(_vec(a, "approach"), "approach"), a.get("closing", (0, 0, 1)))
+    ok, why = motion.transit(world, robot, arm, p, R)
+    return _result(ok, why, a, robot, arm)
+
+
+def _home(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
+    arm = robot.arm(a.get("arm"))
+    err = motion.move_joints(world, robot, arm.joints, arm.home)
+    ok = err < motion.TRACK_TOL
+    return _result(ok, "" if ok else f"blocked on the way home (tracking error {err:.3f})", a, robot, arm)
+
+
+def _gripper(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
+    arm = robot.arm(a.get("arm"))
+    if not isinstance(a.get("open"), bool):
+        raise BadArguments("action 'gripper': 'open' must be true or false")
+    if a["open"]:
+        _release(robot, arm)
+    motion.set_fingers(world, robot, arm, arm.finger_open if a["open"] else arm.finger_closed)
+    return _result(True, "", a, robot, arm)
+
+
+def _look(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
+    camera = a.get("camera") or next(iter(robot.cameras), None)
+    if camera not in robot.cameras:
+        raise BadArguments(f"action 'look': robot {robot.id} has no camera {camera!r} "
+                           f"(cameras: {', '.join(robot.cameras)})")
+    target = _vec(a, "target")
+    if robot.cls == "TIAGo":
+        return _look_head(world, robot, a, camera, target)
+    arm = next(arm for arm in robot.arms.values() if arm.name == "left")
+    link = robot.l(robot.cameras[camera].link)
+    eyes = [_vec(a, "eye")] if "eye" in a else _eye_candidates(robot, arm, target)
+    why = ""
+    for eye in eyes:
+        R = look_at(eye, target, up=(0, 0, 1) if abs(_unit(target - eye, "sight")[2]) < 0.95 else (0, 1, 0))[:3, :3]
+        ik = robot.kin_solve(arm, eye, R, link=link)
+        if ik.ok:
+            err = motion.move_joints(world, robot, arm.joints, ik.q)
+            return _result(err < motion.TRACK_TOL, "" if err < motion.TRACK_TOL else "blocked", a, robot, arm,
+                           camera=camera)
+        why = f"no wrist pose sees {target.round(3).tolist()} (IK misses by {ik.position_error * 1000:.0f} mm)"
+    return _result(False, why, a, robot, arm, camera=camera)
+
+
+def _eye_candidates(robot: Robot, arm: Arm, target: np.ndarray) -> list[np.ndarray]:
+    toward = _shoulder(robot, arm) - target
+    toward[2] = 0.0
+    toward = _unit(toward, "direction to the arm")
+    return [target + toward * back + np.array([0, 0, up]) for back, up in
+            ((0.15, 0.35), (0.25, 0.3), (0.1, 0.45), (0.3, 0.2), (0.05, 0.3))]
+
+
+def _look_head(world: "World", robot: Robot, a: dict[str, Any], camera: str, target: np.ndarray) -> Result:
+    """Pan and tilt the head so the camera's optical axis passes through ``target``."""
+    head = robot.arm(None).extra["head"]
+    link = robot.l(robot.cameras[camera].link)
+    kin = robot.kin
+    pos, orn = robot.base_pose()
+    kin.set_base(pos, orn)
+    q = robot.q()
+    for _ in range(60):
+        kin.set_joints(q)
+        p, R = kin.link_pose(link)
+        d = _unit(target - p, "line of sight")
+        err = np.cross(R[:, 2], d)
+        if np.linalg.norm(err) < 1e-3:
+            break
+        _, ang = kin.jacobian(link, q)
+        J = ang[:, [kin.movable.index(j) for j in head]]
+        step = J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(3), err)
+        for k, j in enumerate(head):
+            q[j] = float(np.clip(q[j] + step[k], *kin.limits[j]))
+    ok = float(np.linalg.norm(err)) < 0.02
+    motion.move_joints(world, robot, head, [q[j] for j in head])
+    return _result(ok, "" if ok else "the target is beyond the head's pan/tilt range", a, robot, camera=camera)
+
+
+# -- grasping ------------------------------------------------------------------------------------
+def _release(robot: Robot, arm: Arm) -> None:
+    if arm.held is not None:
+        robot.client.removeConstraint(arm.held[0])
+        arm.held = None
+
+
+def _attach(robot: Robot, arm: Arm, body: int) -> None:
+    c = robot.client
+    tcp = c.getLinkState(robot.body, arm.tcp, computeForwardKinematics=True)
+    obj_pos, obj_orn = c.getBasePositionAndOrientation(body)
+    inv_pos, inv_orn = c.invertTransform(tcp[4], tcp[5])
+    rel_pos, rel_orn = c.multiplyTransforms(inv_pos, inv_orn, obj_pos, obj_orn)
+    cid = c.createConstraint(robot.body, arm.tcp, body, -1, c.JOINT_FIXED, [0, 0, 0], rel_pos, [0, 0, 0],
+                             parentFrameOrientation=rel_orn)
+    c.changeConstraint(cid, maxForce=200)
+    arm.held = (cid, body)
+
+
+def _grasped_body(world: "World", robot: Robot, arm: Arm) -> int | None:
+    """The movable body the fingers really touch: both YuMi fingers, or two TIAGo hand links."""
+    need = 2 if robot.cls == "YuMi" else 2
+    touching = motion.finger_contacts(robot, arm)
+    static = {world.floor} | {b for oid, b in world.bodies.items() if world.scene.object(oid).static}
+    for body, links in sorted(touching.items(), key=lambda kv: -len(kv[1])):
+        if body not in static and len(links) >= need:
+            return body
+    return None
+
+
+def _grasp_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> list[np.ndarray]:
+    mode = a.get("mode", "lateral")
+    if mode not in ("lateral", "top"):
+        raise BadArguments(f"action 'grasp': mode must be 'lateral' or 'top', got {mode!r}")
+    if mode == "top":
+        closing = _vec(a, "closing", default=_horizontal_from(robot, arm, g).tolist())
+        return [motion.tool_rotation((0, 0, -1), closing), motion.tool_rotation((0, 0, -1), -closing)]
+    app = _unit(_vec(a, "approach"), "approach") if "approach" in a else _horizontal_from(robot, arm, g)
+    frames = []
+    for pitch in (0.0, 0.35, 0.7):  # tilt the approach down when the level one is out of reach
+        d = app.copy()
+        d[2] = 0.0
+        d = _unit(d, "approach") * math.cos(pitch) + np.array([0, 0, -math.sin(pitch)])
+        for up in (1, -1):
+            frames.append(motion.tool_rotation(d, np.cross([0, 0, up], d)))
+    return frames
+
+
+def _grasp(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
+    arm = robot.arm(a.get("arm"))
+    g = _vec(a, "position")
+    lift = _num(a, "lift", 0.2, 0.0, 0.5)
+    slip = a.get("slip", False) or arm.slip
+    if arm.held is not None:
+        return _result(False, "the gripper already holds something", a, robot, arm)
+    frames = _grasp_frames(robot, arm, a, g)
+    top = a.get("mode", "lateral") == "top"
+    plan = None
+    for R in frames:
+        pre = g - R[:, 0] * 0.05
+        above = pre + np.array([0, 0, 0.0 if top else 0.12])
+        if all(robot.kin_solve(arm, p, R, restarts=2).ok for p in (above, g)):
+            plan = (R, pre, above)
+            break
+    if plan is None:
+        return _result(False, f"no grasp pose at {g.round(3).tolist()} is within the {arm.name} arm's reach",
+                       a, robot, arm)
+    R, pre, above = plan
+    width = _num(a, "width", 0.0, 0.0, 0.2)
+    motion.set_fingers(world, robot, arm, _opening(arm, width + 0.02), steps=24)
+    ok, why = motion.transit(world, robot, arm, above, R)
+    for p in ((pre, g) if ok else ()):
+        ok, why = motion.line(world, robot, arm, p, R)
+        if not ok:
+            break
+    if not ok:
+        return _result(False, why, a, robot, arm)
+    motion.set_fingers(world, robot, arm, arm.finger_closed, steps=60)
+    body = _grasped_body(world, robot, arm)
+    if body is None:
+        motion.set_fingers(world, robot, arm, arm.finger_open, steps=24)
+        return _result(False, "the fingers closed on nothing (missed grasp)", a, robot, arm)
+    if slip:
+        for link in arm.finger_links:
+            robot.client.changeDynamics(robot.body, link, lateralFriction=0.0)
+    else:
+        _attach(robot, arm, body)
+    ok, why = motion.line(world, robot, arm, robot.tcp_pose(arm)[0] + np.array([0, 0, lift]), R,
+                          tolerate_block=True)
+    if slip:
+        for link in arm.finger_links:
+            robot.client.changeDynamics(robot.body, link, lateralFriction=1.0)
+    mass = robot.client.getDynamicsInfo(body, -1)[0]
+    if arm.held is not None and mass > arm.payload:
+        _release(robot, arm)
+        return _result(False, f"the load exceeds the arm's payload ({mass:.2f} kg > {arm.payload} kg)",
+                       a, robot, arm)
+    if _grasped_body(world, robot, arm) != body:
+        _release(robot, arm)
+        motion.set_fingers(world, robot, arm, arm.finger_open, steps=24)
+        return _result(False, "the object slipped from the fingers while lifting", a, robot, arm)
+    return _result(True, "" if ok else why, a, robot, arm)
+
+
+def _opening(arm: Arm, width: float) -> list[float]:
+    if arm.finger_open == [0.0] * len(arm.finger_open):
+        return arm.finger_open
+    each = min(max(width / 2, 0.0), arm.finger_open[0])
+    return [each] * len(arm.fingers) if width > 0 else arm.finger_open
+
+
+def _place(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
+    arm = robot.arm(a.get("arm"))
+    p = _vec(a, "position")
+    retreat = _num(a, "retreat", 0.08, 0.0, 0.3)
+    if arm.held is None:
+        return _result(False, "nothing is held to place", a, robot, arm)
+    _, R = robot.tcp_pose(arm)
+    above = p + np.array([0, 0, 0.10])
+    if not all(robot.kin_solve(arm, q, R, restarts=2).ok for q in (above, p)):
+        return _result(False, f"the place pose {p.round(3).tolist()} is out of the {arm.name} arm's reach",
+                       a, robot, arm)
+    ok, why = motion.transit(world, robot, arm, above, R)
+    if ok:
+        ok, why = motion.line(world, robot, arm, p, R, tolerate_block=True)
+    if not ok:
+        return _result(False, why, a, robot, arm)
+    _release(robot, arm)
+    motion.set_fingers(world, robot, arm, arm.finger_open, steps=36)
+    back = robot.tcp_pose(arm)[0] - R[:, 0] * retreat if R[2, 0] > -0.7 else robot.tcp_pose(arm)[0]
+    motion.line(world, robot, arm, back, R, pieces=2, tolerate_block=True)
+    motion.line(world, robot, arm, back + np.array([0, 0, 0.08]), R, pieces=2, tolerate_block=True)
+    still = motion.finger_contacts(robot, arm)
+    ok = not any(b not in (world.floor,) for b in still)
+    return _result(ok, "" if ok else "the object stayed stuck to the fingers", a, robot, arm)
+
+
+def _handover(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
+    """Right arm places on a surface, goes home; left arm grasps from there."""
+    if robot.cls != "YuMi":
+        raise BadArguments("action 'handover' needs a two-armed robot")
+    grasp = a.get("grasp")
+    if not isinstance(grasp, dict):
+        raise BadArguments("action 'handover': 'grasp' must be the left arm's grasp action")
+    placed = _place(world, robot, {"type": "place", "arm": a.get("from", "right"), "position": a.get("position")})
+    if not placed["ok"]:
+        return {**placed, "action": "handover", "step": "place"}
+    _home(world, robot, {"type": "home", "arm": a.get("from", "right")})
+    took = _grasp(world, robot, {**grasp, "type": "grasp", "arm": a.get("to", "left")})
+    return {**took, "action": "handover", "step": "grasp"}
+
+
+# -- pushing -------------------------------------------------------------------------------------
+def _push(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
+    arm = robot.arm(a.get("arm"))
+    contact = _vec(a, "contact")
+    d = _vec(a, "direction", n=len(a.get("direction", [])) if len(a.get("direction", [])) in (2, 3) else 3)
+    d = _unit(np.array([d[0], d[1], 0.0]), "direction")
+    dist = _num(a, "distance", 0.1, 0.0, 0.5)
+    if arm.held is not None:
+        return _result(False, "cannot push while holding an object", a, robot, arm)
+    # fingers down, half open: the object sits in the fork between the fingertips
+    R = motion.tool_rotation((0, 0, -1), np.cross([0, 0, 1], d))
+    start = contact - d * 0.05
+    for p in (start + [0, 0, 0.10], start, contact + d * dist):
+        if not robot.kin_solve(arm, p, R, restarts=2).ok:
+            return _result(False, f"the push path through {p.round(3).tolist()} is out of reach", a, robot, arm)
+    motion.set_fingers(world, robot, arm, _opening(arm, 0.03), steps=12)
+    ok, why = motion.transit(world, robot, arm, start + [0, 0, 0.10], R)
+    if ok:
+        ok, why = motion.line(world, robot, arm, start, R, pieces=2)
+    if not ok:
+        return _result(False, why, a, robot, arm)
+    felt: set[int] = set()
+    end = contact + d * dist
+    pieces = max(2, int(dist / 0.02))
+    p0 = robot.tcp_pose(arm)[0]
+    for k in range(1, pieces + 1):
+        ok, why = motion.line(world, robot, arm, p0 + (end - p0) * k / pieces, R, pieces=1, speed=0.4,
+                              tolerate_block=True)
+        felt |= set(motion.finger_contacts(robot, arm))
+        if not ok:
+            break
+    motion.line(world, robot, arm, robot.tcp_pose(arm)[0] + [0, 0, 0.10], R, pieces=2, tolerate_block=True)
+    felt -= {world.floor}
+    if not ok:
+        return _result(False, why, a, robot, arm)
+    if not felt:
+        return _result(False, "the fingers met nothing along the push", a, robot, arm)
+    return _result(True, "", a, robot, arm)
+
+
+# -- the mobile base -----------------------------------------------------------------------------
+def _drive(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
+    """Turn, drive straight, turn (a differential base), stopping on a collision."""
+    if robot.cls != "TIAGo":
+        raise BadArguments(f"action 'drive': robot {robot.id} has no mobile base")
+    gx, gy, gyaw = _vec(a, "pose")
+    c = robot.client
+    pos, orn = robot.base_pose()
+    x, y = pos[0], pos[1]
+    yaw = c.getEulerFromQuaternion(orn)[2]
+    heading = math.atan2(gy - y, gx - x) if math.hypot(gx - x, gy - y) > 0.02 else yaw
+    ignore = {world.floor} | ({robot.arm(None).held[1]} if robot.arm(None).held else set())
+    for kind, target in (("turn", heading), ("line", (gx, gy)), ("turn", gyaw)):
+        ok, hit, x, y, yaw = _base_segment(world, robot, kind, target, x, y, yaw, ignore)
+        if not ok:
+            return _result(False, f"the base bumped into something at ({x:.2f}, {y:.2f}) and stopped", a, robot,
+                           base=[x, y, yaw], bumped=hit)
+    return _result(True, "", a, robot, base=[x, y, yaw])
+
+
+def _base_segment(world: "World", robot: Robot, kind: str, target: Any, x: float, y: float, yaw: float,
+                  ignore: set[int]) -> tuple[bool, list[str], float, float, float]:
+    c = robot.client
+    if kind == "turn":
+        dyaw = (target - yaw + math.pi) % (2 * math.pi) - math.pi
+        n = max(1, int(abs(dyaw) / 0.05))
+        poses = [(x, y, yaw + dyaw * k / n) for k in range(1, n + 1)]
+    else:
+        dx, dy = target[0] - x, target[1] - y
+        n = max(1, int(math.hypot(dx, dy) / 0.02))
+        poses = [(x + dx * k / n, y + dy * k / n, yaw) for k in range(1, n + 1)]
+    for px, py, pyaw in poses:
+        c.resetBasePositionAndOrientation(robot.body, [px, py, robot.base_z], c.getQuaternionFromEuler([0, 0, pyaw]))
+        world.step(2)
+        hit = motion.robot_contacts(robot, ignore)
+        if hit:
+            names = sorted(oid for oid, b in world.bodies.items() if b in hit) or [str(b) for b in hit]
+            back = (x, y, yaw)
+            c.resetBasePositionAndOrientation(robot.body, [back[0], back[1], robot.base_z],
+                                              c.getQuaternionFromEuler([0, 0, back[2]]))
+            world.step(2)
+            return False, names, back[0], back[1], back[2]
+        x, y, yaw = px, py, pyaw
+    return True, [], x, y, yaw
+
+
+ACTIONS: dict[str, Callable[["World", Robot, dict[str, Any]], Result]] = {
+    "move": _move, "home": _home, "gripper": _gripper, "look": _look, "push": _push, "grasp": _grasp,
+    "place": _place, "handover": _handover, "drive": _drive,
+}
+
+
+def execute(world: "World", robot: Robot, action: dict[str, Any]) -> Result:
+    if not isinstance(action, dict) or action.get("type") not in ACTIONS:
+        kind = action.get("type") if isinstance(action, dict) else action
+        raise BadArguments(f"unknown action {kind!r} (known: {', '.join(ACTIONS)})")
+    robot.hold_all()
+    t0 = world.sim_time
+    result = ACTIONS[action["type"]](world, robot, action)
+    result["sim_seconds"] = round(world.sim_time - t0, 3)
+    return result

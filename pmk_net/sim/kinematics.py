@@ -1,0 +1,161 @@
+"""Inverse kinematics that respects joint limits: damped least squares on pybullet's Jacobian.
+
+pybullet's own ``calculateInverseKinematics`` ignores limits and misses by centimetres
+(NOTES.md); reachability decisions rely on this solver instead. Each robot gets a kinematic
+twin in its own DIRECT client, so solving never disturbs the simulated robot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+
+from pmk_net.errors import SimulationError
+from pmk_net.geometry import quat_to_matrix
+
+__all__ = ["IKResult", "Kinematics", "rotation_error"]
+
+
+@dataclass(frozen=True)
+class IKResult:
+    q: tuple[float, ...]
+    ok: bool
+    position_error: float
+    rotation_error: float
+    iterations: int
+
+
+def rotation_error(R_target: np.ndarray, R_now: np.ndarray) -> np.ndarray:
+    """Axis-angle vector (world frame) of the rotation from ``R_now`` to ``R_target``."""
+    R = R_target @ R_now.T
+    angle = float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
+    if angle < 1e-9:
+        return np.zeros(3)
+    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    n = np.linalg.norm(axis)
+    if n < 1e-9:  # angle near pi: take the axis from the symmetric part
+        w, v = np.linalg.eigh((R + np.eye(3)) / 2.0)
+        axis = v[:, int(np.argmax(w))]
+        n = 1.0
+    return axis / n * angle
+
+
+class Kinematics:
+    """A kinematic twin of one robot: forward kinematics and limit-respecting IK by name."""
+
+    def __init__(self, urdf: str, *, flags: int = 0, search_path: str | None = None) -> None:
+        self.client = BulletClient(connection_mode=pybullet.DIRECT)
+        if search_path:
+            self.client.setAdditionalSearchPath(search_path)
+        self.body = self.client.loadURDF(urdf, useFixedBase=True, flags=flags)
+        self._base_R = np.eye(3)
+        c = self.client
+        self.joint_index: dict[str, int] = {}
+        self.link_index: dict[str, int] = {}
+        self.limits: dict[int, tuple[float, float]] = {}
+        self.movable: list[int] = []
+        for j in range(c.getNumJoints(self.body)):
+            info = c.getJointInfo(self.body, j)
+            self.joint_index[info[1].decode()] = j
+            self.link_index[info[12].decode()] = j
+            if info[2] != pybullet.JOINT_FIXED:
+                self.movable.append(j)
+                lo, hi = float(info[8]), float(info[9])
+                self.limits[j] = (lo, hi) if lo < hi else (-np.pi, np.pi)
+
+    def close(self) -> None:
+        self.client.disconnect()
+
+    def set_base(self, position: Sequence[float], orientation: Sequence[float]) -> None:
+        self.client.resetBasePositionAndOrientation(self.body, list(position), list(orientation))
+        self._base_R = quat_to_matrix(orientation)
+
+    def jacobian(self, link: int, q: dict[int, float]) -> tuple[np.ndarray, np.ndarray]:
+        """World-frame linear and angular Jacobians (3 x movable) of ``link`` at ``q``.
+
+        pybullet gives them in the base frame of a fixed-base body (measured): rotate them out.
+        """
+        qs = [q[j] for j in self.movable]
+        zero = [0.0] * len(qs)
+        lin, ang = self.client.calculateJacobian(self.body, link, [0, 0, 0], qs, zero, zero)
+        return self._base_R @ np.asarray(lin), self._base_R @ np.asarray(ang)
+
+    def set_joints(self, q: dict[int, float]) -> None:
+        for j, v in q.items():
+            self.client.resetJointState(self.body, j, float(v))
+
+    def link_pose(self, link: int) -> tuple[np.ndarray, np.ndarray]:
+        """World position and rotation matrix of ``link`` at the twin's current joints."""
+        s = self.client.getLinkState(self.body, link, computeForwardKinematics=True)
+        return np.array(s[4]), quat_to_matrix(s[5])
+
+    def solve(self, link: int, joints: Sequence[int], position: Sequence[float],
+              rotation: np.ndarray | None, q0: dict[int, float], *, tol_pos: float = 1e-3,
+              tol_rot: float = 0.02, iters: int = 150, restarts: int = 4,
+              seed: int = 0, elbow: int | None = None) -> IKResult:
+        """Joint values of ``joints`` that put ``link`` at ``position`` (and ``rotation``).
+
+        The other movable joints stay as in ``q0``. Starts from ``q0``, then from a few random
+        configurations within the limits; returns the best attempt with ``ok`` set when it is
+        within tolerance. With ``elbow`` (a link), the arm's redundancy lifts that link: elbows
+        up keep forearms out of boxes and off tables.
+        """
+        for j in joints:
+            if j not in self.limits:
+                raise SimulationError(f"joint {j} of the kinematic twin is not movable")
+        target = np.asarray(position, dtype=float)
+        rng = np.random.default_rng(seed)
+        best: IKResult | None = None
+        starts = [dict(q0)]
+        for _ in range(restarts):
+            q = dict(q0)
+            for j in joints:
+                lo, hi = self.limits[j]
+                q[j] = float(rng.uniform(max(lo, -2.5), min(hi, 2.5)))
+            starts.append(q)
+        for start in starts:
+            res = self._dls(link, list(joints), target, rotation, start, tol_pos, tol_rot, iters, elbow)
+            if best is None or (res.ok and not best.ok) or (
+                    res.ok == best.ok and res.position_error + 0.05 * res.rotation_error
+                    < best.position_error + 0.05 * best.rotation_error):
+                best = res
+            if best.ok:
+                break
+        assert best is not None
+        return best
+
+    def _dls(self, link: int, joints: list[int], target: np.ndarray, rotation: np.ndarray | None,
+             q0: dict[int, float], tol_pos: float, tol_rot: float, iters: int,
+             elbow: int | None = None) -> IKResult:
+        q = {j: float(np.clip(q0.get(j, 0.0), *self.limits[j])) for j in self.movable}
+        cols = [self.movable.index(j) for j in joints]
+        lam2 = 0.05 ** 2
+        ep = er = np.inf
+        for it in range(1, iters + 1):
+            self.set_joints(q)
+            pos, R = self.link_pose(link)
+            e_pos = target - pos
+            e_rot = rotation_error(rotation, R) if rotation is not None else np.zeros(3)
+            ep, er = float(np.linalg.norm(e_pos)), float(np.linalg.norm(e_rot))
+            if ep < tol_pos and (rotation is None or er < tol_rot):
+                return IKResult(tuple(q[j] for j in joints), True, ep, er, it)
+            lin, ang = self.jacobian(link, q)
+            J = lin[:, cols]
+            e = e_pos
+            if rotation is not None:
+                J = np.vstack([J, 0.3 * ang[:, cols]])
+                e = np.concatenate([e_pos, 0.3 * e_rot])
+            JJ = J.T @ np.linalg.inv(J @ J.T + lam2 * np.eye(J.shape[0]))
+            step = JJ @ e
+            if elbow is not None:
+                # gradient of the elbow's height, projected into the task's null space
+                up = self.jacobian(elbow, q)[0][2, cols]
+                step += 0.05 * (np.eye(len(cols)) - JJ @ J) @ up
+            scale = min(1.0, 0.4 / max(1e-9, float(np.max(np.abs(step)))))
+            for k, j in enumerate(joints):
+                q[j] = float(np.clip(q[j] + scale * step[k], *self.limits[j]))
+        return IKResult(tuple(q[j] for j in joints), False, ep, er, iters)

@@ -1,0 +1,232 @@
+"""The robots of the simulated lab: a YuMi of our own and PAL's TIAGo, joints looked up by name.
+
+Each robot is loaded into the world's client and, as a kinematic twin, into its own DIRECT
+client for inverse kinematics (``pmk_net.sim.kinematics``). Motion is position control, stepped
+by the world.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import pybullet
+
+from pmk_net.errors import SimulationError
+from pmk_net.geometry import matrix_to_quat, quat_to_matrix, rotation_z
+from pmk_net.sim.kinematics import IKResult, Kinematics
+from pmk_net.sim.scene import SceneRobot
+
+__all__ = ["Arm", "Robot", "YUMI_URDF", "tiago_urdf", "make_robot", "CameraMount"]
+
+YUMI_URDF = Path(__file__).resolve().parent / "assets" / "yumi.urdf"
+
+
+def tiago_share() -> Path:
+    """``cmeel.prefix/share`` of the installed ``example-robot-data`` (meshes resolve from it)."""
+    import sysconfig
+
+    for key in ("purelib", "platlib"):
+        share = Path(sysconfig.get_paths()[key]) / "cmeel.prefix" / "share"
+        if (share / "example-robot-data").is_dir():
+            return share
+    raise SimulationError("the TIAGo model needs the example-robot-data package "
+                          "(pip install example-robot-data==6.0.0)")
+
+
+def tiago_urdf() -> Path:
+    return tiago_share() / "example-robot-data" / "robots" / "tiago_description" / "robots" / "tiago.urdf"
+
+
+@dataclass(frozen=True)
+class CameraMount:
+    """A camera on a robot link: ``camera2link`` is the OpenCV optical frame in the link frame."""
+
+    id: str
+    link: str
+    camera2link: tuple[tuple[float, ...], ...]
+    width: int
+    height: int
+    fov: float
+    near: float
+    far: float
+
+
+@dataclass
+class Arm:
+    name: str
+    joints: list[int]
+    tcp: int
+    fingers: list[int]
+    finger_links: list[int]
+    finger_open: list[float]
+    finger_closed: list[float]
+    home: list[float]
+    payload: float
+    #: the link whose height the IK's redundancy raises
+    elbow: int | None = None
+    #: a fixed constraint holding an attached object: (constraint id, body)
+    held: tuple[int, int] | None = None
+    #: per-action fault injection: the next grasp slips
+    slip: bool = False
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class Robot:
+    """One robot body in the world, its arms, cameras and kinematic twin."""
+
+    def __init__(self, client: Any, spec: SceneRobot, urdf: Path, *, search_path: str | None = None,
+                 flags: int = 0) -> None:
+        self.client, self.spec, self.id, self.cls = client, spec, spec.id, spec.cls
+        if search_path:
+            client.setAdditionalSearchPath(search_path)
+        self.base_z = spec.position[2]
+        orn = matrix_to_quat(rotation_z(spec.yaw)).tolist()
+        self.body = client.loadURDF(str(urdf), list(spec.position), orn, useFixedBase=True, flags=flags)
+        self.kin = Kinematics(str(urdf), flags=flags, search_path=search_path)
+        self.kin.set_base(spec.position, orn)
+        self.joint: dict[str, int] = {}
+        self.link: dict[str, int] = {}
+        for j in range(client.getNumJoints(self.body)):
+            info = client.getJointInfo(self.body, j)
+            self.joint[info[1].decode()] = j
+            self.link[info[12].decode()] = j
+        self.arms: dict[str, Arm] = {}
+        self.cameras: dict[str, CameraMount] = {}
+
+    # -- names -------------------------------------------------------------------------------
+    def j(self, name: str) -> int:
+        try:
+            return self.joint[name]
+        except KeyError:
+            raise SimulationError(f"robot {self.id}: no joint {name!r}") from None
+
+    def l(self, name: str) -> int:  # noqa: E743 - "link", kept short beside j()
+        try:
+            return self.link[name]
+        except KeyError:
+            raise SimulationError(f"robot {self.id}: no link {name!r}") from None
+
+    def arm(self, name: str | None) -> Arm:
+        if name is None and len(self.arms) == 1:
+            return next(iter(self.arms.values()))
+        if name not in self.arms:
+            raise SimulationError(f"robot {self.id} has no arm {name!r} (arms: {', '.join(self.arms)})")
+        return self.arms[name]
+
+    # -- state -------------------------------------------------------------------------------
+    def q(self) -> dict[int, float]:
+        c = self.client
+        return {j: c.getJointState(self.body, j)[0] for j in self.kin.movable}
+
+    def base_pose(self) -> tuple[list[float], list[float]]:
+        pos, orn = self.client.getBasePositionAndOrientation(self.body)
+        return list(pos), list(orn)
+
+    def tcp_pose(self, arm: Arm) -> tuple[np.ndarray, np.ndarray]:
+        s = self.client.getLinkState(self.body, arm.tcp, computeForwardKinematics=True)
+        return np.array(s[4]), quat_to_matrix(s[5])
+
+    def reset(self, q: dict[int, float]) -> None:
+        for j, v in q.items():
+            self.client.resetJointState(self.body, j, v)
+        self.hold_all()
+
+    def hold_all(self) -> None:
+        """Command every movable joint to stay where it is (position control)."""
+        q = self.q()
+        joints = list(q)
+        self.client.setJointMotorControlArray(self.body, joints, pybullet.POSITION_CONTROL,
+                                              targetPositions=[q[j] for j in joints],
+                                              forces=[self._force(j) for j in joints])
+
+    def _force(self, j: int) -> float:
+        info = self.client.getJointInfo(self.body, j)
+        return float(info[10]) if info[10] > 0 else 100.0
+
+    # -- kinematics --------------------------------------------------------------------------
+    def kin_solve(self, arm: Arm, position: Sequence[float], rotation: np.ndarray | None, *,
+                  restarts: int = 4, link: int | None = None) -> IKResult:
+        """Limit-respecting IK for ``arm``'s tool (or ``link``) from the robot's current joints."""
+        pos, orn = self.base_pose()
+        self.kin.set_base(pos, orn)
+        return self.kin.solve(arm.tcp if link is None else link, arm.joints, position, rotation, self.q(),
+                              restarts=restarts, elbow=arm.elbow)
+
+    def command(self, joints: Sequence[int], targets: Sequence[float], *, force_scale: float = 1.0,
+                max_velocity: float | None = None) -> None:
+        kw = {}
+        if max_velocity is not None:
+            for j, t in zip(joints, targets):
+                self.client.setJointMotorControl2(self.body, j, pybullet.POSITION_CONTROL, targetPosition=t,
+                                                  force=self._force(j) * force_scale, maxVelocity=max_velocity)
+            return
+        self.client.setJointMotorControlArray(self.body, list(joints), pybullet.POSITION_CONTROL,
+                                              targetPositions=list(targets),
+                                              forces=[self._force(j) * force_scale for j in joints], **kw)
+
+    def tracking_error(self, joints: Sequence[int], targets: Sequence[float]) -> float:
+        return max(abs(self.client.getJointState(self.body, j)[0] - t) for j, t in zip(joints, targets))
+
+
+def _yumi(client: Any, spec: SceneRobot) -> Robot:
+    r = Robot(client, spec, YUMI_URDF)
+    # tools beside the body, pointing forward-down: clear of the fixed camera's view of the table
+    home = {"right": [-1.009, -0.777, 2.169, -2.002, -1.737, 2.059, 0.134],
+            "left": [1.009, -0.777, -2.169, -2.002, 1.737, 2.059, -0.134]}
+    for side in ("right", "left"):
+        p = f"yumi_{side}"
+        fingers = [r.j(f"{p}_finger_l_joint"), r.j(f"{p}_finger_r_joint")]
+        r.arms[side] = Arm(name=side, joints=[r.j(f"{p}_joint_{k}") for k in range(1, 8)],
+                           tcp=r.l(f"{p}_tcp"), fingers=fingers,
+                           finger_links=[r.l(f"{p}_finger_l"), r.l(f"{p}_finger_r")],
+                           finger_open=[0.025, 0.025], finger_closed=[0.0, 0.0], home=home[side], payload=0.5,
+                           elbow=r.l(f"{p}_link_4"))
+    cam2link = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+    r.cameras["yumi-wrist-camera"] = CameraMount(id="yumi-wrist-camera", link="yumi_left_camera",
+                                                 camera2link=cam2link, width=320, height=240, fov=60.0,
+                                                 near=0.1, far=1.5)
+    _go_home(r)
+    return r
+
+
+def _tiago(client: Any, spec: SceneRobot) -> Robot:
+    share = tiago_share()
+    r = Robot(client, spec, tiago_urdf(), search_path=str(share))
+    hand = sorted(n for n in r.joint if n.startswith("hand_") and ("flex" in n or "virtual" in n
+                                                                     or n in ("hand_thumb_joint", "hand_index_joint",
+                                                                              "hand_mrl_joint")))
+    hand_j = [r.j(n) for n in hand]
+    closed = [min(r.kin.limits[j][1], 1.2 if n in ("hand_thumb_joint", "hand_index_joint", "hand_mrl_joint") else 0.7)
+              for n, j in zip(hand, hand_j)]
+    finger_links = [r.link[n] for n in r.link if n.startswith("hand_") and n not in ("hand_grasping_frame", "hand_safety_box")]
+    arm_j = [r.j("torso_lift_joint")] + [r.j(f"arm_{k}_joint") for k in range(1, 8)]
+    r.arms["arm"] = Arm(name="arm", joints=arm_j, tcp=r.l("hand_grasping_frame"), fingers=hand_j,
+                        finger_links=finger_links, finger_open=[0.0] * len(hand_j), finger_closed=closed,
+                        home=[0.15, 0.2, -1.34, -0.2, 1.94, -1.57, 1.37, 0.0], payload=3.0,
+                        elbow=r.l("arm_4_link"))
+    r.arms["arm"].extra["head"] = [r.j("head_1_joint"), r.j("head_2_joint")]
+    opt = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+    r.cameras["tiago-head-camera"] = CameraMount(id="tiago-head-camera", link="xtion_rgb_optical_frame",
+                                                 camera2link=opt, width=320, height=240, fov=49.5,
+                                                 near=0.1, far=5.0)
+    _go_home(r)
+    return r
+
+
+def _go_home(r: Robot) -> None:
+    q = r.q()
+    for arm in r.arms.values():
+        q.update(dict(zip(arm.joints, arm.home)))
+        q.update(dict(zip(arm.fingers, arm.finger_open)))
+    r.reset(q)
+    r.kin.set_joints(q)
+
+
+def make_robot(client: Any, spec: SceneRobot) -> Robot:
+    builders = {"YuMi": _yumi, "TIAGo": _tiago}
+    if spec.cls not in builders:
+        raise SimulationError(f"no robot model for class {spec.cls!r} (known: {', '.join(builders)})")
+    return builders[spec.cls](client, spec)

@@ -1,0 +1,167 @@
+"""A pybullet world built from a scene: one ``BulletClient``, no global state.
+
+The world owns physics stepping. Agents see it only through cameras (:meth:`World.frame`), their
+own robot's state (:meth:`World.robot_state`) and the outcome of actions (:meth:`World.act`);
+:meth:`World.ground_truth` is for tests and benchmarks only.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from typing import Any
+
+import numpy as np
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+
+from pmk_net.errors import SimulationError
+from pmk_net.geometry import Frame, look_at, quat_to_matrix, yaw_of
+from pmk_net.sim import actions
+from pmk_net.sim.bodies import build_object
+from pmk_net.sim.camera import enable_egl, link_camera2world, render
+from pmk_net.sim.robots import Robot, make_robot
+from pmk_net.sim.scene import Scene, SceneCamera
+from pmk_net.vocab import individual
+
+__all__ = ["World", "TIME_STEP"]
+
+log = logging.getLogger(__name__)
+TIME_STEP = 1.0 / 240.0
+
+
+class World:
+    """The simulated lab of one scene. ``gui=True`` opens pybullet's window."""
+
+    def __init__(self, scene: Scene, *, gui: bool = False, renderer: str = "tiny") -> None:
+        self.scene = scene
+        self.renderer = renderer
+        self.client = BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        c = self.client
+        if renderer == "egl":
+            enable_egl(c)
+        c.setGravity(0, 0, -9.81)
+        c.setTimeStep(TIME_STEP)
+        c.setPhysicsEngineParameter(numSolverIterations=60)
+        self.steps = 0
+        self._floor()
+        self.bodies: dict[str, int] = {o.id: build_object(c, o) for o in scene.objects}
+        self.robots: dict[str, Robot] = {r.id: make_robot(c, r) for r in scene.robots}
+        self.fixed_cameras: dict[str, SceneCamera] = {cam.id: cam for cam in scene.cameras}
+        self.step(120)  # let everything settle on its support
+
+    def _floor(self) -> None:
+        c = self.client
+        col = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=[10, 10, 0.05])
+        vis = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=[10, 10, 0.05], rgbaColor=[0.82, 0.8, 0.76, 1])
+        self.floor = c.createMultiBody(0, col, vis, [0, 0, -0.05])
+        c.changeDynamics(self.floor, -1, lateralFriction=0.8)
+
+    def close(self) -> None:
+        for robot in self.robots.values():
+            robot.kin.close()
+        self.client.disconnect()
+
+    def __enter__(self) -> "World":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- stepping ------------------------------------------------------------------------------
+    def step(self, n: int = 1) -> None:
+        for _ in range(n):
+            self.client.stepSimulation()
+        self.steps += n
+
+    @property
+    def sim_time(self) -> float:
+        return self.steps * TIME_STEP
+
+    # -- robots --------------------------------------------------------------------------------
+    def robot(self, ident: str) -> Robot:
+        try:
+            return self.robots[ident]
+        except KeyError:
+            raise SimulationError(f"no robot {ident!r} in this world (robots: {', '.join(self.robots)})") from None
+
+    def robot_state(self, ident: str) -> dict[str, Any]:
+        """What the robot knows of itself: base pose, joints by name, tool poses, grippers."""
+        r = self.robot(ident)
+        pos, orn = r.base_pose()
+        q = r.q()
+        names = {j: n for n, j in r.joint.items()}
+        arms = {}
+        for name, arm in r.arms.items():
+            tp, tR = r.tcp_pose(arm)
+            opening = float(sum(q[f] for f in arm.fingers)) if r.cls == "YuMi" else None
+            arms[name] = {"tcp_position": tp.tolist(), "tcp_rotation": tR.tolist(),
+                          "gripper_opening": opening, "holding": arm.held is not None}
+        return {"robot": ident, "class": r.cls, "base_position": pos, "base_yaw": yaw_of(quat_to_matrix(orn)),
+                "joints": {names[j]: v for j, v in q.items()}, "arms": arms,
+                "cameras": {cid: self.camera2world(cid).tolist() for cid in r.cameras},
+                "sim_time": self.sim_time}
+
+    def act(self, ident: str, action: dict[str, Any]) -> dict[str, Any]:
+        """Execute one action with physics; ``{"ok": bool, "reason": str, ...}``."""
+        robot = self.robot(ident)
+        return actions.execute(self, robot, action)
+
+    # -- cameras -------------------------------------------------------------------------------
+    def camera_ids(self) -> list[str]:
+        return list(self.fixed_cameras) + [cid for r in self.robots.values() for cid in r.cameras]
+
+    def _mount(self, camera: str) -> tuple[Robot | None, Any]:
+        if camera in self.fixed_cameras:
+            return None, self.fixed_cameras[camera]
+        for r in self.robots.values():
+            if camera in r.cameras:
+                return r, r.cameras[camera]
+        raise SimulationError(f"no camera {camera!r} (cameras: {', '.join(self.camera_ids())})")
+
+    def camera2world(self, camera: str) -> np.ndarray:
+        """The camera's pose from its mounting and, when on a robot, the robot's joint state."""
+        robot, mount = self._mount(camera)
+        if robot is None:
+            eye, target = np.array(mount.position), np.array(mount.look_at)
+            sight = (target - eye) / np.linalg.norm(target - eye)
+            up = (0.0, 1.0, 0.0) if abs(sight[2]) > 0.9 else (0.0, 0.0, 1.0)
+            return look_at(eye, target, up=up)
+        return link_camera2world(self.client, robot.body, robot.l(mount.link), np.array(mount.camera2link))
+
+    def frame(self, camera: str, *, width: int | None = None, height: int | None = None) -> Frame:
+        """Render one image of ``camera`` (its own size unless ``width``/``height`` are given)."""
+        _, mount = self._mount(camera)
+        w, h = width or mount.width, height or mount.height
+        if not (16 <= w <= 1920 and 16 <= h <= 1440):
+            raise SimulationError(f"frame size: expected 16..1920 x 16..1440 pixels, got {w}x{h}")
+        return render(self.client, self.camera2world(camera), width=w, height=h, fov_y_deg=mount.fov,
+                      camera=individual(self.scene.world, camera), near=0.02, far=max(5.0, mount.far),
+                      renderer=self.renderer, time_ns=time.time_ns())  # type: ignore[arg-type]
+
+    # -- ground truth (tests and benchmarks only) ----------------------------------------------
+    def ground_truth(self) -> dict[str, Any]:
+        """Every object's true pose and box, from the simulator. Never on an agent's path."""
+        c = self.client
+        objects = {}
+        for obj in self.scene.objects:
+            body = self.bodies[obj.id]
+            pos, orn = c.getBasePositionAndOrientation(body)
+            R = quat_to_matrix(orn)
+            bottom = np.array(pos) - R @ np.array([0.0, 0.0, obj.size[2] / 2])
+            lo, hi = c.getAABB(body, -1)
+            objects[obj.id] = {"class": obj.cls, "tag": obj.tag, "position": bottom.tolist(),
+                               "rotation": R.tolist(), "yaw": yaw_of(R), "aabb": [list(lo), list(hi)],
+                               "up": R[:, 2].tolist()}
+        robots = {}
+        for rid, r in self.robots.items():
+            pos, orn = r.base_pose()
+            robots[rid] = {"position": pos, "yaw": yaw_of(quat_to_matrix(orn))}
+        return {"objects": objects, "robots": robots, "customer": list(self.scene.customer),
+                "sim_time": self.sim_time}
+
+    def body_of(self, ident: str) -> int:
+        try:
+            return self.bodies[ident]
+        except KeyError:
+            raise SimulationError(f"no object {ident!r} in this world") from None
