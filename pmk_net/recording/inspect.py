@@ -21,10 +21,12 @@ _REL = re.compile(r"(start|end)?\s*([+-]\s*[0-9.]+(?:e[+-]?[0-9]+)?)?\s*s?\Z")
 
 def parse_at(text: str | None, rec: Recording) -> int:
     """A receive time (ns) from ``end``, ``start``, seconds since the start (``12.5``),
-    ``end-2`` (seconds before the end), or absolute nanoseconds (16 digits or more)."""
+    ``end-2`` (seconds before the end), or absolute nanoseconds (``…ns``, or 16 digits or more)."""
     if text is None or text.strip() == "":
         return rec.end
     text = text.strip().lower()
+    if text.endswith("ns") and text[:-2].isdigit():
+        return int(text[:-2])
     if text.isdigit() and len(text) >= 16:
         return int(text)
     try:
