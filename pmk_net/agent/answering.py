@@ -93,7 +93,10 @@ class Answerer:
             raise UnknownPredicate(predicate, tuple(self.builtins)) from exc
         ctx = Context(world=self.world, ontology=self.ontology, facts=self.replica.merged.graph,
                       history=self.replica.history)
-        result = answer(ctx, predicate, args)
+        try:
+            result = answer(ctx, predicate, args)
+        except UnknownPredicate as exc:
+            raise UnknownPredicate(predicate, self.predicates()) from exc
         return result.answers, result.explanation
 
     def handle(self, predicate: str, args: dict[str, Any] | None, error: Exception | None = None

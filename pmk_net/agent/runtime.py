@@ -54,8 +54,9 @@ class _Call:
 
 @dataclass
 class _Waiter:
-    condition: Callable[[Replica], bool]
+    condition: Callable[[Any], bool]
     done: threading.Event
+    subject: str = "replica"  # or "membership"
 
 
 _STOP = object()
@@ -168,7 +169,13 @@ class Agent:
 
     def wait_for(self, condition: Callable[[Replica], bool], timeout: float = 10.0) -> None:
         """Block until ``condition(replica)`` holds (checked on the loop thread after each change)."""
-        waiter = _Waiter(condition, threading.Event())
+        self._wait(_Waiter(condition, threading.Event()), timeout)
+
+    def wait_members(self, condition: Callable[[Membership], bool], timeout: float = 10.0) -> None:
+        """Block until ``condition(membership)`` holds, e.g. ``lambda m: "tiago" in m.alive()``."""
+        self._wait(_Waiter(condition, threading.Event(), "membership"), timeout)
+
+    def _wait(self, waiter: _Waiter, timeout: float) -> None:
         self.call(lambda: self._add_waiter(waiter))
         if not waiter.done.wait(timeout):
             self.call(lambda: self._waiters.remove(waiter) if waiter in self._waiters else None)
@@ -239,7 +246,7 @@ class Agent:
     def _check_waiters(self) -> None:
         for w in list(self._waiters):
             try:
-                met = w.condition(self.replica)
+                met = w.condition(self.replica if w.subject == "replica" else self.membership)
             except Exception:
                 log.exception("agent %s: a wait_for condition raised", self.name)
                 met = True  # a broken condition must not hang its caller forever

@@ -16,12 +16,12 @@ from pmk_net.transport import keys
 from pmk_net.transport.events import Request
 from pmk_net.vocab import NAME_RE
 from pmk_net.wire import LogReply, QueryError, QueryReply
-from pmk_net.wire.codec import unpack
+from pmk_net.wire.codec import pack, unpack
 
 if TYPE_CHECKING:
     from pmk_net.agent.runtime import Agent
 
-__all__ = ["Server", "LOG_CHUNK"]
+__all__ = ["Server", "LOG_CHUNK", "error_payload"]
 
 log = logging.getLogger("pmk_net.agent")
 
@@ -46,7 +46,7 @@ class Server:
 
     def _error(self, req: Request, where: str, exc: PmkError) -> None:
         self.agent.stats.reject(where, exc)
-        req.reply_err(QueryError(error=exc.code, message=str(exc)).to_msgpack())
+        req.reply_err(error_payload(self.agent.name, QueryError(error=exc.code, message=str(exc))))
 
     # --- queries ----------------------------------------------------------------------------
     def _query(self, req: Request) -> None:
@@ -67,7 +67,7 @@ class Server:
         if reply is not None:
             req.reply(keys.query(a.world, a.name, predicate), reply.to_msgpack())
         else:
-            req.reply_err(err.to_msgpack())
+            req.reply_err(error_payload(a.name, err))
         if keys.PREDICATE_RE.match(predicate):
             a.link.put_answer(predicate, record.to_msgpack())
 
@@ -114,6 +114,12 @@ class Server:
             return
         a.stats.count("snapshot.served")
         req.reply(keys.snapshot(a.world, a.name), a.replica.snapshot().to_msgpack())
+
+
+def error_payload(agent: str, err: QueryError) -> bytes:
+    """A §5 reply_err, with the optional ``agent`` field (docs/protocol.md, Extensions): a
+    reply_err carries no key, and an asker of ``query/*/…`` must know who refused."""
+    return pack({**err.to_wire(), "agent": agent})
 
 
 def _range(params: dict[str, str], last: int) -> tuple[int, int]:

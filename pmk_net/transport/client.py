@@ -19,8 +19,10 @@ import zenoh
 from pmk_net.errors import ProtocolError
 from pmk_net.transport import keys
 from pmk_net.transport.config import ZenohOptions, zenoh_config
+from pmk_net.transport.link import settle
 from pmk_net.vocab import check_name
 from pmk_net.wire import Digest, QueryError, QueryReply, QueryRequest
+from pmk_net.wire.codec import unpack
 
 __all__ = ["Client", "Answered"]
 
@@ -47,6 +49,7 @@ class Client:
 
     def __enter__(self) -> "Client":
         self.session = zenoh.open(zenoh_config(self.opts))
+        settle(self.session)
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -74,11 +77,13 @@ class Client:
             except ProtocolError as exc:
                 return Answered(_agent_of_reply(key), key, error=QueryError(error="bad_request", message=f"bad reply: {exc}"))
         raw = reply.err.payload.to_bytes()
+        replier = "?"
         try:
             err = QueryError.from_msgpack(raw)
+            named = unpack(raw).get("agent")  # the optional field of docs/protocol.md, Extensions
+            replier = named if isinstance(named, str) else replier
         except ProtocolError:
             err = QueryError(error="internal", message=raw.decode("utf-8", "replace"))
-        replier = str(reply.replier_id) if reply.replier_id is not None else "?"
         return Answered(replier, "", error=err)
 
     def members(self, timeout: float = 2.0) -> list[str]:

@@ -22,7 +22,7 @@ from pmk_net.transport.config import ZenohOptions, zenoh_config
 from pmk_net.transport.events import Fetched, Presence, Request, Sample
 from pmk_net.vocab import check_name
 
-__all__ = ["Link"]
+__all__ = ["Link", "settle"]
 
 log = logging.getLogger(__name__)
 
@@ -40,6 +40,21 @@ def _agent_of(key: str) -> str | None:
         return check_name("agent", name)
     except ValueError:
         return None
+
+
+def settle(session: zenoh.Session, quiet: float = 0.15, limit: float = 2.0) -> int:
+    """Wait until the set of connected peers has not changed for ``quiet`` seconds (at most
+    ``limit``): gossip connects a new session to the others within milliseconds, and a get
+    or put issued before that reaches only the seed. Returns the number of peers."""
+    deadline, last, since = time.monotonic() + limit, None, time.monotonic()
+    while True:
+        peers = {str(z) for z in session.info.peers_zid()} | {str(z) for z in session.info.routers_zid()}
+        now = time.monotonic()
+        if peers != last:
+            last, since = peers, now
+        elif now - since >= quiet or now >= deadline:
+            return len(peers)
+        time.sleep(0.01)  # zenoh has no event for "gossip is done"; poll briefly
 
 
 class Link:
@@ -60,6 +75,7 @@ class Link:
         self.session = zenoh.open(zenoh_config(self.opts))
         try:
             self._declare(self.session)
+            settle(self.session)
         except BaseException:
             self.close()
             raise

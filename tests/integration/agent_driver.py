@@ -6,6 +6,8 @@ Reads JSON lines on stdin, answers each with one JSON line on stdout (stderr car
     {"op": "bulk", "n": 10000, "prefix": "http://x/"}    -> {"ok": true, "seq": 10003}
     {"op": "state"}                                      -> {"ok": true, "vv": …, "hashes": …, …}
     {"op": "wait", "vv": {"a": 3}, "timeout": 10}        -> {"ok": true} once every seq is reached
+    {"op": "wait_departed", "agent": "b", "timeout": 2}  -> state, once b's token vanished
+    {"op": "wait_alive", "agents": ["a", "b"]}           -> state, once all are members
     {"op": "ask", "predicate": "sparql", "args": {…}}    -> {"ok": true, "reply": …}
     {"op": "quit"}
 
@@ -60,6 +62,14 @@ def handle(agent: Agent, cmd: dict) -> dict:
         return _state(agent)
     if op == "wait":
         agent.wait_for(_reached(cmd["vv"]), float(cmd.get("timeout", 10)))
+        return _state(agent)
+    if op == "wait_departed":
+        name = cmd["agent"]
+        agent.wait_members(lambda m: m.get(name) is not None and not m.get(name).alive, float(cmd.get("timeout", 5)))
+        return _state(agent)
+    if op == "wait_alive":
+        names = set(cmd["agents"])
+        agent.wait_members(lambda m: names <= set(m.alive()), float(cmd.get("timeout", 10)))
         return _state(agent)
     if op == "ask":
         reply = agent.ask(cmd["predicate"], cmd.get("args", {}))
