@@ -107,6 +107,21 @@ class Sensor:
             raise PerceptionError(f"sensor {self.iri}: expected 0 <= min_range < max_range, "
                                   f"got {self.min_range}, {self.max_range}")
 
+    @classmethod
+    def from_graph(cls, graph: Any, iri: str) -> "Sensor":
+        """The sensor ``iri`` as an rdflib graph (the ontology) describes it:
+        ``pmk:minRange``, ``pmk:maxRange``, ``pmk:usesAlgorithm`` (its own or its process's)."""
+        s = URIRef(iri)
+        lo, hi = graph.value(s, PMK.minRange), graph.value(s, PMK.maxRange)
+        alg = graph.value(s, PMK.usesAlgorithm)
+        for process in ([] if alg is not None else graph.objects(s, PMK.runsProcess)):
+            alg = graph.value(process, PMK.usesAlgorithm) or alg
+        if lo is None or hi is None or alg is None:
+            missing = [n for n, v in (("minRange", lo), ("maxRange", hi), ("usesAlgorithm", alg))
+                       if v is None]
+            raise PerceptionError(f"sensor {iri}: the ontology gives no {', '.join(missing)}")
+        return cls(iri=iri, algorithm=str(alg), min_range=float(lo), max_range=float(hi))
+
     @property
     def source(self) -> dict[str, str]:
         """The ``source`` of a delta built from this sensor's observations (PROTOCOL.md §4)."""
@@ -142,9 +157,11 @@ class Perception:
 
 def observe(frame: Frame, detector: TagDetector, objects: Iterable[TaggedObject],
             sensor: Sensor) -> Perception:
-    """Observations of every catalogued tag in ``frame`` that is in ``sensor``'s range."""
-    if frame.camera != sensor.iri:
-        raise PerceptionError(f"frame from {frame.camera} given with sensor {sensor.iri}")
+    """Observations of every catalogued tag in ``frame`` that is in ``sensor``'s range.
+
+    ``sensor`` is the ontology's description of the camera that took ``frame``; its IRI is
+    what ``pmk:perceivedBy`` names.
+    """
     by_tag = _by_tag(objects)
     poses, rejected = detector.poses(frame, {t: o.tag_size for t, o in by_tag.items()})
     seen, kept = [], []

@@ -52,8 +52,11 @@ def draw_detections(frame: Frame, perception: Perception,
 
 def _text(img: np.ndarray, text: str, at: tuple[int, int], scale: float,
           colour: tuple[int, int, int]) -> None:
-    cv2.putText(img, text, at, cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 3, cv2.LINE_AA)
-    cv2.putText(img, text, at, cv2.FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv2.LINE_AA)
+    # a dark box behind the text keeps it legible on any background
+    (w, h), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+    x, y = max(at[0], 0), max(at[1], h + 2)
+    cv2.rectangle(img, (x - 1, y - h - 2), (x + w + 1, y + base), (0, 0, 0), -1)
+    cv2.putText(img, text, (x, y), cv2.FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv2.LINE_AA)
 
 
 def save_png(path: str | Path, rgb: np.ndarray) -> Path:

@@ -133,8 +133,20 @@ def intrinsics_from_projection(projection: list[float], width: int, height: int,
 
 def render(client: Any, camera2world: np.ndarray, *, width: int, height: int, fov_y_deg: float,
            camera: str, near: float = 0.02, far: float = 5.0, renderer: Renderer = "tiny",
-           with_depth: bool = False, time_ns: int | None = None) -> Frame:
-    """Render the camera at ``camera2world`` and return the frame (its K, pose and time)."""
+           with_depth: bool = False, time_ns: int | None = None, supersample: int = 1) -> Frame:
+    """Render the camera at ``camera2world`` and return the frame (its K, pose and time).
+
+    ``supersample`` > 1 renders that many times larger and averages pixel blocks down, as a
+    real sensor integrates light over each pixel: neither renderer anti-aliases, so without it
+    an edge parallel to the image axes snaps to whole pixels (up to 0.5 px of corner error).
+    """
+    if not isinstance(supersample, int) or not 1 <= supersample <= 4:
+        raise SimulationError(f"supersample: expected an int from 1 to 4, got {supersample!r}")
+    if supersample > 1:
+        big = render(client, camera2world, width=width * supersample,
+                     height=height * supersample, fov_y_deg=fov_y_deg, camera=camera, near=near,
+                     far=far, renderer=renderer, with_depth=with_depth, time_ns=time_ns)
+        return _downsample(big, supersample)
     if renderer == "egl" and not egl_enabled(client):
         raise SimulationError("renderer 'egl' asked for, but enable_egl(client) was not "
                               "called before the bodies were loaded")
@@ -155,6 +167,18 @@ def render(client: Any, camera2world: np.ndarray, *, width: int, height: int, fo
     K = intrinsics_from_projection(proj, width, height, renderer).K
     return Frame(rgb=rgb, depth=metres, K=K, camera2world=camera2world, camera=camera,
                  time_ns=stamp)
+
+
+def _downsample(big: Frame, s: int) -> Frame:
+    """Average s x s pixel blocks; small pixel u covers big pixels s*u .. s*u + s - 1."""
+    h, w = big.height // s, big.width // s
+    blocks = big.rgb.reshape(h, s, w, s, 3).astype(np.float32).mean(axis=(1, 3))
+    K = big.K.copy()
+    K[0, 0], K[1, 1] = K[0, 0] / s, K[1, 1] / s
+    K[0, 2], K[1, 2] = (K[0, 2] - (s - 1) / 2) / s, (K[1, 2] - (s - 1) / 2) / s
+    depth = None if big.depth is None else big.depth.reshape(h, s, w, s).mean(axis=(1, 3))
+    return Frame(rgb=np.round(blocks).astype(np.uint8), depth=depth, K=K,
+                 camera2world=big.camera2world, camera=big.camera, time_ns=big.time_ns)
 
 
 def link_camera2world(client: Any, body: int, link: int,

@@ -140,11 +140,23 @@ def test_observe_rejects_a_bad_catalogue_or_sensor():
     sensor = Sensor(iri=CAM, algorithm=ALG, min_range=0.1, max_range=1.5)
     with pytest.raises(PerceptionError, match="names both"):
         observe(frame, TagDetector(), [_glass(), _glass()], sensor)
-    with pytest.raises(PerceptionError, match="given with sensor"):
-        observe(frame, TagDetector(), [], Sensor(iri=CAM + "2", algorithm=ALG, min_range=0,
-                                                 max_range=1))
     with pytest.raises(PerceptionError, match="min_range"):
         Sensor(iri=CAM, algorithm=ALG, min_range=2, max_range=1)
     with pytest.raises(PerceptionError, match="positive"):
         TaggedObject(tag=1, iri="x", class_iri="y", tag_size=0, tag_offset=(0, 0, 0),
                      size=(1, 1, 1))
+
+
+def test_sensor_from_the_ontology_graph():
+    from rdflib import Graph, Literal, URIRef
+    g = Graph()
+    s, proc = URIRef(CAM), URIRef(CAM + "-node")
+    g.add((s, PMK.minRange, Literal(0.1)))
+    g.add((s, PMK.maxRange, Literal(1.5)))
+    g.add((s, PMK.runsProcess, proc))
+    g.add((proc, PMK.usesAlgorithm, URIRef(ALG)))
+    assert Sensor.from_graph(g, CAM) == Sensor(iri=CAM, algorithm=ALG, min_range=0.1,
+                                               max_range=1.5)
+    g.remove((s, PMK.maxRange, None))
+    with pytest.raises(PerceptionError, match="maxRange"):
+        Sensor.from_graph(g, CAM)
