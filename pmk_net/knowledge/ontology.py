@@ -29,7 +29,7 @@ from pmk_net.vocab import IOC, OWL, PMK, RDF
 
 __all__ = [
     "ONTOLOGY_FILES", "HermitReport", "ontology_files", "load_ontology", "ontology_hash",
-    "functional_properties", "check_with_hermit", "export_text",
+    "hash_files", "functional_properties", "check_with_hermit", "export_text",
 ]
 
 #: the layers of the release, lowest first (each imports the one before it)
@@ -91,17 +91,30 @@ def load_ontology() -> Graph:
 
 @lru_cache(maxsize=1)
 def ontology_hash() -> str:
-    """SHA-256 (hex) of the release: every file's name and bytes, in layer order.
+    """SHA-256 (hex) of the release files (see :func:`hash_files`).
 
-    Line endings are normalised so that a checkout with CRLF gives the same hash.
+    >>> ontology_hash() == hash_files(ontology_files())
+    True
+    """
+    return hash_files(ontology_files())
 
-    >>> ontology_hash() == ontology_hash()
+
+def hash_files(paths: tuple[Path, ...] | list[Path]) -> str:
+    """SHA-256 (hex) of each file's name and bytes, in the order given.
+
+    Line endings are normalised, so a checkout with CRLF gives the same hash; the directory
+    does not count, so every machine gets the same hash for the same release.
+
+    >>> import pathlib, tempfile
+    >>> one, two = pathlib.Path(tempfile.mkdtemp()), pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (one / "a.ttl").write_bytes(b"x\\r\\n"); _ = (two / "a.ttl").write_bytes(b"x\\n")
+    >>> hash_files([one / "a.ttl"]) == hash_files([two / "a.ttl"])
     True
     """
     digest = hashlib.sha256()
-    for path in ontology_files():
-        digest.update(path.name.encode() + b"\0")
-        digest.update(path.read_bytes().replace(b"\r\n", b"\n") + b"\0")
+    for path in paths:
+        digest.update(Path(path).name.encode() + b"\0")
+        digest.update(Path(path).read_bytes().replace(b"\r\n", b"\n") + b"\0")
     return digest.hexdigest()
 
 
