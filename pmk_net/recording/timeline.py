@@ -69,8 +69,9 @@ def _events(rec: Recording, ax, lanes: list[str], colours: dict, end_s: float) -
                            edgecolors=(*colours[a][:3], 0.5))
     for writer, items in rec.deltas.items():
         xs = [(t - rec.start) / 1e9 for t, _ in items]
-        sizes = [4 + min(len(d.add) + len(d.remove), 60) for _, d in items]
-        ax.scatter(xs, [row[writer]] * len(xs), s=sizes, marker="|", color=colours[writer], linewidths=0.8)
+        sizes = [60 + 4 * min(len(d.add) + len(d.remove), 60) for _, d in items]  # taller: more triples
+        ax.scatter(xs, [row[writer]] * len(xs), s=sizes, marker="|", color=colours[writer], linewidths=1.4,
+                   label="delta" if writer == min(rec.deltas) else None)
     dg = [((t - rec.start) / 1e9, row[g.agent]) for t, g in rec.digests if g.agent in row]
     if dg:
         ax.scatter(*zip(*dg), marker="o", s=12, facecolors="none", edgecolors="grey", label="digest")
@@ -80,10 +81,11 @@ def _events(rec: Recording, ax, lanes: list[str], colours: dict, end_s: float) -
         ax.scatter(*zip(*ok), marker="D", s=22, color="black", label="query answered")
     if bad:
         ax.scatter(*zip(*bad), marker="X", s=40, color="red", label="query refused")
-    for m in rec.membership:
-        if m.agent in row:
-            ax.scatter([(m.log_time - rec.start) / 1e9], [row[m.agent] - 0.3], marker="^" if m.alive else "v",
-                       s=40, color="green" if m.alive else "firebrick")
+    for alive, marker, colour, label in ((True, "^", "green", "joined"), (False, "v", "firebrick", "left")):
+        pts = [((m.log_time - rec.start) / 1e9, row[m.agent] - 0.3) for m in rec.membership
+               if m.agent in row and m.alive == alive]
+        if pts:
+            ax.scatter(*zip(*pts), marker=marker, s=40, color=colour, label=label)
     rj = [(r.log_time - rec.start) / 1e9 for r in rec.rejected]
     if rj:
         ax.scatter(rj, [-0.8] * len(rj), marker="x", color="red", label="rejected message")
