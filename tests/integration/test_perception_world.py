@@ -1,0 +1,127 @@
+"""Perception in the project's simulated world (pmk_net.sim.world), on a scene written for this
+test and unlike both case studies: rotated objects, a cup and a can standing on the mainTable,
+the smallTable turned, no robot in view. Ground truth is read by the test only."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet
+import pytest
+
+from pmk_net.perception import Sensor, TaggedObject, TagDetector, Tracker, observe
+from pmk_net.perception.observe import yaw_difference
+from pmk_net.vocab import IOC, individual
+
+SCENE = """
+[world]
+name = "perctest"
+
+[[object]]
+id = "mainTable"
+class = "MainTable"
+tag = 6
+position = [0.0, 0.3825, 0.0]
+
+[[object]]
+id = "smallTable"
+class = "SmallTable"
+tag = 4
+position = [-0.18, 0.42, 0.765]
+yaw = 0.5
+
+[[object]]
+id = "cup07"
+class = "Cup"
+tag = 9
+position = [0.20, 0.62, 0.765]
+yaw = -0.8
+
+[[object]]
+id = "can03"
+class = "Can"
+tag = 5
+position = [0.07, 0.72, 0.765]
+yaw = 2.2
+
+[[object]]
+id = "box02"
+class = "Box"
+tag = 3
+position = [0.24, 0.34, 0.765]
+yaw = 0.1
+
+[[robot]]
+id = "yumi"
+class = "YuMi"
+position = [0.0, 0.0, 0.765]
+yaw = 1.5707963267948966
+
+[[camera]]
+id = "overhead"
+position = [0.12, 0.28, 1.70]
+look_at = [0.02, 0.40, 0.765]
+width = 640
+height = 480
+fov = 55.0
+
+[customer]
+position = [2.0, 2.0, 0.0]
+"""
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory):
+    scene_mod = pytest.importorskip("pmk_net.sim.scene")
+    world_mod = pytest.importorskip("pmk_net.sim.world")
+    path = tmp_path_factory.mktemp("scene") / "perctest.toml"
+    path.write_text(SCENE)
+    scene = scene_mod.load_scene(path)
+    with world_mod.World(scene) as w:
+        yield scene, w
+
+
+def _catalogue(scene):
+    return [TaggedObject(tag=o.tag, iri=individual(scene.world, o.id), class_iri=o.class_iri,
+                         tag_size=o.tag_size, tag_offset=o.tag_offset, size=o.size,
+                         shape=o.shape) for o in scene.objects]
+
+
+@pytest.mark.slow
+def test_a_third_scene_is_perceived_from_images_only(world, monkeypatch):
+    scene, w = world
+    truth = w.ground_truth()["objects"]
+    sensor = Sensor(iri=str(IOC.FixedCamera), algorithm=str(IOC.ArucoTagDetection),
+                    min_range=0.1, max_range=1.5)
+    with monkeypatch.context() as m:
+        for name in ("getBasePositionAndOrientation", "getAABB", "getBaseVelocity"):
+            m.setattr(pybullet, name, lambda *a, **k: (_ for _ in ()).throw(
+                AssertionError("perception read ground truth")))
+        frame = w.frame("overhead")
+        result = observe(frame, TagDetector(), _catalogue(scene), sensor)
+        update = Tracker().update(result.observations)
+    seen = {o.iri.rsplit("/", 1)[1] for o in result.observations}
+    assert seen == {o.id for o in scene.objects}, result.rejected
+    errors = []
+    for o in result.observations:
+        g = truth[o.iri.rsplit("/", 1)[1]]
+        err = float(np.linalg.norm(np.subtract(o.position, g["position"])))
+        errors.append(err)
+        # small tags far away are mostly wrong in depth: ~1 % of the range at 20 px
+        assert err < 0.015, (o.iri, err)
+        assert yaw_difference(o.yaw, g["yaw"]) < math.radians(2), o.iri
+        # the perceived box agrees with the simulator's AABB of the body
+        lo, hi = g["aabb"]
+        assert np.abs(np.subtract(o.aabb_min, lo)).max() < 0.03, o.iri
+        assert np.abs(np.subtract(o.aabb_max, hi)).max() < 0.03, o.iri
+    assert np.median(errors) < 0.005, errors
+    assert update.source == {"sensor": sensor.iri, "algorithm": sensor.algorithm}
+    assert len(update.add) == 14 * len(scene.objects) and update.remove == []
+
+
+def test_the_fixed_camera_of_the_ontology_is_a_sensor():
+    from pmk_net.knowledge.ontology import load_ontology
+    sensor = Sensor.from_graph(load_ontology(), str(IOC.FixedCamera))
+    assert (sensor.min_range, sensor.max_range) == (0.1, 1.5)
+    assert sensor.algorithm == str(IOC.ArucoTagDetection)
