@@ -320,3 +320,52 @@ def test_a_machine_without_java_gets_a_clear_message(tmp_path):
                          capture_output=True, text=True, env=env, timeout=120)
     assert cli.returncode == 1
     assert "needs a Java runtime" in cli.stderr and "Traceback" not in cli.stderr
+
+
+# ---------------------------------------------------------------- with a world's facts
+
+def _world_facts(release: Graph) -> tuple[Graph, dict[str, URIRef]]:
+    """What perception would assert for scenes/ioclab.toml (PROTOCOL.md individuals)."""
+    import tomllib
+
+    from pmk_net.vocab import individual
+
+    scene = tomllib.loads((ROOT / "scenes" / "ioclab.toml").read_text(encoding="utf-8"))
+    world = scene["world"]["name"]
+    facts, ids = Graph(), {}
+    for n, entry in enumerate(scene["object"]):
+        s = URIRef(individual(world, entry["id"]))
+        ids[entry["class"]] = s
+        cls = IOC[entry["class"]]
+        x, y, z = (float(v) for v in entry["position"])
+        w = float(release.value(cls, PMK.width) or release.value(cls, PMK.diameter))
+        d = float(release.value(cls, PMK.depth) or release.value(cls, PMK.diameter))
+        h = float(release.value(cls, PMK.height))
+        facts.add((s, RDF.type, cls))
+        facts.add((s, PMK.tagId, Literal(int(entry["tag"]))))
+        for prop, value in ((PMK.positionX, x), (PMK.positionY, y), (PMK.positionZ, z),
+                            (PMK.yaw, 0.0), (PMK.aabbMinX, x - w / 2), (PMK.aabbMaxX, x + w / 2),
+                            (PMK.aabbMinY, y - d / 2), (PMK.aabbMaxY, y + d / 2),
+                            (PMK.aabbMinZ, z), (PMK.aabbMaxZ, z + h)):
+            facts.add((s, prop, Literal(value)))
+        facts.add((s, PMK.perceivedBy, IOC.FixedCamera))
+        facts.add((s, PMK.lastSeenNs, Literal(1765659000123456789 + n)))
+    customer = URIRef(individual(world, "customer"))
+    facts.add((customer, RDF.type, IOC.Customer))
+    facts.add((ids["WineGlass"], PMK.locatedAt, customer))
+    facts.add((IOC.AttachedCamera, PMK.sensorStatus, Literal("failed")))
+    return facts, ids
+
+
+@pytest.mark.slow
+def test_hermit_accepts_a_world_and_rejects_contradictions_in_it(release):
+    facts, ids = _world_facts(release)
+    assert onto.check_with_hermit(release + facts).ok
+    # an artifact cannot be a material (SUMO: physical vs abstract) ...
+    wrong_kind = release + facts
+    wrong_kind.add((ids["Can"], RDF.type, PMK.Material))
+    # ... nor be last seen by two distinct cameras at once (functional, named parts distinct)
+    two_cameras = release + facts
+    two_cameras.add((ids["Can"], PMK.perceivedBy, IOC.AttachedCamera))
+    for broken in (wrong_kind, two_cameras):
+        assert not onto.check_with_hermit(broken).consistent
