@@ -105,6 +105,33 @@ def test_plain_client_writes_asks_and_checks_the_digest(spawn, world, seed_endpo
                 break
         assert rec["agent"] == "keeper" and rec["reply"]["answers"] == reply["answers"]
         assert rec["duration_ns"] >= 0 and rec["time_ns"] > 0
+        # the agent serves our writer's log from its replica
+        logged = list(z.get(f"pmk/{world}/log/{me}?from=1;to=1", consolidation=zenoh.ConsolidationMode.NONE, timeout=5))
+        ok = [msgpack.unpackb(r.ok.payload.to_bytes(), raw=False) for r in logged if r.ok is not None]
+        assert [d["seq"] for rep in ok for d in rep["deltas"]] == [1]
+        assert ok[0]["deltas"][0]["add"] == triples
+        # a gap: we publish seq 3 only; the agent holds it and fetches seq 2 from log/outsider,
+        # which we serve ourselves, as any replica holding our graph would
+        later = [[s_iri, base + "count", 4]], [[s_iri, base + "count", 3]]
+        d2 = {**delta, "seq": 2, "time_ns": time.time_ns(), "add": later[0], "remove": later[1]}
+        d3 = {**delta, "seq": 3, "time_ns": time.time_ns() + 1, "add": [[s_iri, base + "lid", True]], "remove": []}
+        asked = queue.Queue()
+
+        def serve_log(q):
+            with q:
+                asked.put(dict(q.parameters))
+                q.reply(f"pmk/{world}/log/{me}", msgpack.packb({"v": 1, "agent": me, "deltas": [d2]}, use_bin_type=True))
+
+        z.declare_queryable(f"pmk/{world}/log/{me}", serve_log)
+        z.put(f"pmk/{world}/delta/{me}", msgpack.packb(d3, use_bin_type=True),
+              congestion_control=zenoh.CongestionControl.BLOCK)
+        assert asked.get(timeout=10) == {"from": "2", "to": "2"}
+        final = [t for t in triples if t != later[1][0]] + later[0] + d3["add"]
+        while True:
+            d = msgpack.unpackb(digests.get(timeout=10), raw=False)
+            if d["vv"].get(me) == 3:
+                break
+        assert d["hashes"][me] == _graph_hash(final)
         # an error reply is §5's map
         bad = _ask(z, f"pmk/{world}/query/keeper/no-such-predicate", {})
         assert len(bad) == 1 and bad[0].err is not None
