@@ -184,15 +184,19 @@ def test_hermit_finds_the_release_consistent(hermit_report):
 
 
 @pytest.mark.slow
-def test_hermit_catches_a_functional_clash(release):
-    # two masses for the can: HermiT must call that inconsistent (the check can fail)
+def test_hermit_reports_an_unsatisfiable_class(release):
+    # a drink that is also a material cannot exist (SUMO: physical vs abstract): the check can fail
     broken = Graph()
     for triple in release:
         broken.add(triple)
-    broken.add((IOC.Can, PMK.mass, Literal(0.9, datatype=XSD.double)))
+    odd = IOC.CrystalDrink
+    broken.add((odd, RDF.type, OWL.Class))
+    broken.add((odd, RDFS.subClassOf, IOC.Drink))
+    broken.add((odd, RDFS.subClassOf, PMK.Material))
     report = onto.check_with_hermit(broken)
-    assert not report.consistent and not report.ok
-    assert "INCONSISTENT" in str(report)
+    assert report.consistent and not report.ok
+    assert report.unsatisfiable == (str(odd),)
+    assert str(odd) in str(report)
 
 
 def test_no_class_is_also_a_property_and_no_property_is_both_kinds(release):
