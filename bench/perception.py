@@ -4,7 +4,9 @@ For each renderer available (TinyRenderer, EGL) and two resolutions, every camer
 renders one frame; the tags it sees are turned into object poses exactly as the agents do
 (images only), and then — here, in the benchmark — compared with the true poses. Prints
 position error p50 / p90 / max, yaw error, the same for objects near 1 m, and the time per
-frame, with TinyRenderer at the first resolution as the baseline of the timing ratios.
+frame, with TinyRenderer at the first resolution as the baseline of the timing ratios. Besides
+the scene's own cameras, a ring of virtual cameras 1 m from the table gives many views at the
+distance the aim is stated for (<= 5 mm p50 at 1 m).
 
     .venv/bin/python bench/perception.py [--scene scenes/ioclab.toml] [--sizes 640x480,1280x960]
 """
@@ -30,11 +32,22 @@ def _fov(world, cam: str) -> float:
     return next(r.cameras[cam] for r in world.robots.values() if cam in r.cameras).fov
 
 
+def ring(target, distance: float, n: int) -> list:
+    """``n`` camera poses ``distance`` from ``target``, around it at 50-75° elevation."""
+    from pmk_net.geometry import look_at
+    poses = []
+    for k in range(n):
+        az, el = 2 * math.pi * k / n + 0.3, math.radians(50 + 25 * (k % 2))
+        eye = np.asarray(target) + distance * np.array(
+            [math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+        poses.append(look_at(eye, target))
+    return poses
+
+
 def run_one(scene_path: str, renderer: str, width: int, height: int, repeats: int,
-            supersample: int = 1) -> dict:
+            supersample: int = 1, views: int = 8) -> dict:
     """One renderer and size, in its own process (EGL is loaded per process, before bodies)."""
     from pmk_net.perception import Sensor, TagDetector, TaggedObject, observe
-    from pmk_net.perception.observe import yaw_difference
     from pmk_net.sim.camera import render
     from pmk_net.sim.scene import load_scene
     from pmk_net.sim.world import World
@@ -62,18 +75,34 @@ def run_one(scene_path: str, renderer: str, width: int, height: int, repeats: in
                 render_s.append(t1 - t0)
                 perceive_s.append(t2 - t1)
             rejected += [f"{cam}: tag {r.tag_id} {r.reason}" for r in result.rejected]
-            for o in result.observations:
-                g = truth[o.iri.rsplit("/", 1)[1]]
-                rows.append({"camera": cam, "object": o.iri.rsplit("/", 1)[1],
-                             "err_mm": 1000 * float(np.linalg.norm(np.subtract(o.position,
-                                                                               g["position"]))),
-                             "yaw_deg": math.degrees(yaw_difference(o.yaw, g["yaw"])),
-                             "distance": o.distance, "px": o.side_px})
+            rows += _compare(cam, result.observations, truth)
+        # views from a ring of virtual cameras 1 m from the first camera's target
+        target = scene.cameras[0].look_at if scene.cameras else (0.0, 0.0, 0.0)
+        for k, cam2world in enumerate(ring(target, 1.0, views)):
+            frame = render(world.client, cam2world, width=width, height=height, fov_y_deg=45,
+                           camera="urn:bench:ring", near=0.05, far=5.0, renderer=renderer,
+                           supersample=supersample)
+            result = observe(frame, detector, objects, Sensor(
+                iri="urn:bench:ring", algorithm="bench", min_range=0.1, max_range=5.0))
+            rows += _compare(f"ring{k}", result.observations, truth)
     size = f"{width}x{height}" + (f" ×{supersample} ss" if supersample > 1 else "")
     return {"renderer": renderer, "size": size, "rows": rows,
             "tagged": len(objects), "rejected": rejected,
             "render_ms": 1000 * float(np.median(render_s)),
             "perceive_ms": 1000 * float(np.median(perceive_s))}
+
+
+def _compare(cam: str, observations: list, truth: dict) -> list[dict]:
+    from pmk_net.perception.observe import yaw_difference
+    rows = []
+    for o in observations:
+        g = truth[o.iri.rsplit("/", 1)[1]]
+        rows.append({"camera": cam, "object": o.iri.rsplit("/", 1)[1],
+                     "err_mm": 1000 * float(np.linalg.norm(np.subtract(o.position,
+                                                                       g["position"]))),
+                     "yaw_deg": math.degrees(yaw_difference(o.yaw, g["yaw"])),
+                     "distance": o.distance, "px": o.side_px})
+    return rows
 
 
 def _worker(args: tuple, queue: mp.Queue) -> None:
@@ -97,20 +126,23 @@ def run_isolated(*args: object) -> dict:
 def summary(res: dict) -> str:
     if "error" in res:
         return f"| {res['renderer']} | {res['size']} | unavailable: {res['error']} |"
-    rows = res["rows"]
+    scene_rows = [r for r in res["rows"] if not r["camera"].startswith("ring")]
+    ring_rows = [r for r in res["rows"] if r["camera"].startswith("ring")]
     best: dict[str, dict] = {}
-    for r in rows:  # per object the nearest view, as the Tracker keeps it
+    for r in scene_rows:  # per object its nearest view, as the Tracker keeps it
         if r["object"] not in best or r["distance"] < best[r["object"]]["distance"]:
             best[r["object"]] = r
-    err = np.array([r["err_mm"] for r in best.values()]) if best else np.array([np.nan])
-    yaw = np.array([r["yaw_deg"] for r in best.values()]) if best else np.array([np.nan])
-    near1 = np.array([r["err_mm"] for r in rows if 0.75 <= r["distance"] <= 1.25]) \
-        if rows else np.array([])
-    n1 = f"{np.median(near1):.1f} ({len(near1)})" if len(near1) else "–"
+    err = np.array([r["err_mm"] for r in best.values()] or [np.nan])
+    yaw = np.array([r["yaw_deg"] for r in best.values()] or [np.nan])
+    ring_err = np.array([r["err_mm"] for r in ring_rows] or [np.nan])
+    ring_yaw = np.array([r["yaw_deg"] for r in ring_rows] or [np.nan])
+    ring_d = np.array([r["distance"] for r in ring_rows] or [np.nan])
     return (f"| {res['renderer']} | {res['size']} | {len(best)}/{res['tagged']} | "
-            f"{np.median(err):.1f} | {np.percentile(err, 90):.1f} | {err.max():.1f} | "
-            f"{np.median(yaw):.2f} | {yaw.max():.2f} | {n1} | {res['render_ms']:.0f} | "
-            f"{res['perceive_ms']:.0f} |")
+            f"{np.median(err):.1f} | {err.max():.1f} | {np.median(yaw):.2f} | {yaw.max():.2f} | "
+            f"{len(ring_rows)} ({ring_d.min():.2f}–{ring_d.max():.2f} m) | "
+            f"{np.median(ring_err):.1f} | {np.percentile(ring_err, 90):.1f} | "
+            f"{ring_err.max():.1f} | {np.median(ring_yaw):.2f} | "
+            f"{res['render_ms']:.0f} | {res['perceive_ms']:.0f} |")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -120,6 +152,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="WxH, or WxH@S to render S times larger and average down")
     ap.add_argument("--renderers", default="tiny,egl")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--views", type=int, default=8, help="ring views 1 m from the table")
     ap.add_argument("--detail", action="store_true", help="print every observation")
     a = ap.parse_args(argv)
     sizes = []
@@ -130,15 +163,18 @@ def main(argv: list[str] | None = None) -> int:
     print(f"# perception bench — {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
           f"{platform.node()}, {platform.processor() or platform.machine()}, "
           f"{mp.cpu_count()} cores, Python {platform.python_version()}")
-    print(f"scene {Path(a.scene).name}; every camera of the world at each size; errors per "
-          f"object from its nearest view; 'near 1 m' = views 0.75–1.25 m away\n")
-    print("| renderer | size | objects seen | pos p50 mm | p90 mm | max mm | yaw p50 ° | "
-          "yaw max ° | near 1 m p50 mm (n) | render ms | perceive ms |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print(f"scene {Path(a.scene).name}. 'scene cameras': every camera of the world, each "
+          f"object from its nearest view. 'ring': {a.views} extra views 1 m from the fixed "
+          f"camera's target, every observation counted. Render/perceive: median per frame "
+          f"of the scene cameras.\n")
+    print("| renderer | size | scene cameras: objects seen | pos p50 mm | max mm | yaw p50 ° | "
+          "yaw max ° | ring: observations (range) | pos p50 mm | p90 mm | max mm | yaw p50 ° | "
+          "render ms | perceive ms |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     results = []
     for renderer in a.renderers.split(","):
         for w, h, ss in sizes:
-            res = run_isolated(a.scene, renderer, w, h, a.repeats, ss)
+            res = run_isolated(a.scene, renderer, w, h, a.repeats, ss, a.views)
             results.append(res)
             print(summary(res), flush=True)
     base = next((r for r in results if "error" not in r), None)

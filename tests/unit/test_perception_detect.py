@@ -160,3 +160,16 @@ def test_sensor_from_the_ontology_graph():
     g.remove((s, PMK.maxRange, None))
     with pytest.raises(PerceptionError, match="maxRange"):
         Sensor.from_graph(g, CAM)
+
+
+def test_a_corner_pulled_off_its_place_is_rejected_by_reprojection():
+    from pmk_net.perception.detect import Detection
+    truth = transform(rotation_z(0.7), [0.0, 0.0, 0.0])
+    frame = synthetic_frame([(4, 0.05, truth)], CAMERA)
+    det = TagDetector()
+    (d,) = det.detect(frame.rgb)
+    assert not hasattr(det.pose(frame, d, 0.05), "reason")  # clean: a pose
+    bad = d.corners.copy()
+    bad[2] += [2.0, 1.5]  # as when a border is partly hidden
+    result = det.pose(frame, Detection(4, bad, d.refine), 0.05)
+    assert "reproject" in result.reason
