@@ -29,7 +29,7 @@ from pmk_net.vocab import IOC, OWL, PMK, RDF
 
 __all__ = [
     "ONTOLOGY_FILES", "HermitReport", "ontology_files", "load_ontology", "ontology_hash",
-    "hash_files", "functional_properties", "check_with_hermit", "export_text",
+    "hash_files", "functional_properties", "functional_clashes", "check_with_hermit", "export_text",
 ]
 
 #: the layers of the release, lowest first (each imports the one before it)
@@ -174,10 +174,13 @@ def check_with_hermit(graph: Graph | None = None) -> HermitReport:
             owlready2.sync_reasoner_hermit(world, infer_property_values=False, debug=0)
         except FileNotFoundError as exc:  # owlready2 starts `java` itself
             raise JavaMissing(str(exc)) from exc
-        except owlready2.OwlReadyInconsistentOntologyError as exc:
+        except owlready2.OwlReadyInconsistentOntologyError:
+            clashes = functional_clashes(graph)
+            hint = ("functional properties with several values: " + "; ".join(clashes[:10])
+                    if clashes else "no functional property has two values; look at disjoint classes")
             return HermitReport(consistent=False, unsatisfiable=(),
                                 seconds=time.perf_counter() - start, triples=len(graph),
-                                message=str(exc).strip().splitlines()[-1] if str(exc).strip() else "")
+                                message=hint)
         except owlready2.OwlReadyJavaError as exc:
             raise OntologyError(f"HermiT failed: {str(exc).strip()[-2000:]}") from exc
         finally:
@@ -186,6 +189,26 @@ def check_with_hermit(graph: Graph | None = None) -> HermitReport:
                              if c.iri != str(OWL.Nothing)))
         world.close()
     return HermitReport(consistent=True, unsatisfiable=unsat, seconds=seconds, triples=len(graph))
+
+
+def functional_clashes(graph: Graph) -> list[str]:
+    """Each subject that has several values for a functional property (a common inconsistency).
+
+    >>> from rdflib import Graph, Literal
+    >>> from pmk_net.vocab import IOC, PMK
+    >>> g = load_ontology(); _ = g.add((IOC.Can, PMK.mass, Literal(0.9)))
+    >>> functional_clashes(g)
+    ['ioc:Can pmk:mass has 2 values: 0.55, 0.9']
+    """
+    out = []
+    for prop in sorted(functional_properties(graph)):
+        for subject in sorted(set(graph.subjects(prop, None))):
+            values = sorted({str(v) for v in graph.objects(subject, prop)})
+            if len(values) > 1:
+                out.append(f"{graph.namespace_manager.normalizeUri(subject)} "
+                           f"{graph.namespace_manager.normalizeUri(prop)} has {len(values)} "
+                           f"values: {', '.join(values)}")
+    return out
 
 
 def _without_imports(graph: Graph) -> Graph:

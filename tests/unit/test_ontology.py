@@ -371,5 +371,6 @@ def test_hermit_accepts_a_world_and_rejects_contradictions_in_it(release):
     # ... nor be last seen by two distinct cameras at once (functional, named parts distinct)
     two_cameras = release + facts
     two_cameras.add((ids["Can"], PMK.perceivedBy, IOC.AttachedCamera))
-    for broken in (wrong_kind, two_cameras):
-        assert not onto.check_with_hermit(broken).consistent
+    reports = [onto.check_with_hermit(broken) for broken in (wrong_kind, two_cameras)]
+    assert not reports[0].consistent and "no functional property" in reports[0].message
+    assert not reports[1].consistent and "pmk:perceivedBy has 2 values" in reports[1].message
