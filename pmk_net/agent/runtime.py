@@ -34,7 +34,7 @@ from pmk_net.transport.events import Fetched, Presence, Request, Sample
 from pmk_net.transport.link import Link
 from pmk_net.vocab import check_name
 from pmk_net.wire import Delta, Digest, LogReply, QueryReply, Snapshot, Source
-from pmk_net.wire.codec import Triple
+from pmk_net.wire.codec import Triple, decode_triple, encode_triple
 
 __all__ = ["Agent", "AgentTimeout"]
 
@@ -60,6 +60,11 @@ class _Waiter:
 
 
 _STOP = object()
+
+
+def _as_sent(triples: Iterable[Triple]) -> tuple[Triple, ...]:
+    """The triples as a receiver decodes them from the wire (BadTerm when §3 forbids one)."""
+    return tuple(decode_triple(encode_triple(t)) for t in triples)
 
 
 class Agent:
@@ -158,8 +163,11 @@ class Agent:
 
     def assert_facts(self, add: Iterable[Triple] = (), remove: Iterable[Triple] = (),
                      source: Source | None = None, timeout: float = 30.0) -> Delta:
-        """Write this agent's next delta (remove, then add), apply and publish it."""
-        add, remove = tuple(add), tuple(remove)
+        """Write this agent's next delta (remove, then add), apply and publish it.
+
+        Raises BadTerm (and changes nothing) for a triple §3 cannot carry. The triples are
+        committed as every receiver will decode them, so that all replicas hash alike."""
+        add, remove = _as_sent(add), _as_sent(remove)
         return self.call(lambda: self._commit(add, remove, source), timeout)
 
     def ask(self, predicate: str, args: dict[str, Any] | None = None, *, record: bool = True,
@@ -180,6 +188,15 @@ class Agent:
         if not waiter.done.wait(timeout):
             self.call(lambda: self._waiters.remove(waiter) if waiter in self._waiters else None)
             raise AgentTimeout(f"agent {self.name}: condition not met within {timeout} s")
+
+    def provide(self, predicate: str, fn: Callable[[Any, dict[str, Any]], tuple[list[Any], list[str]]]) -> None:
+        """Answer ``predicate`` with ``fn(answerer, args) -> (answers, explanation)`` on the loop
+        thread (robot-specific questions); it is served under ``query/<agent>/<predicate>``."""
+        from pmk_net.transport.keys import PREDICATE_RE
+
+        if not PREDICATE_RE.match(predicate):
+            raise ValueError(f"invalid predicate name {predicate!r} (expected kebab-case)")
+        self.call(lambda: self.answerer.builtins.__setitem__(predicate, fn))
 
     def observe(self, observer: Callable[[Delta], None]) -> None:
         """Call ``observer(delta)`` on the loop thread for every delta applied (own ones too)."""

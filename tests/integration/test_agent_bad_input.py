@@ -63,12 +63,13 @@ def test_bad_payloads_are_rejected_counted_and_survived(spawn, client, world):
     put(dk, _pack(_delta(world, "mallory", 1, add=[[individual(world, "x"), str(PMK.mass), {"no": 1}]])))
     put(dk, _pack(_delta(world, "mallory", 10**9)))
     put(keys.delta(world, "victim"), _pack(_delta(world, "victim", 1)))  # impersonation
+    put(dk, _pack(_delta(world, "mallory", 1, source={"note": "x" * (9 << 20)})))  # over the 8 MiB limit
     put(keys.digest(world, "mallory"), _pack({"v": 1, "agent": "mallory"}))
     put(keys.digest(world, "mallory"), _pack({"v": 1, "agent": "eve", "time_ns": 1, "ontology": "0" * 64,
                                               "vv": {}, "hashes": {}}))
     token = z.liveliness().declare_token(f"pmk/{world}/agents/Not_A_Name")
     expected = {"delta/protocol_error": 3, "delta/unsupported_version": 1, "delta/wrong_writer": 2,
-                "delta/bad_term": 2, "delta/impersonation": 1, "digest/protocol_error": 1,
+                "delta/bad_term": 2, "delta/impersonation": 1, "delta/payload_too_large": 1, "digest/protocol_error": 1,
                 "digest/wrong_writer": 1, "agents/bad_name": 1}
     st = _wait_rejected(client, "victim", expected)
     for reason, n in expected.items():

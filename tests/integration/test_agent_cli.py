@@ -7,6 +7,8 @@ import signal
 import subprocess
 import sys
 
+import pytest
+
 from pmk_net.vocab import PMK, individual
 
 
@@ -15,6 +17,7 @@ def _pmk(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
                           timeout=timeout)
 
 
+@pytest.mark.slow
 def test_cli_agent_query_and_world(spawn, world, seed_endpoint):
     writer = spawn("writer")
     seq = writer.cmd("assert", add=[[individual(world, "plate4"), str(PMK.mass), 0.75]])["seq"]

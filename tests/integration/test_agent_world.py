@@ -85,6 +85,7 @@ def test_kill_9_is_noticed_and_the_restarted_agent_catches_up(spawn, world):
         state = x.cmd("wait_departed", agent="cai", timeout=2)
         left = next(m for m in state["members"] if m["agent"] == "cai")
         assert not left["alive"] and left["left_ns"] - t_kill < 2_000_000_000
+        print(f"{x.name} noticed the kill of cai after {(left['left_ns'] - t_kill) / 1e6:.1f} ms")
     # knowledge outlives its author: cai's graph stays, and answers say it is from a departed agent
     reply = a.cmd("ask", predicate="sparql", args={"query": "ASK { ?s ?p ?o }"})["reply"]
     assert reply["vv"]["cai"] == seq_c
