@@ -15,9 +15,13 @@ def ontology() -> None:
 
 
 @ontology.command("check")
-def check() -> None:
-    """Run HermiT on every layer; exit 1 when inconsistent or a class is unsatisfiable."""
-    from pmk_net.knowledge.ontology import check_with_hermit, ontology_files, ontology_hash
+@click.option("--profile/--no-profile", default=True, show_default=True,
+              help="Also check the OWL 2 DL profile with the OWL API (needs a JDK).")
+def check(profile: bool) -> None:
+    """Run HermiT on every layer; exit 1 when inconsistent, a class is unsatisfiable or the
+    release breaks the OWL 2 DL profile."""
+    from pmk_net.knowledge.ontology import (check_owl2_dl, check_with_hermit, ontology_files,
+                                            ontology_hash)
 
     try:
         report = check_with_hermit()
@@ -26,7 +30,16 @@ def check() -> None:
     click.echo("files: " + ", ".join(p.name for p in ontology_files()))
     click.echo(f"release sha256: {ontology_hash()}")
     click.echo(str(report))
-    if not report.ok:
+    ok = report.ok
+    if profile:
+        try:
+            dl = check_owl2_dl()
+        except OntologyError as exc:  # a JRE without a compiler: say so, do not fail
+            click.echo(f"OWL 2 DL profile: not checked ({exc})")
+        else:
+            click.echo(str(dl))
+            ok = ok and dl.ok
+    if not ok:
         sys.exit(1)
 
 

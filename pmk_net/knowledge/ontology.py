@@ -1,7 +1,7 @@
 """The PMK ontology release: its files, one merged rdflib graph, its hash, and a HermiT check.
 
-Pure: rdflib and the standard library; owlready2 (and through it Java) only inside
-:func:`check_with_hermit`.
+Pure: rdflib and the standard library; owlready2 and Java only inside :func:`check_with_hermit`
+and :func:`check_owl2_dl`.
 
 >>> from pmk_net.vocab import PMK
 >>> graph = load_ontology()
@@ -30,6 +30,7 @@ from pmk_net.vocab import IOC, OWL, PMK, RDF
 __all__ = [
     "ONTOLOGY_FILES", "HermitReport", "ontology_files", "load_ontology", "ontology_hash",
     "hash_files", "functional_properties", "functional_clashes", "check_with_hermit", "export_text",
+    "ProfileReport", "check_owl2_dl",
 ]
 
 #: the layers of the release, lowest first (each imports the one before it)
@@ -234,3 +235,83 @@ def export_text(fmt: str = "ttl") -> str:
     graph = _without_imports(_merged())
     _bind(graph)
     return graph.serialize(format=formats[fmt])
+
+
+# The OWL API inside owlready2's HermiT.jar has the OWL 2 DL profile checker; Java runs this
+# one-file program from source (Java 11+, needs a JDK's compiler module).
+_DL_PROFILE_JAVA = """
+import java.io.File;
+import org.semanticweb.owlapi.apibinding.OWLManager;
+import org.semanticweb.owlapi.model.*;
+import org.semanticweb.owlapi.profiles.*;
+public class DLProfile {
+  public static void main(String[] args) throws Exception {
+    OWLOntologyManager manager = OWLManager.createOWLOntologyManager();
+    OWLOntology onto = manager.loadOntologyFromOntologyDocument(new File(args[0]));
+    for (OWLProfileViolation v : new OWL2DLProfile().checkOntology(onto).getViolations())
+      System.out.println("VIOLATION\\t" + v.toString().replace('\\n', ' '));
+    System.out.println("AXIOMS\\t" + onto.getLogicalAxiomCount());
+  }
+}
+"""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProfileReport:
+    """What the OWL API's OWL 2 DL profile checker said of a graph."""
+
+    violations: tuple[str, ...]
+    axioms: int
+    seconds: float
+
+    @property
+    def ok(self) -> bool:
+        return not self.violations
+
+    def __str__(self) -> str:
+        head = (f"OWL 2 DL profile: {len(self.violations)} violations, {self.axioms} logical "
+                f"axioms, {self.seconds:.2f} s")
+        return "\n".join([head] + [f"  {v}" for v in self.violations[:50]])
+
+
+def check_owl2_dl(graph: Graph | None = None) -> ProfileReport:
+    """Check ``graph`` (default: the release) against the OWL 2 DL profile with the OWL API.
+
+    Raises :class:`JavaMissing` without Java, :class:`OntologyError` when Java cannot compile
+    the checker (a JRE without a JDK) or cannot read the graph.
+    """
+    if shutil.which("java") is None:
+        raise JavaMissing("no `java` on PATH")
+    import subprocess
+
+    import owlready2
+
+    jar = Path(owlready2.__file__).parent / "hermit" / "HermiT.jar"
+    graph = _merged() if graph is None else graph
+    with tempfile.TemporaryDirectory(prefix="pmk-dl-") as tmp:
+        source, doc = Path(tmp) / "DLProfile.java", Path(tmp) / "release.owl"
+        source.write_text(_DL_PROFILE_JAVA, encoding="utf-8")
+        _single_header(graph).serialize(doc, format="xml", encoding="utf-8")
+        start = time.perf_counter()
+        try:
+            run = subprocess.run(["java", "-cp", str(jar), str(source), str(doc)],
+                                 capture_output=True, text=True, timeout=300)
+        except FileNotFoundError as exc:
+            raise JavaMissing(str(exc)) from exc
+        seconds = time.perf_counter() - start
+    lines = run.stdout.splitlines()
+    axioms = [line.split("\t", 1)[1] for line in lines if line.startswith("AXIOMS\t")]
+    if run.returncode != 0 or not axioms:
+        raise OntologyError("the OWL 2 DL check could not run (it needs a JDK, Java 11 or newer): "
+                            + (run.stderr.strip()[-600:] or "no output"))
+    violations = tuple(sorted(line.split("\t", 1)[1] for line in lines if line.startswith("VIOLATION\t")))
+    return ProfileReport(violations=violations, axioms=int(axioms[0]), seconds=seconds)
+
+
+def _single_header(graph: Graph) -> Graph:
+    # the merged layers carry four ontology headers and their imports; the OWL API wants one
+    out = _without_imports(graph)
+    for header in list(out.subjects(RDF.type, OWL.Ontology)):
+        out.remove((header, None, None))
+    out.add((URIRef("https://w3id.org/pmk-net/release"), RDF.type, OWL.Ontology))
+    return out

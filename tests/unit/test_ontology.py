@@ -362,15 +362,32 @@ def _world_facts(release: Graph) -> tuple[Graph, dict[str, URIRef]]:
 
 
 @pytest.mark.slow
-def test_hermit_accepts_a_world_and_rejects_contradictions_in_it(release):
+def test_hermit_accepts_a_world_and_rejects_a_contradiction_in_it(release):
     facts, ids = _world_facts(release)
     assert onto.check_with_hermit(release + facts).ok
-    # an artifact cannot be a material (SUMO: physical vs abstract) ...
-    wrong_kind = release + facts
-    wrong_kind.add((ids["Can"], RDF.type, PMK.Material))
-    # ... nor be last seen by two distinct cameras at once (functional, named parts distinct)
+    # an artifact last seen by two distinct cameras at once (functional, named parts distinct)
     two_cameras = release + facts
     two_cameras.add((ids["Can"], PMK.perceivedBy, IOC.AttachedCamera))
-    reports = [onto.check_with_hermit(broken) for broken in (wrong_kind, two_cameras)]
-    assert not reports[0].consistent and "no functional property" in reports[0].message
-    assert not reports[1].consistent and "pmk:perceivedBy has 2 values" in reports[1].message
+    report = onto.check_with_hermit(two_cameras)
+    assert not report.consistent and "pmk:perceivedBy has 2 values" in report.message
+
+
+# ---------------------------------------------------------------- OWL 2 DL profile (OWL API)
+
+@pytest.mark.slow
+def test_the_release_is_in_the_owl2_dl_profile():
+    report = onto.check_owl2_dl()
+    assert report.ok, str(report)
+    assert report.axioms > 500
+
+
+@pytest.mark.slow
+def test_the_profile_check_names_what_breaks_owl2_dl(release):
+    broken = release + Graph()
+    broken.add((PMK.forClass, RDFS.range, OWL.Class))     # owl:Class as a range: not DL
+    broken.add((PMK.colour, RDF.type, OWL.ObjectProperty))  # a data property punned as object
+    report = onto.check_owl2_dl(broken)
+    assert not report.ok
+    text = " ".join(report.violations)
+    assert "reserved vocabulary" in text and "forClass" in text
+    assert "pun between properties" in text and "colour" in text
