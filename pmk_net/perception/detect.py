@@ -76,9 +76,10 @@ class TagDetector:
 
     ``min_side_px``: smaller tags are rejected (their poses flip and wander);
     ``max_normal_deg``: the largest angle allowed between the tag's normal and the expected one;
-    ``max_reprojection_px``: a pose whose corners reproject worse than this (RMS) is rejected —
-    a corner pulled off by a partly hidden border gives 0.5 px and more and centimetres of
-    error, a clean tag 0.02-0.15 px (measured on the IOC-Lab scene);
+    ``max_reprojection_px``, ``max_reprojection_rel``: a pose whose corners reproject (RMS)
+    worse than both this many pixels and this fraction of the tag's side is rejected — a corner
+    pulled off by a partly hidden border gave 0.5-0.7 px (3-4 % of the side) and centimetres
+    of error, clean tags 0.02-0.15 px at 640x480 and up to 0.6 px (1.2 %) at 1280x960;
     ``upright``: refine the pose with its normal fixed to the expected one (x, y, z and yaw
     only) — tags lie flat on the top faces of upright objects, and fixing the tilt removes most
     of the depth error of small tags.
@@ -86,7 +87,8 @@ class TagDetector:
 
     def __init__(self, *, min_side_px: float = 12.0, max_normal_deg: float = 25.0,
                  apriltag_min_px: float = 20.0, upscale_below_px: float = 40.0,
-                 max_reprojection_px: float = 0.35, upright: bool = True) -> None:
+                 max_reprojection_px: float = 0.35, max_reprojection_rel: float = 0.015,
+                 upright: bool = True) -> None:
         if min_side_px <= 0 or not 0 < max_normal_deg <= 180:
             raise PerceptionError(f"detector: expected min_side_px > 0 and 0 < max_normal_deg "
                                   f"<= 180, got {min_side_px}, {max_normal_deg}")
@@ -96,6 +98,7 @@ class TagDetector:
         self.upright = upright
         self.upscale_below_px = upscale_below_px
         self.max_reprojection_px = max_reprojection_px
+        self.max_reprojection_rel = max_reprojection_rel
         self._april = self._detector(cv2.aruco.CORNER_REFINE_APRILTAG)
         self._subpix = self._detector(cv2.aruco.CORNER_REFINE_SUBPIX)
 
@@ -173,9 +176,10 @@ class TagDetector:
         if self.upright:
             tag2world, err = refine_upright(det.corners, frame, tag_size, tag2world, normal)
             tag2camera = frame.world2camera @ tag2world
-        if not err <= self.max_reprojection_px:
+        limit = max(self.max_reprojection_px, self.max_reprojection_rel * det.side_px)
+        if not err <= limit:
             return Rejection(det.tag_id, f"implausible pose: corners reproject {err:.2f} px off "
-                                         f"(maximum {self.max_reprojection_px:g})")
+                                         f"(maximum {limit:.2f})")
         return TagPose(det, tag2camera, tag2world, err)
 
     def poses(self, frame: Frame, tag_sizes: Mapping[int, float],
