@@ -56,6 +56,19 @@ class Survey:
     occupied: dict[str, list[str]] = field(default_factory=dict)
     approaches: dict[str, list[str]] = field(default_factory=dict)
     grasp_arms: dict[str, list[str]] = field(default_factory=dict)
+    holding: dict[str, str] = field(default_factory=dict)           # arm -> what its gripper holds
+    centres: dict[str, list[float]] = field(default_factory=dict)   # region -> world centre
+    halves: dict[str, float] = field(default_factory=dict)          # region -> half its side
+    neighbours: dict[str, list[str]] = field(default_factory=dict)  # artifact -> others on its surface
+
+    def note_region(self, ans: dict) -> None:
+        region = ans["region"]
+        if ans.get("surface"):
+            self.regions_of[region] = ans["surface"]
+        if ans.get("centre"):
+            self.centres[region] = [float(v) for v in ans["centre"]]
+        if ans.get("size"):
+            self.halves[region] = min(float(v) for v in ans["size"]) / 2
 
 
 def _arms(inq: Inquiry, robot: str) -> dict[str, Arm]:
@@ -64,6 +77,11 @@ def _arms(inq: Inquiry, robot: str) -> dict[str, Arm]:
         "{ <%s> a ?c . ?c pmk:hasArm ?arm } OPTIONAL { ?arm pmk:armSide ?side } }" % (robot, robot))
     return {r["arm"]: Arm(iri=r["arm"], robot=robot, side=str(r.get("side") or ""))
             for r in rows if "arm" in r}
+
+
+def _holding(inq: Inquiry, arms: dict[str, Arm]) -> dict[str, str]:
+    rows = inq.sparql("SELECT ?arm ?o WHERE { ?arm pmk:hasGripper ?g . ?g pmk:holds ?o }")
+    return {r["arm"]: r["o"] for r in rows if r.get("arm") in arms and r.get("o")}
 
 
 def _surfaces(inq: Inquiry, regions: Iterable[str]) -> dict[str, str]:
@@ -117,8 +135,7 @@ def _regions(inq: Inquiry, sv: Survey, artifact: str, tagged: bool = True) -> li
         # the union over answers: PMK leaves the asked artifact out of its own regions
         known = sv.occupied.setdefault(region, [])
         known += [o for o in ans.get("occupied_by") or [] if o not in known]
-        if ans.get("surface"):
-            sv.regions_of[region] = ans["surface"]
+        sv.note_region(ans)
     return found[tagged] or found[not tagged]
 
 
@@ -162,6 +179,7 @@ def survey(inq: Inquiry, *, robot: str, target: str, mobile: bool = False,
     inq.step = "2. the spatial situation"
     sv.spatial = inq("spatial")
     arms = _arms(inq, robot)
+    sv.holding = _holding(inq, arms)
     grasp_arms: set[str] = set()
     if not mobile:  # a mobile robot reaches what it drives to
         inq.step = f"3. which arm reaches {target}"
@@ -172,6 +190,9 @@ def survey(inq: Inquiry, *, robot: str, target: str, mobile: bool = False,
     sv.obstacles = sorted({o for r in target_regions for o in sv.occupied.get(r, []) if o != target})
     for o in sv.obstacles:
         _ask_obstacle(inq, sv, o, robot)
+        under = _support_of(o, sv.spatial)
+        sv.neighbours[o] = sorted({r["subject"] for r in sv.spatial if r.get("relation") == "on"
+                                   and r.get("object") == under and r["subject"] not in (o, target)})
     inq.step = f"6. how to grasp {target}"
     sv.constraints[target] = (inq("manipulation-constraints", artifact=target) or [{}])[0]
     found = inq("feasible", artifact=target, action="pick", robot=robot)
@@ -183,7 +204,8 @@ def survey(inq: Inquiry, *, robot: str, target: str, mobile: bool = False,
         for a in sorted(arms):
             found = inq("robot-reachability-placement", arm=a, robot=robot)
             place_reach[a] = [x["region"] for x in found]
-            sv.regions_of.update({x["region"]: x["surface"] for x in found if x.get("surface")})
+            for x in found:
+                sv.note_region(x)
     return _assemble(inq, sv, robot=robot, target=target, arms=arms, grasp_arms=grasp_arms,
                      target_regions=target_regions, place_reach=place_reach,
                      mobile=mobile, customer=customer), sv
@@ -200,11 +222,14 @@ def _assemble(inq: Inquiry, sv: Survey, *, robot: str, target: str, arms: dict[s
     surfaces = {**(_surfaces(inq, missing) if missing else {}), **sv.regions_of}
     locations = {r: Location(iri=r, surface=surfaces[r]) for r in all_regions}
     at: dict[str, str] = {}
+    held = set(sv.holding.values())
     for o in [target, *sv.obstacles]:
-        _locate(o, sv, locations, at)
+        if o not in held:
+            _locate(o, sv, locations, at)
     for region, who in sv.occupied.items():
         for o in who:
-            at.setdefault(o, region)
+            if o not in held:
+                at.setdefault(o, region)
     home = base_place(robot)
     reach = _reach(at, arms, grasp_arms, target, sv, place_reach, home, mobile, locations)
     pickable = {o for o in [target, *sv.obstacles] if sv.feasible[o].get("pick")}
@@ -216,7 +241,7 @@ def _assemble(inq: Inquiry, sv: Survey, *, robot: str, target: str, arms: dict[s
     placeable |= {(o, r) for o, rs in obstacle_regions.items() for r in rs}
     return Situation(
         robots={robot: Robot(iri=robot, place=home, mobile=mobile)}, arms=arms,
-        locations=locations, at=at, pickable=frozenset(pickable), pushable=frozenset(pushable),
+        locations=locations, at=at, holding=dict(sv.holding), pickable=frozenset(pickable), pushable=frozenset(pushable),
         approach=approach, placeable=frozenset(placeable), reach=frozenset(reach),
         customer_places=frozenset({customer} if customer else set()), places=frozenset({home}))
 
@@ -227,7 +252,8 @@ def _reach(at: dict[str, str], arms: dict[str, Arm], grasp_arms: set[str], targe
     if mobile:
         # a mobile arm reaches a surface's locations from the station in front of it
         return {(a, loc, station(l.surface)) for a in arms for loc, l in locations.items()}
-    reach = {(a, at[target], home) for a in grasp_arms}
-    reach |= {(a, at[o], home) for o in sv.obstacles for a in sv.grasp_arms.get(o, ()) if a in arms}
+    reach = {(a, at[target], home) for a in grasp_arms if target in at}
+    reach |= {(a, at[o], home) for o in sv.obstacles for a in sv.grasp_arms.get(o, ())
+              if a in arms and o in at}
     reach |= {(a, r, home) for a, rs in place_reach.items() for r in rs}
     return reach

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import time
+from typing import Callable
 
 from pmk_net.errors import NoPlan
 from pmk_net.planning import pddl
@@ -28,8 +29,13 @@ log = logging.getLogger(__name__)
 SEARCHES = ("astar", "gbf", "ehc")
 
 
-def solve_text(domain_text: str, problem_text: str, search: str = "astar") -> list[str] | None:
-    """Ground and search; the operator names of a plan, or None when the goal is unreachable."""
+def solve_text(domain_text: str, problem_text: str, search: str = "astar",
+               first: Callable[[str], bool] | None = None) -> list[str] | None:
+    """Ground and search; the operator names of a plan, or None when the goal is unreachable.
+
+    ``first`` marks operators to move as early as the plan stays valid (the task's sub-task
+    order: clear the way before carrying the drink).
+    """
     from pyperplan import grounding, search as searches
     from pyperplan.heuristics.relaxation import hFFHeuristic
     from pyperplan.pddl.parser import Parser
@@ -44,7 +50,31 @@ def solve_text(domain_text: str, problem_text: str, search: str = "astar") -> li
     run = {"astar": searches.astar_search, "gbf": searches.greedy_best_first_search,
            "ehc": searches.enforced_hillclimbing_search}[search]
     found = run(task, h)
-    return None if found is None else [op.name for op in found]
+    if found is None:
+        return None
+    return [op.name for op in (_hoist(task, found, first) if first else found)]
+
+
+def _valid(task, ops) -> bool:
+    state = task.initial_state
+    for op in ops:
+        if not op.applicable(state):
+            return False
+        state = op.apply(state)
+    return task.goal_reached(state)
+
+
+def _hoist(task, ops: list, first: Callable[[str], bool]) -> list:
+    """Move each marked operator to the earliest position that keeps the plan valid."""
+    ops = list(ops)
+    for op in [o for o in ops if first(o.name)]:
+        i = ops.index(op)
+        for j in range(i):
+            cand = ops[:j] + [op] + ops[j:i] + ops[i + 1:]
+            if _valid(task, cand):
+                ops = cand
+                break
+    return ops
 
 
 class _Root:
@@ -87,7 +117,9 @@ def plan(s: Situation, goal: Goal, functions: list[str] | tuple[str, ...],
     names = pddl.Names()
     dom, prob = pddl.domain(functions), pddl.problem(s, goal, names)
     t0 = time.perf_counter()
-    ops = solve_text(dom, prob, search)
+    target = names.of(goal.artifact)
+    ops = solve_text(dom, prob, search, first=lambda op: op.split()[3:4] != [target]
+                     and op.split()[0].strip("(") in ("push", "pick-lateral", "pick-top", "place"))
     seconds = time.perf_counter() - t0
     if ops is None:
         raise NoPlan(goal.describe(), _diagnose(s, goal))

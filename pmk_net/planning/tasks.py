@@ -31,7 +31,7 @@ from rdflib import Graph, Literal, URIRef
 from pmk_net.errors import MissingFact, UnknownIndividual
 from pmk_net.vocab import PMK, RDF, RDFS
 
-__all__ = ["Function", "SubTask", "Task", "Scope", "load_task", "task_names", "KINDS"]
+__all__ = ["Function", "SubTask", "Task", "Scope", "load_task", "task_names", "KINDS", "attribute"]
 
 #: the class local name of an atomic function -> the planner's action family
 KINDS = {"pick": "pick", "pickup": "pick", "place": "place", "push": "push",
@@ -188,3 +188,30 @@ def load_task(g: Graph, name: str) -> Task:
         raise MissingFact(_local(iri), "sub-tasks (pmk:hasSubTask)")
     return Task(iri=str(iri), target_class=target, subtasks=tuple(_inherit_performers(subs)))
 
+
+
+def attribute(scope: Scope, steps: list, target: str) -> list[str]:
+    """The sub-task each plan step carries out (by action kind and role, in the task's order).
+
+    Obstacle steps belong to the sub-task whose steps act on an obstacle; target steps are
+    matched in order against the kinds of the remaining sub-tasks' target steps.
+    """
+    subs = list(scope.subtasks)
+    obstacle_st = next((st for st in subs if any(f.role == "obstacle" for f in st.steps)), None)
+    queue = [(st, [f.kind for f in st.steps if f.role in ("target", None) and f.kind != "perceive"])
+             for st in subs if st is not obstacle_st]
+    out: list[str] = []
+    for step in steps:
+        if step.artifact not in (None, target) and obstacle_st is not None:
+            out.append(obstacle_st.iri)
+            continue
+        while queue and not queue[0][1]:
+            queue.pop(0)
+        if queue and step.action in queue[0][1]:
+            kinds = queue[0][1]
+            kinds.remove(step.action)
+            out.append(queue[0][0].iri)
+        else:
+            owner = next((st for st in subs if any(f.kind == step.action for f in st.steps)), None)
+            out.append((owner or subs[-1]).iri if subs else "")
+    return out

@@ -1,0 +1,71 @@
+"""Assemble one robot's mission from its configuration, the scene catalogue and the ontology."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from rdflib import Graph, URIRef
+
+from agents.execution import Body, Executor
+from agents.knowing import robot_facts
+from agents.mission import Mission
+from agents.perceiving import Eyes
+from pmk_net.perception import TaggedObject
+from pmk_net.planning.tasks import load_task
+from pmk_net.vocab import PMK
+
+__all__ = ["RobotConfig", "build_mission", "tagged_objects"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotConfig:
+    """What is particular to a robot: its id and class, cameras (world id -> sensor IRI), which
+    of them are fixed, the one it points, its arms (arm IRI -> the world's arm name)."""
+
+    robot: str
+    cls: str
+    cameras: dict[str, str]
+    fixed_cameras: tuple[str, ...] = ()
+    look_camera: str | None = None
+    arms: dict[str, str | None] = field(default_factory=dict)
+    clearance: float = 0.35
+    side_offset: float = 0.0
+
+
+def tagged_objects(scene: Any) -> list[TaggedObject]:
+    """The catalogue: tag ids, individuals, classes and class sizes (never positions)."""
+    cat = scene.catalogue()
+    return [TaggedObject.of(o, size=scene.object(o.id).size, shape=scene.object(o.id).shape)
+            for o in cat.objects]
+
+
+def _reach(onto: Graph, arms: dict[str, str | None]) -> tuple[float, float]:
+    for arm in arms:
+        for region in onto.objects(URIRef(arm), PMK.hasWorkspaceRegion):
+            lo, hi = onto.value(region, PMK.minX), onto.value(region, PMK.maxX)
+            if lo is not None and hi is not None:
+                return float(lo), float(hi)
+    return 0.3, 0.8
+
+
+def build_mission(cfg: RobotConfig, *, scene: Any, world_link: Any, knowledge: Any,
+                  ontology: Graph, task: str, say: Callable[[str], None],
+                  fault: Callable | None = None, max_replans: int = 2) -> Mission:
+    me = next(r for r in scene.catalogue().robots if r.id == cfg.robot)
+    knowledge.assert_facts(add=robot_facts(scene.world, cfg.robot, cfg.cls, me.position, me.yaw))
+    grippers = {a: str(g) for a in cfg.arms if (g := ontology.value(URIRef(a), PMK.hasGripper))}
+    body = Body(robot=cfg.robot, arm_names=dict(cfg.arms), grippers=grippers,
+                look_camera=cfg.look_camera, fixed_cameras=cfg.fixed_cameras,
+                reach=_reach(ontology, cfg.arms), clearance=cfg.clearance,
+                side_offset=cfg.side_offset, base=[me.position[0], me.position[1], me.yaw],
+                base_z=me.position[2])
+    look_sensor = cfg.cameras.get(cfg.look_camera or "")
+    mount = ontology.value(URIRef(look_sensor), PMK.mountedOn) if look_sensor else None
+    body.look_arm = str(mount) if mount is not None and str(mount) in cfg.arms else None
+    eyes = Eyes(world_link, knowledge, ontology, tagged_objects(scene), cfg.cameras)
+    ex = Executor(world_link, knowledge, eyes, body, say, fault=fault)
+    return Mission(world=scene.world, robot=cfg.robot, robot_class=cfg.cls,
+                   task=load_task(ontology, task), knowledge=knowledge, ontology=ontology,
+                   executor=ex, say=say, max_replans=max_replans)
+

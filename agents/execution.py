@@ -1,0 +1,226 @@
+"""Carry out plan steps in the world and check each one by perception, never by the world's word.
+
+After every action the robot looks again and asserts what it saw; the step counts as done only
+when the new facts show the expected change (lifted, standing in the region, out of the
+region, at the customer). Otherwise it is a :class:`StepFailed`, which the robot's loop turns
+into a replan or a clear stop.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable
+
+from rdflib import Literal, URIRef
+
+from agents.knowing import pose_of, short
+from agents.perceiving import Eyes, WorldLink
+from pmk_net.errors import PmkError
+from pmk_net.planning import execute as ex
+from pmk_net.planning.model import Step
+from pmk_net.planning.situation import Survey
+from pmk_net.vocab import PMK
+
+__all__ = ["StepFailed", "Executor", "Body"]
+
+log = logging.getLogger(__name__)
+
+
+class StepFailed(PmkError):
+    def __init__(self, step: Step, why: str) -> None:
+        self.step, self.why = step, why
+        super().__init__(f"{step.pddl}: {why}")
+
+
+@dataclass
+class Body:
+    """What is particular to one robot: its world id, arm names, look camera, base geometry."""
+
+    robot: str
+    arm_names: dict[str, str | None]
+    grippers: dict[str, str]
+    look_camera: str | None = None
+    fixed_cameras: tuple[str, ...] = ()
+    reach: tuple[float, float] = (0.3, 0.8)
+    clearance: float = 0.35
+    side_offset: float = 0.0
+    base: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    base_z: float = 0.0
+    look_arm: str | None = None
+
+
+class Executor:
+    """Executes steps for one robot; ``say`` prints progress lines."""
+
+    def __init__(self, world: WorldLink, knowledge: Any, eyes: Eyes, body: Body,
+                 say: Callable[[str], None], *, fault: Callable[[Step, dict], dict] | None = None) -> None:
+        self.world, self.k, self.eyes, self.body, self.say = world, knowledge, eyes, body, say
+        self.fault = fault or (lambda step, action: action)
+        self.grasps: dict[str, tuple[dict, str]] = {}   # artifact -> (part, approach)
+        self.held: dict[str, str] = {}                  # arm IRI -> artifact
+        self.stations: dict[str, tuple[float, float, float]] = {}
+
+    # --- perception ------------------------------------------------------------------------
+    def see(self, where: tuple[float, float, float] | None = None, want: str | None = None) -> dict:
+        """Look with the fixed cameras; when ``want`` is not among what they saw (or they see
+        nothing of ``where``), point the look camera at ``where`` if its arm is free."""
+        seen = self.eyes.look_all(list(self.body.fixed_cameras)) if self.body.fixed_cameras else {}
+        if where is not None and self.body.look_camera and (want is None or want not in seen):
+            if self.body.look_arm in self.held:
+                return seen
+            res = self.world.act(self.body.robot, {"type": "look", "camera": self.body.look_camera,
+                                                   "target": list(where)})
+            if res.get("ok"):
+                seen.update(self.eyes.look(self.body.look_camera))
+        return seen
+
+    def home(self, step: Step, tcp: list | None = None) -> None:
+        """Take the free arm out of the cameras' view: straight up first, so that the swing
+        home passes above what it just handled."""
+        name = self._arm(step)
+        if name is None or step.arm in self.held:
+            return
+        if tcp:
+            self.world.act(self.body.robot, {"type": "move", "arm": name,
+                                             "position": [tcp[0], tcp[1], tcp[2] + 0.12]})
+        self.world.act(self.body.robot, {"type": "home", "arm": name})
+
+    def look_at(self, where) -> dict:
+        return self.see(where)
+
+    # --- one step ---------------------------------------------------------------------------
+    def run(self, step: Step, sv: Survey) -> str:
+        """Carry out ``step``; the perceived outcome, or :class:`StepFailed`."""
+        return getattr(self, f"_{step.action}")(step, sv)
+
+    def _act(self, step: Step, action: dict) -> dict:
+        action = self.fault(step, action)
+        res = self.world.act(self.body.robot, action)
+        log.info("%s -> %s", action, {k: res.get(k) for k in ("ok", "reason")})
+        return res
+
+    def _arm(self, step: Step) -> str | None:
+        return self.body.arm_names.get(step.arm or "")
+
+    def _pick(self, step: Step, sv: Survey) -> str:
+        o = step.artifact or ""
+        before = pose_of(self.k, o)
+        part = ex.grasp_part(sv.constraints.get(o, {}), step.approach or "lateral")
+        action = ex.grasp_action(self._arm(step), before, part, step.approach or "lateral")
+        res = self._act(step, action)
+        seen = self.see()
+        obs = seen.get(o)
+        if obs is not None and obs.position[2] < before.position[2] + 0.03:
+            raise StepFailed(step, f"perception still sees {short(o)} at z {obs.position[2]:.3f} m "
+                                   f"(before {before.position[2]:.3f} m): it was not lifted"
+                                   + (f" (the arm reported: {res.get('reason')})" if res.get("reason") else ""))
+        self.grasps[o] = (part, step.approach or "lateral")
+        self.held[step.arm or ""] = o
+        self._holds(step, o)
+        return (f"{short(o)} lifted by the {short(step.arm)}" if obs is not None else
+                f"{short(o)} no longer seen where it stood: held by the {short(step.arm)}")
+
+    def _place(self, step: Step, sv: Survey) -> str:
+        o, loc = step.artifact or "", step.location or ""
+        centre = sv.centres.get(loc)
+        if centre is None:
+            raise StepFailed(step, f"no centre known for {short(loc)}")
+        part, approach = self.grasps.get(o) or (ex.grasp_part(sv.constraints.get(o, {}), "lateral"), "lateral")
+        action = ex.place_action(self._arm(step), centre, centre[2], part, approach)
+        res = self._act(step, action)
+        self.held.pop(step.arm or "", None)
+        self._holds(step, None)
+        self.home(step, res.get("tcp_position"))
+        seen = self.see(tuple(centre), want=o)
+        obs = seen.get(o)
+        if obs is None:
+            raise StepFailed(step, f"after placing, no camera sees {short(o)} at {short(loc)}")
+        half = sv.halves.get(loc, 0.05)
+        dx, dy = obs.position[0] - centre[0], obs.position[1] - centre[1]
+        dz = obs.position[2] - centre[2]
+        if max(abs(dx), abs(dy)) > half + 0.01 or abs(dz) > 0.025:
+            raise StepFailed(step, f"{short(o)} was seen at ({obs.position[0]:.3f}, {obs.position[1]:.3f}, "
+                                   f"{obs.position[2]:.3f}), not standing in {short(loc)} at "
+                                   f"({centre[0]:.3f}, {centre[1]:.3f}, {centre[2]:.3f})")
+        return f"{short(o)} stands in {short(loc)} (off by {math.hypot(dx, dy) * 1000:.0f} mm)"
+
+    def _push(self, step: Step, sv: Survey) -> str:
+        o, loc = step.artifact or "", step.location or ""
+        before = pose_of(self.k, o)
+        surface = pose_of(self.k, step.surface or "")
+        centre, half = sv.centres[loc], sv.halves.get(loc, 0.05)
+        regions = (sv.constraints.get(o, {}).get("manipulation_regions") or [{}])
+        height = regions[0].get("height") or (before.hi[2] - before.lo[2]) / 3
+        others = [pose_of(self.k, x) for x in sv.neighbours.get(o, [])]
+        pushes = ex.push_plans(before, surface, region_centre=centre, region_half=half,
+                               height=float(height), others=others, toward=self.body.base[:2])
+        # the planned arm first, then any other free arm PMK says reaches the obstacle; the
+        # world refuses an unreachable path before anything moves
+        arms = [step.arm] + [a for a in sv.grasp_arms.get(o, []) if a != step.arm and a not in self.held]
+        res: dict = {}
+        for arm in arms:
+            for push in pushes:
+                res = self._act(step, ex.push_action(self.body.arm_names.get(arm or ""), push))
+                if res.get("ok") or "out of reach" not in str(res.get("reason")):
+                    break
+            if res.get("ok") or "out of reach" not in str(res.get("reason")):
+                step = replace(step, arm=arm)
+                break
+        self.home(step, res.get("tcp_position"))
+        obs = self.see(push.end(before) + (before.position[2],), want=o).get(o)
+        if obs is None:
+            raise StepFailed(step, f"after the push no camera sees {short(o)}")
+        after = ex.Pose(position=obs.position, lo=obs.aabb_min, hi=obs.aabb_max)
+        still = (abs(obs.position[0] - centre[0]) < half + before.radius - 0.002
+                 and abs(obs.position[1] - centre[1]) < half + before.radius - 0.002)
+        if still:
+            raise StepFailed(step, f"{short(o)} is still over {short(loc)} at "
+                                   f"({obs.position[0]:.3f}, {obs.position[1]:.3f})")
+        if after.position[2] < surface.top - 0.02:
+            raise StepFailed(step, f"{short(o)} fell off {short(step.surface)}")
+        moved = math.dist(before.position[:2], obs.position[:2])
+        return f"{short(o)} pushed {moved * 100:.1f} cm by the {short(step.arm)}, clear of {short(loc)}"
+
+    def _holds(self, step: Step, o: str | None) -> None:
+        gripper = self.body.grippers.get(step.arm or "")
+        if not gripper:
+            return
+        g = URIRef(gripper)
+        rows = self.k.ask("sparql", {"query": "SELECT ?o WHERE { <%s> <%s> ?o }" % (g, PMK.holds)}).answers
+        remove = [(g, PMK.holds, URIRef(r["o"])) for r in rows if isinstance(r.get("o"), str)]
+        add = [(g, PMK.holds, URIRef(o))] if o else []
+        self.k.assert_facts(add=add, remove=remove)
+
+    # --- the mobile base ----------------------------------------------------------------------
+    def _navigate(self, step: Step, sv: Survey) -> str:
+        to = step.target or ""
+        pose = self.stations.get(to)
+        if pose is None:
+            raise StepFailed(step, f"no station known for {short(to)}")
+        res = self._act(step, {"type": "drive", "pose": list(pose)})
+        if not res.get("ok"):
+            raise StepFailed(step, f"the base did not get there: {res.get('reason')}")
+        self.body.base = list(res.get("base") or pose)
+        return f"at {short(to)}: base ({self.body.base[0]:.2f}, {self.body.base[1]:.2f})"
+
+    def _serve(self, step: Step, sv: Survey) -> str:
+        o = step.artifact or ""
+        x, y, yaw = self.body.base
+        offer = [x + 0.45 * math.cos(yaw), y + 0.45 * math.sin(yaw), 0.95]
+        res = self._act(step, {"type": "move", "position": offer})
+        seen = self.see(tuple(res.get("tcp_position") or offer))
+        obs = seen.get(o)
+        if obs is None:
+            raise StepFailed(step, f"the head camera does not see {short(o)} in the gripper")
+        if obs.position[2] < 0.3:
+            raise StepFailed(step, f"{short(o)} is on the floor")
+        return f"{short(o)} offered at ({obs.position[0]:.2f}, {obs.position[1]:.2f}, {obs.position[2]:.2f})"
+
+    def located_at(self, o: str, place: str) -> None:
+        node = URIRef(o)
+        self.k.assert_facts(add=[(node, PMK.locatedAt, URIRef(place))])
+
+    def set_literal(self, s: str, p: URIRef, value: object) -> None:
+        self.k.assert_facts(add=[(URIRef(s), p, Literal(value))])

@@ -1,0 +1,84 @@
+"""Reading what the replica knows, for execution: poses, region centres, robot facts, status.
+
+Everything goes through PMK predicates (``sparql`` included), so the same code runs on the
+local replica or on a remote agent.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rdflib import Graph, Literal, URIRef
+
+from pmk_net.errors import MissingFact
+from pmk_net.planning.execute import Pose
+from pmk_net.planning.inquiry import SPARQL_PREFIXES, term
+from pmk_net.reasoning import Context, answer
+from pmk_net.vocab import IOC, PMK, RDF, individual
+
+__all__ = ["LocalKnowledge", "pose_of", "rows", "robot_facts", "status_facts", "short"]
+
+_POSE = ("positionX", "positionY", "positionZ", "yaw", "aabbMinX", "aabbMinY", "aabbMinZ",
+         "aabbMaxX", "aabbMaxY", "aabbMaxZ")
+
+
+def short(iri: object) -> str:
+    return str(iri).rsplit("/", 1)[-1].rsplit("#", 1)[-1]
+
+
+def rows(knowledge: Any, body: str) -> list[dict[str, Any]]:
+    reply = knowledge.ask("sparql", {"query": SPARQL_PREFIXES + body})
+    return [{k: term(v) for k, v in r.items()} for r in reply.answers]
+
+
+def pose_of(knowledge: Any, iri: str) -> Pose:
+    """The perceived pose of ``iri`` (merged view: the most recent assertion of each value)."""
+    found = {short(r["p"]): float(r["v"]) for r in rows(
+        knowledge, "SELECT ?p ?v WHERE { <%s> ?p ?v . FILTER(STRSTARTS(STR(?p), STR(pmk:))) }" % iri)
+        if short(r["p"]) in _POSE}
+    missing = [p for p in _POSE if p not in found and p != "yaw"]
+    if missing:
+        raise MissingFact(short(iri), f"perceived pose ({', '.join('pmk:' + m for m in missing)})")
+    v = [found[p] for p in _POSE if p != "yaw"]
+    return Pose(position=(v[0], v[1], v[2]), lo=(v[3], v[4], v[5]), hi=(v[6], v[7], v[8]),
+                yaw=found.get("yaw", 0.0))
+
+
+def robot_facts(world: str, robot: str, cls: str, position, yaw: float) -> list[tuple]:
+    """What a robot knows of itself: its class and where its base stands."""
+    s = URIRef(individual(world, robot))
+    out = [(s, RDF.type, IOC[cls])]
+    out += [(s, p, Literal(float(v))) for p, v in
+            zip((PMK.positionX, PMK.positionY, PMK.positionZ, PMK.yaw), (*position, yaw))]
+    return out
+
+
+def status_facts(knowledge_status: dict[str, str], iri: str, status: str) -> tuple[list, list]:
+    """(remove, add) that set ``pmk:taskStatus`` of ``iri``; ``knowledge_status`` is updated."""
+    node = URIRef(iri)
+    old = knowledge_status.get(iri)
+    knowledge_status[iri] = status
+    remove = [(node, PMK.taskStatus, Literal(old))] if old else []
+    return remove, [(node, PMK.taskStatus, Literal(status))]
+
+
+class _Reply:
+    def __init__(self, answers: list, explanation: list) -> None:
+        self.answers, self.explanation = answers, explanation
+
+
+class LocalKnowledge:
+    """A one-writer knowledge base in this process (no zenoh): for tools and unit checks."""
+
+    def __init__(self, world: str, ontology: Graph) -> None:
+        self.world, self.ontology, self.facts = world, ontology, Graph()
+
+    def assert_facts(self, add=(), remove=(), source=None) -> None:
+        for t in remove:
+            self.facts.remove(t)
+        for t in add:
+            self.facts.add(t)
+
+    def ask(self, predicate: str, args: dict | None = None) -> _Reply:
+        a = answer(Context(self.world, self.ontology, self.facts), predicate, dict(args or {}))
+        return _Reply(a.answers, a.explanation)

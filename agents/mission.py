@@ -1,0 +1,218 @@
+"""One robot's part of a task: wait for its turn in the shared knowledge, perceive, ask PMK,
+plan, execute with checks, replan on a failure, and keep its progress as knowledge.
+
+The same loop serves the YuMi and the TIAGo: which sub-tasks are its own, what it may do and
+where it must get the drink come from the task ontology (``pmk:performedBy``…).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from rdflib import Graph, URIRef
+
+from agents.execution import Executor, StepFailed
+from agents.knowing import pose_of, rows, short, status_facts
+from agents.report import print_plan, print_transcript, step_line
+from pmk_net.errors import MissingFact, NoPlan, PmkError
+from pmk_net.planning import execute as ex
+from pmk_net.planning.session import Session, instances, prepare
+from pmk_net.planning.tasks import Task, attribute
+from pmk_net.vocab import IOC, PMK, individual
+
+__all__ = ["Mission", "Outcome"]
+
+
+@dataclass
+class Outcome:
+    ok: bool
+    message: str
+    replans: int = 0
+    steps: int = 0
+
+
+class Mission:
+    def __init__(self, *, world: str, robot: str, robot_class: str, task: Task, knowledge: Any,
+                 ontology: Graph, executor: Executor, say: Callable[[str], None],
+                 max_replans: int = 2, wait_turn: Callable[[Callable[[], bool], float], bool] | None = None) -> None:
+        self.world, self.robot, self.cls, self.task = world, robot, robot_class, task
+        self.k, self.onto, self.x, self.say = knowledge, ontology, executor, say
+        self.scope = task.scope({str(IOC[robot_class])})
+        self.max_replans = max_replans
+        self.status: dict[str, str] = {}
+        self.wait_turn = wait_turn
+
+    def iri(self) -> str:
+        return individual(self.world, self.robot)
+
+    # --- knowledge of progress ---------------------------------------------------------------
+    def set_status(self, iri: str, status: str) -> None:
+        remove, add = status_facts(self.status, iri, status)
+        self.k.assert_facts(add=add, remove=remove)
+
+    def ask(self, predicate: str, args: dict) -> Any:
+        return self.k.ask(predicate, args)
+
+    # --- waiting for its turn ----------------------------------------------------------------
+    def previous_goal(self) -> str | None:
+        """The goal surface class of the sub-task just before this robot's first one."""
+        subs = list(self.task.subtasks)
+        if not self.scope.subtasks:
+            return None
+        first = subs.index(self.scope.subtasks[0])
+        return next((st.goal_surface for st in reversed(subs[:first]) if st.goal_surface), None)
+
+    def turn_has_come(self) -> bool:
+        cls = self.previous_goal()
+        if cls is None:
+            return True
+        targets = instances(_Inq(self), self.world, self.task.target_class)
+        surfaces = instances(_Inq(self), self.world, cls)
+        for t in targets:
+            for s in surfaces:
+                if self.ask("spatial", {"subject": t, "relation": "on", "object": s}).answers:
+                    self.say(f"  PMK: spatial(subject={short(t)}, relation=on, object={short(s)}) holds "
+                             f"in the shared knowledge: {short(self.robot)}'s turn")
+                    return True
+        return False
+
+    # --- perception before planning -----------------------------------------------------------
+    def perceive(self) -> None:
+        """Run the task's perceive steps whose sensor is one of this robot's cameras."""
+        eyes = self.x.eyes
+        for f in self.task.perceive_steps():
+            sensors = [r["s"] for r in rows(self.k, "SELECT ?s WHERE { ?s pmk:observesArea <%s> }" % f.destination)]
+            for cam, sensor in eyes.cameras.items():
+                if sensor not in sensors:
+                    continue
+                self.say(f"  perceive {short(f.destination)} with {short(sensor)}")
+                if cam in self.x.body.fixed_cameras:
+                    eyes.look(cam)
+                else:
+                    self.scan(cam, f.destination or "")
+
+    def scan(self, cam: str, cls: str) -> None:
+        """Look around the camera's arm's workspace, outward, until an instance of ``cls`` is seen."""
+        for target in self.scan_targets():
+            self.x.look_at(target)
+            if instances(_Inq(self), self.world, cls):
+                return
+        self.say(f"  ! {short(cls)} not seen by {cam}")
+
+    def scan_targets(self) -> list[tuple[float, float, float]]:
+        bx, by, yaw = self.x.body.base
+        z = self.x.body.base_z
+        out = []
+        sensor = URIRef(self.x.eyes.cameras.get(self.x.body.look_camera or "", ""))
+        arm = self.onto.value(sensor, PMK.mountedOn)
+        for region in self.onto.objects(arm, PMK.hasWorkspaceRegion) if arm is not None else []:
+            lim = [self.onto.value(region, p) for p in (PMK.minX, PMK.maxX, PMK.minY, PMK.maxY)]
+            if any(v is None for v in lim):
+                continue
+            cx, cy = (float(lim[0]) + float(lim[1])) / 2, (float(lim[2]) + float(lim[3])) / 2
+            for scale in (1.0, 1.5, 2.0):  # outward: what the arm sees beyond what it reaches
+                x, y = cx, cy * scale
+                out.append((bx + math.cos(yaw) * x - math.sin(yaw) * y,
+                            by + math.sin(yaw) * x + math.cos(yaw) * y, z))
+        return out
+
+    # --- planning and execution ---------------------------------------------------------------
+    def plan(self) -> Session:
+        s = prepare(self.ask, self.task, world=self.world, robot=self.iri(),
+                    robot_class=str(IOC[self.cls]))
+        print_transcript(s.inquiry.transcript, self.say)
+        print_plan(s.plan, self.say)
+        if self.scope.mobile:
+            self.stations(s)
+        return s
+
+    def stations(self, s: Session) -> None:
+        """Where the base must stand for each navigate step (from perceived poses)."""
+        drink = pose_of(self.k, s.target)
+        for st in s.plan.steps:
+            if st.action != "navigate" or st.target is None:
+                continue
+            surface = st.target[: -len("-station")] if st.target.endswith("-station") else None
+            if surface:
+                self.x.stations[st.target] = ex.station(
+                    drink.position, pose_of(self.k, surface), reach=self.x.body.reach,
+                    clearance=self.x.body.clearance, start=self.x.body.base[:2],
+                    side_offset=self.x.body.side_offset)
+            else:
+                c = pose_of_point(self.k, st.target)
+                here = ex.Pose(position=c, lo=(c[0] - 0.05, c[1] - 0.05, 0), hi=(c[0] + 0.05, c[1] + 0.05, 0.1))
+                self.x.stations[st.target] = ex.station(
+                    c, here, reach=self.x.body.reach, clearance=self.x.body.clearance,
+                    start=self.x.body.base[:2], side_offset=self.x.body.side_offset)
+
+    def run(self) -> Outcome:
+        self.set_status(self.task.iri, "running")
+        for st in self.scope.subtasks:
+            self.set_status(st.iri, "pending")
+        self.perceive()
+        replans, done = 0, 0
+        while True:
+            try:
+                s = self.plan()
+            except (NoPlan, MissingFact) as exc:
+                return self.fail(f"no plan: {exc}", replans, done)
+            owners = attribute(self.scope, list(s.plan.steps), s.target)
+            try:
+                for i, (step, owner) in enumerate(zip(s.plan.steps, owners), 1):
+                    self.set_status(owner, "running")
+                    if self.scope.mobile and step.action == "pick":
+                        self.x.look_at(pose_of(self.k, step.artifact or "").position)
+                    outcome = self.x.run(step, s.survey)
+                    done += 1
+                    self.say(f"  ✓ {step_line(i, step)}: {outcome}")
+                    if owner not in owners[i:]:
+                        self.set_status(owner, "done")
+            except StepFailed as exc:
+                self.say(f"  ✗ {step_line(i, exc.step)}: {exc.why}")
+                self.set_status(owner, "failed")
+                if replans >= self.max_replans:
+                    return self.fail(f"gave up after {replans} replans: {exc.why}", replans, done)
+                replans += 1
+                self.say(f"  replanning ({replans}/{self.max_replans}) from what perception shows now")
+                continue
+            except PmkError as exc:
+                return self.fail(f"{type(exc).__name__}: {exc}", replans, done)
+            return self.succeed(s, replans, done)
+
+    def succeed(self, s: Session, replans: int, done: int) -> Outcome:
+        for st in self.scope.subtasks:
+            self.set_status(st.iri, "done")
+        place = ""
+        if s.plan.goal.served:
+            place = next((st.place for st in reversed(s.plan.steps) if st.action == "serve"), "") or ""
+            self.x.located_at(s.target, place)
+            self.set_status(self.task.iri, "done")
+        goal = (f"{short(s.target)} served at {short(place)}" if s.plan.goal.served
+                else f"{short(s.target)} on {short(s.plan.goal.surface)}")
+        return Outcome(True, f"done: {goal}", replans, done)
+
+    def fail(self, why: str, replans: int, done: int) -> Outcome:
+        self.set_status(self.task.iri, "failed")
+        return Outcome(False, f"FAILED: {why}", replans, done)
+
+
+def pose_of_point(knowledge: Any, iri: str) -> tuple[float, float, float]:
+    found = {short(r["p"]): float(r["v"]) for r in rows(
+        knowledge, "SELECT ?p ?v WHERE { <%s> ?p ?v }" % iri) if isinstance(r.get("v"), (int, float))}
+    try:
+        return found["positionX"], found["positionY"], found.get("positionZ", 0.0)
+    except KeyError:
+        raise MissingFact(short(iri), "position (pmk:positionX/Y)") from None
+
+
+class _Inq:
+    """The tiny part of :class:`~pmk_net.planning.inquiry.Inquiry` that ``instances`` uses."""
+
+    def __init__(self, m: Mission) -> None:
+        self.m = m
+
+    def sparql(self, body: str) -> list[dict]:
+        return rows(self.m.k, body)
+

@@ -1,0 +1,83 @@
+"""A robot's eyes: frames from the world, tags to observations, observations to its own deltas.
+
+What an agent may know before looking is the scene's catalogue (tag id → individual and class)
+and the class sizes in the ontology; every pose comes from an image.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from typing import Any, Protocol
+
+from rdflib import Graph, URIRef
+
+from pmk_net.perception import Observation, Sensor, TagDetector, TaggedObject, Tracker, observe
+from pmk_net.vocab import IOC, PMK
+
+__all__ = ["WorldLink", "Knowledge", "Eyes"]
+
+log = logging.getLogger(__name__)
+
+
+class WorldLink(Protocol):
+    """The simulated world as an agent reaches it (``SimClient`` or an in-process ``World``)."""
+
+    def frame(self, camera: str) -> Any: ...
+    def act(self, robot: str, action: dict) -> dict: ...
+
+
+class Knowledge(Protocol):
+    """The agent's replica (``pmk_net.agent.runtime.Agent``)."""
+
+    def assert_facts(self, add=(), remove=(), source=None) -> Any: ...
+    def ask(self, predicate: str, args: dict | None = None) -> Any: ...
+
+
+def _sensor(ontology: Graph, iri: str) -> Sensor:
+    node = URIRef(iri)
+    lo, hi = ontology.value(node, PMK.minRange), ontology.value(node, PMK.maxRange)
+    alg = ontology.value(node, PMK.usesAlgorithm)
+    return Sensor(iri=iri, algorithm=str(alg or IOC.ArucoTagDetection),
+                  min_range=float(lo.toPython()) if lo is not None else 0.1,
+                  max_range=float(hi.toPython()) if hi is not None else 1.5)
+
+
+class Eyes:
+    """The cameras one agent uses: ``cameras`` maps a world camera id to its sensor IRI."""
+
+    def __init__(self, world: WorldLink, knowledge: Knowledge, ontology: Graph,
+                 objects: list[TaggedObject], cameras: dict[str, str]) -> None:
+        self.world, self.knowledge = world, knowledge
+        self.objects = objects
+        self.cameras = dict(cameras)
+        self.sensors = {cam: _sensor(ontology, iri) for cam, iri in cameras.items()}
+        self.detector = TagDetector()
+        self.tracker = Tracker()
+        self.frames = 0
+
+    def look(self, camera: str) -> dict[str, Observation]:
+        """One frame of ``camera``: what it saw, asserted as this agent's facts."""
+        sensor = self.sensors[camera]
+        frame = dataclasses.replace(self.world.frame(camera), camera=sensor.iri)
+        self.frames += 1
+        seen = observe(frame, self.detector, self.objects, sensor)
+        update = self.tracker.update(seen.observations)
+        if not update.empty:
+            self.knowledge.assert_facts(add=update.add, remove=update.remove,
+                                        source=_source(update.source))
+        log.info("%s saw %s", camera, ", ".join(o.iri.rsplit("/", 1)[-1] for o in seen.observations))
+        return {o.iri: o for o in seen.observations}
+
+    def look_all(self, cameras: list[str] | None = None) -> dict[str, Observation]:
+        out: dict[str, Observation] = {}
+        for cam in cameras or list(self.cameras):
+            for iri, obs in self.look(cam).items():
+                if iri not in out or obs.distance < out[iri].distance:
+                    out[iri] = obs
+        return out
+
+
+def _source(src: dict[str, str]) -> Any:
+    from pmk_net.wire import Source
+    return Source(**src) if src else None

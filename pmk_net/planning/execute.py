@@ -1,0 +1,189 @@
+"""From a plan step and what PMK knows to the world's action, and what perception must show after.
+
+Pure geometry on perceived poses (``Pose``: bottom-face centre and world AABB, as perception
+asserts them) and PMK answers (grasp parts, push regions, region centres); nothing here reads
+the simulator. The world's action vocabulary is that of ``pmk_net.sim.actions``.
+
+>>> can = Pose(position=(0.0, 0.43, 0.89), lo=(-0.0275, 0.4025, 0.89), hi=(0.0275, 0.4575, 1.04))
+>>> table = Pose(position=(0.0, 0.33, 0.765), lo=(-0.15, 0.1275, 0.765), hi=(0.15, 0.5325, 0.89))
+>>> push = push_plan(can, table, region_centre=(0.0, 0.43), region_half=0.05, height=0.05)
+>>> round(push.distance, 3), push.moved_out(0.0, 0.43, 0.05, can)
+(0.088, True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+from pmk_net.errors import BadArguments, MissingFact
+
+__all__ = ["Pose", "Push", "push_plan", "push_plans", "grasp_part", "grasp_action", "place_action",
+           "push_action", "station", "PUSH_MARGIN"]
+
+#: how far beyond the region's edge an obstacle is pushed (the detection error is ~mm)
+PUSH_MARGIN = 0.01
+
+
+@dataclass(frozen=True)
+class Pose:
+    position: tuple[float, float, float]
+    lo: tuple[float, float, float]
+    hi: tuple[float, float, float]
+    yaw: float = 0.0
+
+    @property
+    def radius(self) -> float:
+        return max(self.hi[0] - self.lo[0], self.hi[1] - self.lo[1]) / 2
+
+    @property
+    def top(self) -> float:
+        return self.hi[2]
+
+
+@dataclass(frozen=True)
+class Push:
+    contact: tuple[float, float, float]
+    direction: tuple[float, float]
+    distance: float
+
+    def end(self, start: Pose) -> tuple[float, float]:
+        return (start.position[0] + self.direction[0] * self.distance,
+                start.position[1] + self.direction[1] * self.distance)
+
+    def moved_out(self, cx: float, cy: float, half: float, start: Pose) -> bool:
+        """Whether the pushed footprint ends clear of the square region at (cx, cy)."""
+        x, y = self.end(start)
+        r = start.radius
+        return abs(x - cx) >= half + r - 1e-6 or abs(y - cy) >= half + r - 1e-6
+
+
+def _directions(n: int = 8) -> list[tuple[float, float]]:
+    return [(math.cos(2 * math.pi * k / n), math.sin(2 * math.pi * k / n)) for k in range(n)]
+
+
+def push_plan(obj: Pose, surface: Pose, *, region_centre: Sequence[float], region_half: float,
+              height: float, others: Sequence[Pose] = (), toward: Sequence[float] | None = None) -> Push:
+    """The shortest push that takes ``obj`` out of the region and keeps it on ``surface``."""
+    return push_plans(obj, surface, region_centre=region_centre, region_half=region_half,
+                      height=height, others=others, toward=toward)[0]
+
+
+def push_plans(obj: Pose, surface: Pose, *, region_centre: Sequence[float], region_half: float,
+               height: float, others: Sequence[Pose] = (), toward: Sequence[float] | None = None) -> list[Push]:
+    """Every push that takes ``obj`` out of the region and keeps it on ``surface``, best first.
+
+    Candidate directions are the 8 compass ones; a push must leave the object's footprint on the
+    surface and clear of ``others``. Shorter first; ties prefer the direction nearest ``toward``.
+    """
+    found: list[tuple[float, float, Push]] = []
+    r = obj.radius
+    for dx, dy in _directions():
+        dist = _exit_distance(obj.position, (dx, dy), region_centre, region_half + r + PUSH_MARGIN)
+        end = (obj.position[0] + dx * dist, obj.position[1] + dy * dist)
+        if not (surface.lo[0] + r <= end[0] <= surface.hi[0] - r
+                and surface.lo[1] + r <= end[1] <= surface.hi[1] - r):
+            continue
+        if any(_overlaps(end, r, o) for o in others):
+            continue
+        pref = 0.0 if toward is None else -(dx * (toward[0] - obj.position[0])
+                                            + dy * (toward[1] - obj.position[1]))
+        contact = (obj.position[0] - dx * r, obj.position[1] - dy * r, obj.position[2] + height)
+        found.append((round(dist, 4), round(pref, 6), Push(contact, (dx, dy), dist)))
+    if not found:
+        raise MissingFact("the obstacle", "push that clears the region and keeps it on its surface")
+    return [p for _, _, p in sorted(found, key=lambda c: c[:2])]
+
+
+def _exit_distance(p: Sequence[float], d: tuple[float, float], c: Sequence[float], half: float) -> float:
+    """Distance along d until the point p leaves the square of half-side ``half`` around c."""
+    outs = []
+    for axis in (0, 1):
+        if abs(d[axis]) > 1e-9:
+            edge = c[axis] + math.copysign(half, d[axis])
+            outs.append(max(0.0, (edge - p[axis]) / d[axis]))
+    return min(outs)
+
+
+def _overlaps(xy: tuple[float, float], r: float, o: Pose) -> bool:
+    return (o.lo[0] - r < xy[0] < o.hi[0] + r and o.lo[1] - r < xy[1] < o.hi[1] + r)
+
+
+def grasp_part(constraints: dict, approach: str) -> dict:
+    """The grasp part of an artifact (manipulation-constraints answer) for ``approach``."""
+    for part in constraints.get("grasp_parts") or []:
+        if approach in (part.get("approach") or []):
+            return part
+    raise MissingFact(str(constraints.get("artifact", "the artifact")), f"{approach} grasp part")
+
+
+def grasp_action(arm: str | None, obj: Pose, part: dict, approach: str, lift: float = 0.12) -> dict:
+    """A grasp of ``part`` (its height above the base, its width) of the perceived object."""
+    h, w = part.get("height"), part.get("width")
+    if h is None or w is None:
+        raise MissingFact(str(part.get("part")), "graspHeight and graspWidth")
+    x, y, z = obj.position
+    if approach == "top":
+        # the fingers close on the wall of the rim, on the side facing the arm's base
+        z = obj.position[2] + h - min(0.02, h / 2)
+    else:
+        z = z + h
+    action = {"type": "grasp", "mode": approach, "position": [x, y, z], "width": float(w),
+              "lift": lift}
+    if arm:
+        action["arm"] = arm
+    return action
+
+
+def place_action(arm: str | None, centre: Sequence[float], surface_top: float, part: dict,
+                 approach: str) -> dict:
+    """Release the held object so that it stands at ``centre`` on the surface."""
+    h = float(part.get("height") or 0.0)
+    z = surface_top + (h - min(0.02, h / 2) if approach == "top" else h) + 0.006
+    action = {"type": "place", "position": [float(centre[0]), float(centre[1]), z]}
+    if arm:
+        action["arm"] = arm
+    return action
+
+
+def push_action(arm: str | None, push: Push) -> dict:
+    action = {"type": "push", "contact": list(push.contact), "direction": list(push.direction),
+              "distance": round(push.distance + 0.005, 4)}
+    if arm:
+        action["arm"] = arm
+    return action
+
+
+def station(target: Sequence[float], surface: Pose, *, reach: tuple[float, float],
+            clearance: float, start: Sequence[float], obstacles: Sequence[Pose] = (),
+            side_offset: float = 0.0) -> tuple[float, float, float]:
+    """A base pose ``(x, y, yaw)`` facing ``target`` from outside ``surface``, in arm's reach.
+
+    ``reach`` is the (min, max) forward distance the arm handles; ``clearance`` the base's
+    radius; ``side_offset`` where the arm sits left (+) or right (−) of the base's axis. Of the
+    four sides of the surface the one nearest ``start`` that is free of ``obstacles`` wins.
+    """
+    if not reach[0] < reach[1]:
+        raise BadArguments(f"reach must be (min, max) with min < max, got {reach}")
+    want = (reach[0] + reach[1]) / 2
+    found = []
+    tx, ty = target[0], target[1]
+    for axis, sign in ((0, -1), (0, 1), (1, -1), (1, 1)):
+        edge = surface.lo[axis] if sign < 0 else surface.hi[axis]
+        forward = max(abs(edge - (tx, ty)[axis]) + clearance, want)
+        if forward > reach[1]:
+            continue
+        n = [0.0, 0.0]
+        n[axis] = float(sign)
+        yaw = math.atan2(-n[1], -n[0])
+        # shift sideways so the target lies on the arm's side of the base
+        side = (-math.sin(yaw), math.cos(yaw))
+        bx = tx + n[0] * forward - side[0] * side_offset
+        by = ty + n[1] * forward - side[1] * side_offset
+        if any(_overlaps((bx, by), clearance, o) for o in (surface, *obstacles)):
+            continue
+        found.append((math.hypot(bx - start[0], by - start[1]), (bx, by, yaw)))
+    if not found:
+        raise MissingFact("the surface", "side a mobile base can stand at within the arm's reach")
+    return min(found)[1]
