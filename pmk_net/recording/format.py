@@ -5,15 +5,15 @@ channel's metadata names the protocol and what the key is. Liveliness changes of
 ``agents/<agent>`` get a channel of that key holding small msgpack records.
 
 >>> meta = channel_metadata(keys.delta("lab", "yumi"))
->>> (meta["protocol"], meta["kind"], meta["agent"])
-('pmk/1', 'delta', 'yumi')
+>>> (meta["protocol"] == PROTOCOL, meta["kind"], meta["agent"])
+(True, 'delta', 'yumi')
 >>> liveliness_record("yumi", True, 5) == unpack_liveliness(pack_liveliness("yumi", True, 5))
 True
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import msgpack
 
@@ -33,8 +33,7 @@ MESSAGE_ENCODING = "msgpack"
 LIVELINESS = "agents"
 
 
-@dataclass(frozen=True, slots=True)
-class Entry:
+class Entry(NamedTuple):
     """One recorded message: when the recorder received it, on which key, and its bytes."""
 
     log_time: int

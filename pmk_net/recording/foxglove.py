@@ -14,7 +14,8 @@ from mcap.writer import CompressionType, Writer
 
 from pmk_net.errors import PmkError
 from pmk_net.recording.format import LIVELINESS, Entry, channel_metadata, unpack_liveliness
-from pmk_net.recording.load import Recording, TripleDecoder, decode_delta
+from pmk_net.recording.load import Recording
+from pmk_net.recording.wiredelta import WireDecoder
 from pmk_net.wire.codec import canonical_term
 from pmk_net.wire.messages import AnswerRecord, Digest
 
@@ -71,10 +72,10 @@ def _triples(ts) -> list[dict[str, str]]:
     return [{"s": canonical_term(s), "p": canonical_term(p), "o": canonical_term(o)} for s, p, o in ts]
 
 
-def to_json(e: Entry, decoder: TripleDecoder) -> tuple[str, dict[str, Any]]:
+def to_json(e: Entry, decoder: WireDecoder) -> tuple[str, dict[str, Any]]:
     """(schema kind, JSON message) of one recorded message; PmkError when it does not decode."""
     if e.kind == "delta":
-        d = decode_delta(e.payload, decoder)
+        d = decoder.to_delta(decoder.delta(e.payload))
         msg = {"agent": d.agent, "seq": d.seq, "time_ns": d.time_ns, "graph": d.graph,
                "add": _triples(d.add), "remove": _triples(d.remove)}
         if d.source is not None:
@@ -101,7 +102,7 @@ def to_json(e: Entry, decoder: TripleDecoder) -> tuple[str, dict[str, Any]]:
 
 def export(rec: Recording, path: str | Path) -> int:
     """Write ``rec`` to ``path`` as JSON MCAP; returns the number of messages written."""
-    decoder = TripleDecoder()
+    decoder = WireDecoder()
     with open(path, "wb") as f:
         w = Writer(f, compression=CompressionType.ZSTD)
         w.start(profile="", library="pmk_net foxglove export")

@@ -1,14 +1,13 @@
 """A recording decoded and sorted by what it holds: each writer's deltas, the digests, the answer
 records, the membership changes, and every message that was rejected (and why).
 
-Decoding is the wire codec's, validated as a replica would validate it; triples are decoded
-once per distinct wire value (a run repeats its IRIs and often its triples), which is what lets
-a rebuild keep pace with a raw read of the file.
+Deltas are validated as a replica validates them, by the codec with a memory
+(:mod:`pmk_net.recording.wiredelta`), and kept in wire form until a triple is asked for.
 """
 
 from __future__ import annotations
 
-import dataclasses
+import gc
 import os
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable
@@ -18,10 +17,10 @@ from pmk_net.recording.format import LIVELINESS, Entry, unpack_liveliness
 from pmk_net.recording.mcapio import ReadReport, read_all
 from pmk_net.transport import keys
 from pmk_net.vocab import graph_iri
-from pmk_net.wire.codec import Triple, decode_triple, decode_triples, unpack
-from pmk_net.wire.messages import AnswerRecord, Delta, Digest
+from pmk_net.recording.wiredelta import Key, WireDecoder, WireDelta
+from pmk_net.wire.messages import AnswerRecord, Digest
 
-__all__ = ["Recording", "Rejected", "Membership", "TripleDecoder"]
+__all__ = ["Recording", "Rejected", "Membership"]
 
 
 @dataclass(frozen=True)
@@ -38,47 +37,6 @@ class Membership:
     alive: bool
 
 
-class TripleDecoder:
-    """``decode_triple`` with a memory: equal wire triples give the same rdflib triple.
-
-    >>> dec = TripleDecoder()
-    >>> t = dec.triples([["http://a/s", "http://a/p", 1]], "add")
-    >>> t == dec.triples([["http://a/s", "http://a/p", 1]], "add"), len(dec)
-    (True, 1)
-    """
-
-    def __init__(self, limit: int = 2_000_000) -> None:
-        self._memo: dict[tuple, Triple] = {}
-        self._limit = limit
-
-    def __len__(self) -> int:
-        return len(self._memo)
-
-    def triples(self, values: Any, field_name: str) -> tuple[Triple, ...]:
-        if not isinstance(values, list):
-            return decode_triples(values, field_name)
-        memo, out = self._memo, []
-        for v in values:
-            key = _memo_key(v)
-            t = memo.get(key) if key is not None else None
-            if t is None:
-                t = decode_triple(v)
-                if key is not None and len(memo) < self._limit:
-                    memo[key] = t
-            out.append(t)
-        return tuple(out)
-
-
-def _memo_key(v: Any) -> tuple | None:
-    # 1, 1.0 and True are equal in Python but different RDF terms: the key keeps the type
-    if type(v) is list and len(v) == 3 and type(v[0]) is str and type(v[1]) is str:
-        o = v[2]
-        if type(o) is list:
-            return (v[0], v[1], list, *o)
-        return (v[0], v[1], type(o), o)
-    return None
-
-
 @dataclass
 class Recording:
     """``Recording.load("logs/run.mcap")``: what a rebuild, a summary or a picture reads."""
@@ -87,14 +45,16 @@ class Recording:
     world: str
     report: ReadReport
     entries: list[Entry]
-    deltas: dict[str, list[tuple[int, Delta]]] = field(default_factory=dict)
+    deltas: dict[str, list[tuple[int, WireDelta]]] = field(default_factory=dict)
     digests: list[tuple[int, Digest]] = field(default_factory=list)
     answers: list[tuple[int, AnswerRecord]] = field(default_factory=list)
     membership: list[Membership] = field(default_factory=list)
     rejected: list[Rejected] = field(default_factory=list)
     others: int = 0
-    #: triple -> triple_hash, shared by every rebuild of this recording
-    hash_memo: dict[Triple, int] = field(default_factory=dict, repr=False)
+    decoder: WireDecoder = field(default_factory=WireDecoder, repr=False)
+    _graphs: dict[str, str] = field(default_factory=dict, repr=False)
+    #: triple key -> triple_hash, shared by every rebuild of this recording
+    hash_memo: dict[Key, int] = field(default_factory=dict, repr=False)
 
     @property
     def start(self) -> int:
@@ -110,21 +70,26 @@ class Recording:
         entries, report = read_all(path)
         world = world or report.metadata.get("pmk", {}).get("world") or _world_of(entries)
         rec = cls(str(path), world, report, entries)
-        decoder = TripleDecoder()
         stream = progress(entries, len(entries)) if progress else entries
-        for e in stream:
-            try:
-                rec._take(e, decoder)
-            except PmkError as exc:
-                rec.rejected.append(Rejected(e.log_time, e.key, str(exc)))
+        collecting = gc.isenabled()
+        gc.disable()  # a load only adds long-lived objects: cyclic collection finds nothing here
+        try:
+            for e in stream:
+                try:
+                    rec._take(e)
+                except PmkError as exc:
+                    rec.rejected.append(Rejected(e.log_time, e.key, str(exc)))
+        finally:
+            if collecting:
+                gc.enable()
         return rec
 
-    def _take(self, e: Entry, decoder: TripleDecoder) -> None:
+    def _take(self, e: Entry) -> None:
         if e.kind == "delta":
-            d = decode_delta(e.payload, decoder)
+            d = self.decoder.delta(e.payload)
             if d.agent != e.agent:
                 raise WrongWriter(f"delta of {d.agent} on the key of {e.agent}")
-            expected = graph_iri(self.world, d.agent)
+            expected = self._graphs.get(d.agent) or self._graphs.setdefault(d.agent, graph_iri(self.world, d.agent))
             if d.graph != expected:
                 raise WrongWriter(f"delta of {d.agent} writes graph {d.graph} (expected {expected})")
             self.deltas.setdefault(d.agent, []).append((e.log_time, d))
@@ -158,15 +123,6 @@ class Recording:
                 break
             out[g.agent] = g
         return out
-
-
-def decode_delta(payload: bytes, decoder: TripleDecoder) -> Delta:
-    """``Delta.from_msgpack``, with the triples decoded through ``decoder``."""
-    msg = unpack(payload)
-    add, remove = msg.get("add", []), msg.get("remove", [])
-    envelope = Delta.from_wire({**msg, "add": [], "remove": []})
-    return dataclasses.replace(envelope, add=decoder.triples(add, "add"),
-                               remove=decoder.triples(remove, "remove"))
 
 
 def _world_of(entries: list[Entry]) -> str:

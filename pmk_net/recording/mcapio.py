@@ -3,18 +3,25 @@
 A writer killed before ``finish()`` leaves no summary; the seeking reader rejects such a file,
 but reading it record by record recovers every chunk that was flushed (NOTES.md). So pmk
 always reads sequentially and stops quietly at a torn tail, saying so in :class:`ReadReport`.
+The loop over records is pmk's own (the record types are mcap's): the generic reader parses
+every message index and builds an object per message, several times the cost of the rest.
 """
 
 from __future__ import annotations
 
 import os
+import struct
 import time
 from dataclasses import dataclass, field
+from io import BytesIO
 from pathlib import Path
 from typing import IO, Iterator
 
-from mcap.records import Channel, Footer, Message, Metadata
-from mcap.stream_reader import StreamReader
+import zstandard
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.records import Channel, Chunk, Message, Metadata
+from mcap.writer import MCAP0_MAGIC
 from mcap.writer import CompressionType, Writer
 
 import pmk_net
@@ -128,43 +135,85 @@ def read_entries(path: str | os.PathLike[str], report: ReadReport | None = None)
     goes to ``report.error``) instead of raising."""
     report = report if report is not None else ReadReport(str(path))
     try:
-        stream = open(path, "rb")
+        data = Path(path).read_bytes()
     except OSError as exc:
         raise RecordingError(path, f"cannot open ({exc.strerror})") from None
-    with stream:
-        records = StreamReader(stream).records
-        first = True
-        while True:
-            try:
-                record = next(records)
-            except StopIteration:
-                return
-            except Exception as exc:  # mcap, struct and zstandard each raise their own types
-                reason = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
-                if first:
-                    raise RecordingError(path, f"not an MCAP file ({reason})") from None
-                report.error = reason
-                return
-            first = False
-            if isinstance(record, Message):
-                channel = report.channels.get(record.channel_id)
-                if channel is None:
-                    continue
-                report.messages += 1
-                yield _entry(channel, record)
-            elif isinstance(record, Channel):
-                report.channels[record.id] = record
-            elif isinstance(record, Metadata):
-                report.metadata[record.name] = dict(record.metadata)
-            elif isinstance(record, Footer):
-                report.complete = True
+    if not data.startswith(MCAP0_MAGIC):
+        raise RecordingError(path, "not an MCAP file (no MCAP magic at its start)")
+    off, end = len(MCAP0_MAGIC), len(data)
+    while off < end:
+        if off + 9 > end:
+            report.error = "the file ends inside a record header"
+            return
+        opcode, length = _HEAD.unpack_from(data, off)
+        body, off = off + 9, off + 9 + length
+        if off > end:
+            report.error = f"the file ends inside a record (opcode 0x{opcode:02x}, {length} bytes)"
+            return
+        try:
+            found = _record(opcode, memoryview(data)[body:off], report)
+        except Exception as exc:  # mcap, struct and zstandard each raise their own types
+            report.error = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+            return
+        if found:
+            report.messages += len(found)
+            yield from found
+        if report.complete:
+            return
 
 
-def _entry(channel: Channel, message: Message) -> Entry:
+def _record(opcode: int, body: memoryview, report: ReadReport) -> list[Entry]:
+    """The messages in one top-level record; channels and metadata go to ``report``."""
+    if opcode == Opcode.CHUNK:
+        return list(_chunk_messages(Chunk.read(ReadDataStream(BytesIO(body))), report))
+    if opcode == Opcode.MESSAGE:
+        m = Message.read(ReadDataStream(BytesIO(body)), len(body))
+        channel = report.channels.get(m.channel_id)
+        return [_entry(channel, m.log_time, m.data)] if channel is not None else []
+    if opcode == Opcode.CHANNEL:
+        ch = Channel.read(ReadDataStream(BytesIO(body)))
+        report.channels[ch.id] = ch
+    elif opcode == Opcode.METADATA:
+        meta = Metadata.read(ReadDataStream(BytesIO(body)))
+        report.metadata[meta.name] = dict(meta.metadata)
+    elif opcode == Opcode.FOOTER:
+        report.complete = True
+    return []
+
+
+_MESSAGE, _CHANNEL = 0x05, 0x04
+_HEAD = struct.Struct("<BQ")
+_MSG = struct.Struct("<HIQQ")
+
+
+def _chunk_messages(chunk: Chunk, report: ReadReport) -> Iterator[Entry]:
+    """The messages of one chunk; a tight loop over its records, since a run is mostly small
+    messages and the generic record reader costs several times the work pmk does per message."""
+    data = zstandard.decompress(chunk.data, chunk.uncompressed_size) if chunk.compression == "zstd" \
+        else chunk.data if not chunk.compression else None
+    if data is None:
+        raise RecordingError(report.path, f"chunk compression {chunk.compression!r} is not supported")
+    off, end, channels = 0, len(data), report.channels
+    while off < end:
+        opcode, length = _HEAD.unpack_from(data, off)
+        body = off + 9
+        off = body + length
+        if off > end:
+            raise EOFError("a record runs past the end of its chunk")
+        if opcode == _MESSAGE:
+            cid, _seq, log_time, _pub = _MSG.unpack_from(data, body)
+            channel = channels.get(cid)
+            if channel is not None:
+                yield _entry(channel, log_time, data[body + 22:off])
+        elif opcode == _CHANNEL:
+            ch = Channel.read(ReadDataStream(BytesIO(data[body:off])))
+            channels[ch.id] = ch
+
+
+def _entry(channel: Channel, log_time: int, payload: bytes) -> Entry:
     meta = channel.metadata
-    return Entry(log_time=message.log_time, key=channel.topic, kind=meta.get("kind", "other"),
-                 agent=meta.get("agent") or None, predicate=meta.get("predicate"),
-                 payload=message.data)
+    return Entry(log_time=log_time, key=channel.topic, kind=meta.get("kind", "other"),
+                 agent=meta.get("agent") or None, predicate=meta.get("predicate"), payload=payload)
 
 
 def read_all(path: str | os.PathLike[str]) -> tuple[list[Entry], ReadReport]:

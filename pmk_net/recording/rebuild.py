@@ -17,9 +17,9 @@ from rdflib import Dataset, Graph, URIRef
 
 from pmk_net.knowledge.replica import Replica
 from pmk_net.recording.load import Recording
+from pmk_net.recording.wiredelta import Key, WireDecoder, WireDelta
 from pmk_net.vocab import graph_iri
 from pmk_net.wire.codec import MOD, Triple, hex256, triple_hash
-from pmk_net.wire.messages import Delta
 
 __all__ = ["State", "WriterGraph", "state_at", "state_at_vv", "INSPECTOR"]
 
@@ -30,8 +30,7 @@ INSPECTOR = "pmk-inspect"
 @dataclass
 class WriterGraph:
     seq: int = 0
-    triples: dict[Triple, int] = field(default_factory=dict)  # triple -> time_ns asserted
-    hash: int = 0
+    triples: dict[Key, int] = field(default_factory=dict)  # triple key -> time_ns asserted
     held: int = 0  # deltas received but waiting behind a gap
 
 
@@ -42,20 +41,32 @@ class State:
     world: str
     at: int
     writers: dict[str, WriterGraph]
-    deltas: dict[str, list[Delta]]  # each writer's applied deltas, in seq order
+    deltas: dict[str, list[WireDelta]]  # each writer's applied deltas, in seq order
+    decoder: WireDecoder
+    hash_memo: dict[Key, int]
 
     def vv(self) -> dict[str, int]:
         return {w: g.seq for w, g in sorted(self.writers.items()) if g.seq > 0}
 
     def hashes(self) -> dict[str, str]:
-        return {w: hex256(g.hash) for w, g in sorted(self.writers.items()) if g.seq > 0}
+        """Each writer's graph hash (PROTOCOL.md §6), as its digest gives it."""
+        return {w: hex256(self._hash(g)) for w, g in sorted(self.writers.items()) if g.seq > 0}
+
+    def _hash(self, g: WriterGraph) -> int:
+        memo, triple, h = self.hash_memo, self.decoder.triple, 0
+        for key in g.triples:
+            v = memo.get(key)
+            if v is None:
+                v = memo[key] = triple_hash(triple(key))
+            h += v
+        return h % MOD
 
     def triples(self, writer: str) -> frozenset[Triple]:
         g = self.writers.get(writer)
-        return frozenset(g.triples) if g else frozenset()
+        return frozenset(map(self.decoder.triple, g.triples)) if g else frozenset()
 
     def union(self) -> frozenset[Triple]:
-        return frozenset(t for g in self.writers.values() for t in g.triples)
+        return frozenset(self.decoder.triple(k) for g in self.writers.values() for k in g.triples)
 
     def graph(self, writer: str) -> Graph:
         out = Graph()
@@ -68,8 +79,8 @@ class State:
         ds = Dataset()
         for writer, g in sorted(self.writers.items()):
             named = ds.graph(URIRef(graph_iri(self.world, writer)))
-            for t in g.triples:
-                named.add(t)
+            for k in g.triples:
+                named.add(self.decoder.triple(k))
         return ds
 
     def replica(self, functional: Iterable[URIRef] = ()) -> Replica:
@@ -77,7 +88,7 @@ class State:
         properties and its history holds when each fact began and ended."""
         r = Replica(self.world, INSPECTOR, functional=functional)
         for d in sorted((d for ds in self.deltas.values() for d in ds), key=lambda d: (d.time_ns, d.agent, d.seq)):
-            r.offer(d)  # one writer's deltas keep seq order: their time_ns only grows
+            r.offer(self.decoder.to_delta(d))  # a writer's deltas keep seq order: its time_ns grows
         return r
 
 
@@ -95,38 +106,29 @@ def state_at_vv(rec: Recording, vv: Mapping[str, int]) -> State:
     return _build(rec, -1, limits, vv)
 
 
-def _build(rec: Recording, t: int, offered: dict[str, list[Delta]], vv: Mapping[str, int] | None) -> State:
+def _build(rec: Recording, t: int, offered: dict[str, list[WireDelta]], vv: Mapping[str, int] | None) -> State:
     writers, applied = {}, {}
-    memo = rec.hash_memo
     for writer, deltas in offered.items():
         g = writers[writer] = WriterGraph()
-        by_seq: dict[int, Delta] = {}
+        by_seq: dict[int, WireDelta] = {}
         for d in deltas:
             by_seq.setdefault(d.seq, d)  # a replica keeps the first of a seq and drops the rest
         chain = applied[writer] = []
         while g.seq + 1 in by_seq:
             d = by_seq[g.seq + 1]
-            _apply(g, d, memo)
+            _apply(g, d)
             chain.append(d)
         g.held = len(by_seq) - g.seq
         if vv is not None and g.seq < vv[writer]:
             raise LookupError(f"the recording lacks delta {g.seq + 1} of {writer} (digest vv wants {vv[writer]})")
-    return State(rec.world, t, writers, applied)
+    return State(rec.world, t, writers, applied, rec.decoder, rec.hash_memo)
 
 
-def _apply(g: WriterGraph, d: Delta, memo: dict[Triple, int]) -> None:
-    """Replica._apply's bookkeeping without the merged view; the same pose triple comes back
-    often in a run, so each triple's hash is computed once per recording."""
-    triples, h = g.triples, g.hash
-    for t in d.remove:
-        if triples.pop(t, None) is not None:
-            h -= memo[t]
-    for t in d.add:
-        if t not in triples:
-            hv = memo.get(t)
-            if hv is None:
-                hv = memo[t] = triple_hash(t)
-            h += hv
-        triples[t] = d.time_ns
-    g.hash = h % MOD
+def _apply(g: WriterGraph, d: WireDelta) -> None:
+    """Replica._apply's bookkeeping, without the merged view (built only when asked)."""
+    triples = g.triples
+    for k in d.remove:
+        triples.pop(k, None)
+    for k in d.add:
+        triples[k] = d.time_ns
     g.seq = d.seq

@@ -19,7 +19,8 @@ from pmk_net.knowledge.replica import Replica
 from pmk_net.recording import inspect as ops
 from pmk_net.recording.foxglove import export
 from pmk_net.recording.format import PROTOCOL, channel_metadata, pack_liveliness, unpack_liveliness
-from pmk_net.recording.load import Recording, decode_delta, TripleDecoder
+from pmk_net.recording.load import Recording
+from pmk_net.recording.wiredelta import WireDecoder
 from pmk_net.recording.mcapio import RecordingError, RecordingWriter, read_all, recover
 from pmk_net.recording.rebuild import state_at, state_at_vv
 from pmk_net.recording.replay import replay
@@ -189,13 +190,20 @@ def test_rejected_messages_are_counted_with_reasons_and_change_nothing(tmp_path)
     assert summarise(rec)["rejected"] == 5 and rec.membership[0].alive is False
 
 
-def test_the_triple_decoder_keeps_rdf_types_apart():
-    dec = TripleDecoder()
+def test_wire_keys_are_equal_exactly_when_the_rdf_triples_are():
+    dec = WireDecoder()
     s, p = "http://a/s", "http://a/p"
-    one, real, true = (dec.triples([[s, p, v]], "add")[0][2] for v in (1, 1.0, True))
-    assert (one.datatype, real.datatype, true.datatype) == (XSD.integer, XSD.double, XSD.boolean)
+    xsd = str(XSD)
+    forms = [1, 1.0, True, -0.0, 0.0, ["1", xsd + "integer"], ["1.0", xsd + "double"], ["x"],
+             ["x", xsd + "string"], ["x", None, "en"], "http://a/o", ["true", xsd + "boolean"]]
+    keys_ = [dec.keys([[s, p, o]], "add")[0] for o in forms]
+    for k1, o1 in zip(keys_, forms):
+        for k2, o2 in zip(keys_, forms):
+            same = dec.triple(k1) == dec.triple(k2)
+            assert (k1 == k2) == same, (o1, o2)
+    assert [dec.triple(k)[2].datatype for k in keys_[:3]] == [XSD.integer, XSD.double, XSD.boolean]
     d = _deltas("a", 2, 5)[1]
-    assert decode_delta(d.to_msgpack(), dec) == Delta.from_msgpack(d.to_msgpack())
+    assert dec.to_delta(dec.delta(d.to_msgpack())) == Delta.from_msgpack(d.to_msgpack())
 
 
 def test_parse_at_and_diff(tmp_path):
@@ -309,7 +317,7 @@ def test_a_predicate_asked_of_a_rebuilt_state_sees_the_newest_functional_value(t
     assert at_end["vv"] == {"a": 1, "b": 1}
 
 
-@pytest.mark.parametrize("module", ["format", "load", "summary"])
+@pytest.mark.parametrize("module", ["format", "wiredelta", "summary"])
 def test_recording_docstring_examples_run(module):
     import doctest
     import importlib

@@ -1,0 +1,152 @@
+"""Deltas kept in their wire form, validated by the codec with a memory.
+
+A rebuild touches every delta of a run, and most of the work of ``Delta.from_msgpack`` is
+re-checking IRIs and building rdflib terms the run repeats thousands of times. Here each
+distinct IRI, literal form and (agent, graph, source) envelope goes through the codec once;
+triples are kept as hashable *keys* that are equal exactly when the RDF triples are equal, and
+become rdflib triples only when asked (hashes, graphs, queries).
+
+>>> from pmk_net.wire.codec import decode_triples, pack
+>>> dec = WireDecoder()
+>>> d = Delta(agent="a", seq=1, time_ns=5, graph="https://w3id.org/pmk-net/world/w/graph/a",
+...           add=decode_triples([["http://x/s", "http://x/p", 0.5]], "add"))
+>>> wd = dec.delta(d.to_msgpack())
+>>> wd.add == dec.delta(pack({**d.to_wire(), "add": [["http://x/s", "http://x/p",
+...     ["0.5", "http://www.w3.org/2001/XMLSchema#double"]]]})).add
+True
+>>> dec.to_delta(wd) == d
+True
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from pmk_net.errors import BadTerm, ProtocolError
+from pmk_net.wire.codec import Triple, decode_triple, decode_triples, encode_term, unpack
+from pmk_net.wire.messages import Delta, Source
+
+__all__ = ["WireDelta", "WireDecoder", "Key"]
+
+#: (subject, predicate, tag, *object): tag is the object's wire type (float, int, bool, str, list)
+Key = tuple
+_U64 = 1 << 64
+
+
+@dataclass(frozen=True, slots=True)
+class WireDelta:
+    agent: str
+    seq: int
+    time_ns: int
+    graph: str
+    add: tuple[Key, ...]
+    remove: tuple[Key, ...]
+    source: Source | None = None
+
+
+def _native_key(o: Any) -> tuple | None:
+    t = type(o)
+    if t is float:
+        return (float, repr(o))  # repr tells -0.0 from 0.0, as the literal's lexical form does
+    if t is int or t is bool or t is str:
+        return (t, o)
+    return None
+
+
+def _wire_object(tail: tuple) -> Any:
+    tag = tail[0]
+    if tag is float:
+        return float(tail[1])
+    if tag is list:
+        return list(tail[1:])
+    return tail[1]
+
+
+class WireDecoder:
+    """Validate and key deltas; one per recording (its memory is the recording's vocabulary)."""
+
+    def __init__(self) -> None:
+        self._iris: set[str] = set()
+        self._objects: dict[tuple, tuple] = {}  # a list-form object -> its canonical key tail
+        self._envelopes: dict[tuple, Source | None] = {}
+        self._triples: dict[Key, Triple] = {}
+
+    # --- wire -> keys ---------------------------------------------------------------------
+    def delta(self, payload: bytes) -> WireDelta:
+        """``Delta.from_msgpack`` without the rdflib terms; raises the same errors."""
+        msg = unpack(payload)
+        agent, seq, t, graph, src = (msg.get("agent"), msg.get("seq"), msg.get("time_ns"),
+                                     msg.get("graph"), msg.get("source"))
+        if type(seq) is not int or type(t) is not int or not (1 <= seq < _U64 and 0 <= t < _U64):
+            Delta.from_wire({**msg, "add": [], "remove": []})  # raises the codec's own message
+            raise ProtocolError("seq and time_ns must be unsigned 64-bit integers")
+        env = (agent, graph, src if src is None or type(src) is not dict else tuple(sorted(src.items())))
+        try:
+            source = self._envelopes[env]
+        except (KeyError, TypeError):  # TypeError: an unhashable field, which the codec rejects
+            source = Delta.from_wire({**msg, "add": [], "remove": []}).source
+            try:
+                self._envelopes[env] = source
+            except TypeError:  # valid, but with an unhashable extra field: checked each time
+                pass
+        return WireDelta(agent, seq, t, graph, self.keys(msg.get("add", []), "add"),
+                         self.keys(msg.get("remove", []), "remove"), source)
+
+    def keys(self, values: Any, field: str) -> tuple[Key, ...]:
+        if type(values) is not list:
+            decode_triples(values, field)  # raises BadTerm
+        iris, objects, out = self._iris, self._objects, []
+        add = out.append
+        for v in values:
+            # the common shapes inline (this loop is most of a rebuild); the rest via _learn
+            if type(v) is list and len(v) == 3:
+                s, p, o = v
+                if s in iris and p in iris:
+                    t = type(o)
+                    if t is float:
+                        add((s, p, float, repr(o)))  # repr tells -0.0 from 0.0, as the literal does
+                        continue
+                    if t is int or t is bool or (t is str and o in iris):
+                        add((s, p, t, o))
+                        continue
+                    if t is list:
+                        try:
+                            tail = objects.get(tuple(o))
+                        except TypeError:
+                            tail = None
+                        if tail is not None:
+                            add((s, p, *tail))
+                            continue
+            add(self._learn(v))
+        return tuple(out)
+
+    def _learn(self, v: Any) -> Key:
+        """First sight of a triple's terms: the codec validates them (or raises BadTerm)."""
+        s, p, o = decode_triple(v)
+        self._iris.update((str(s), str(p)))
+        raw = v[2]
+        if type(raw) is str:
+            self._iris.add(raw)
+        canonical = encode_term(o)  # equal RDF terms have one encoding: the key's object
+        tail = _native_key(canonical) or (list, *canonical)
+        if type(raw) is list:
+            try:
+                self._objects[tuple(raw)] = tail
+            except TypeError:
+                raise BadTerm("not an RDF term of PROTOCOL.md §3 in object", raw) from None
+        return (str(s), str(p), *tail)
+
+    # --- keys -> rdflib -------------------------------------------------------------------
+    def triple(self, key: Key) -> Triple:
+        t = self._triples.get(key)
+        if t is None:
+            t = self._triples[key] = decode_triple([key[0], key[1], _wire_object(key[2:])])
+        return t
+
+    def to_delta(self, wd: WireDelta) -> Delta:
+        return Delta(agent=wd.agent, seq=wd.seq, time_ns=wd.time_ns, graph=wd.graph,
+                     add=tuple(self.triple(k) for k in wd.add),
+                     remove=tuple(self.triple(k) for k in wd.remove), source=wd.source)
+
+
