@@ -70,6 +70,9 @@ def _usable_parts(kb: Kb, art, state, reasons: list) -> list[dict]:
             continue
         if p["width"] is None:
             p["width"] = body_width(kb, art)
+        if p["width"] is None:
+            raise MissingFact(kb.name(p["part"]), "pmk:graspWidth (and its artifact has no "
+                                                  "pmk:width/depth or pmk:diameter)")
         usable.append(p)
     return usable
 

@@ -123,3 +123,11 @@ def test_every_predicate_rejects_unknown_arguments():
     for name, fn in PREDICATES.items():
         with pytest.raises(BadArguments, match="bogus"):
             fn(context(), {"bogus": 1})
+
+
+def test_a_grasp_part_without_width_on_an_artifact_without_size_is_named():
+    part = w("part01")
+    extra = [(ODD, RDF.type, PMK.Artifact), (ODD, PMK.mass, Literal(0.1)),
+             (ODD, PMK.hasGraspPart, part), (part, PMK.approach, Literal("top"))]
+    _raises(context(CASE1, extra=extra), "feasible", {"artifact": "thing01"}, MissingFact,
+            "part01", "pmk:graspWidth")
