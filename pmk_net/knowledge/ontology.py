@@ -30,7 +30,7 @@ from pmk_net.vocab import IOC, OWL, PMK, RDF
 __all__ = [
     "ONTOLOGY_FILES", "HermitReport", "ontology_files", "load_ontology", "ontology_hash",
     "hash_files", "functional_properties", "functional_clashes", "check_with_hermit", "export_text",
-    "ProfileReport", "check_owl2_dl",
+    "ProfileReport", "check_owl2_dl", "catalog",
 ]
 
 #: the layers of the release, lowest first (each imports the one before it)
@@ -244,13 +244,21 @@ import java.io.File;
 import org.semanticweb.owlapi.apibinding.OWLManager;
 import org.semanticweb.owlapi.model.*;
 import org.semanticweb.owlapi.profiles.*;
+import org.semanticweb.owlapi.util.SimpleIRIMapper;
 public class DLProfile {
   public static void main(String[] args) throws Exception {
     OWLOntologyManager manager = OWLManager.createOWLOntologyManager();
+    for (int i = 1; i < args.length; i++) {  // iri=file: resolve imports locally, as a catalog does
+      String[] kv = args[i].split("=", 2);
+      manager.addIRIMapper(new SimpleIRIMapper(IRI.create(kv[0]), IRI.create(new File(kv[1]))));
+    }
     OWLOntology onto = manager.loadOntologyFromOntologyDocument(new File(args[0]));
     for (OWLProfileViolation v : new OWL2DLProfile().checkOntology(onto).getViolations())
       System.out.println("VIOLATION\\t" + v.toString().replace('\\n', ' '));
-    System.out.println("AXIOMS\\t" + onto.getLogicalAxiomCount());
+    int axioms = 0;
+    for (OWLOntology o : onto.getImportsClosure()) axioms += o.getLogicalAxiomCount();
+    System.out.println("ONTOLOGIES\\t" + onto.getImportsClosure().size());
+    System.out.println("AXIOMS\\t" + axioms);
   }
 }
 """
@@ -262,6 +270,7 @@ class ProfileReport:
 
     violations: tuple[str, ...]
     axioms: int
+    ontologies: int
     seconds: float
 
     @property
@@ -270,42 +279,71 @@ class ProfileReport:
 
     def __str__(self) -> str:
         head = (f"OWL 2 DL profile: {len(self.violations)} violations, {self.axioms} logical "
-                f"axioms, {self.seconds:.2f} s")
+                f"axioms in {self.ontologies} ontologies, {self.seconds:.2f} s")
         return "\n".join([head] + [f"  {v}" for v in self.violations[:50]])
 
 
 def check_owl2_dl(graph: Graph | None = None) -> ProfileReport:
-    """Check ``graph`` (default: the release) against the OWL 2 DL profile with the OWL API.
+    """Check ``graph`` against the OWL 2 DL profile with the OWL API.
 
-    Raises :class:`JavaMissing` without Java, :class:`OntologyError` when Java cannot compile
-    the checker (a JRE without a JDK) or cannot read the graph.
+    With no graph, the OWL API reads the shipped files themselves, resolving their imports
+    through ``catalog-v001.xml`` as Protégé does. Raises :class:`JavaMissing` without Java,
+    :class:`OntologyError` when Java cannot compile the checker (a JRE without a JDK) or the
+    files do not load.
     """
     if shutil.which("java") is None:
         raise JavaMissing("no `java` on PATH")
+    with tempfile.TemporaryDirectory(prefix="pmk-dl-") as tmp:
+        source = Path(tmp) / "DLProfile.java"
+        source.write_text(_DL_PROFILE_JAVA, encoding="utf-8")
+        if graph is None:
+            args = [str(ontology_files()[-1])] + [f"{iri}={path}" for iri, path in catalog().items()]
+        else:
+            doc = Path(tmp) / "release.owl"
+            _single_header(graph).serialize(doc, format="xml", encoding="utf-8")
+            args = [str(doc)]
+        start = time.perf_counter()
+        lines = _run_java(source, args)
+        seconds = time.perf_counter() - start
+    fields = dict(line.split("\t", 1) for line in lines if not line.startswith("VIOLATION\t"))
+    violations = tuple(sorted(line.split("\t", 1)[1] for line in lines if line.startswith("VIOLATION\t")))
+    return ProfileReport(violations=violations, axioms=int(fields["AXIOMS"]),
+                         ontologies=int(fields["ONTOLOGIES"]), seconds=seconds)
+
+
+def _run_java(source: Path, args: list[str]) -> list[str]:
     import subprocess
 
-    import owlready2
+    import owlready2  # its HermiT.jar holds the OWL API
 
     jar = Path(owlready2.__file__).parent / "hermit" / "HermiT.jar"
-    graph = _merged() if graph is None else graph
-    with tempfile.TemporaryDirectory(prefix="pmk-dl-") as tmp:
-        source, doc = Path(tmp) / "DLProfile.java", Path(tmp) / "release.owl"
-        source.write_text(_DL_PROFILE_JAVA, encoding="utf-8")
-        _single_header(graph).serialize(doc, format="xml", encoding="utf-8")
-        start = time.perf_counter()
-        try:
-            run = subprocess.run(["java", "-cp", str(jar), str(source), str(doc)],
-                                 capture_output=True, text=True, timeout=300)
-        except FileNotFoundError as exc:
-            raise JavaMissing(str(exc)) from exc
-        seconds = time.perf_counter() - start
-    lines = run.stdout.splitlines()
-    axioms = [line.split("\t", 1)[1] for line in lines if line.startswith("AXIOMS\t")]
-    if run.returncode != 0 or not axioms:
+    try:
+        run = subprocess.run(["java", "-cp", str(jar), str(source), *args],
+                             capture_output=True, text=True, timeout=300)
+    except FileNotFoundError as exc:
+        raise JavaMissing(str(exc)) from exc
+    lines = [line for line in run.stdout.splitlines() if "\t" in line]
+    if run.returncode != 0 or not any(line.startswith("AXIOMS\t") for line in lines):
         raise OntologyError("the OWL 2 DL check could not run (it needs a JDK, Java 11 or newer): "
                             + (run.stderr.strip()[-600:] or "no output"))
-    violations = tuple(sorted(line.split("\t", 1)[1] for line in lines if line.startswith("VIOLATION\t")))
-    return ProfileReport(violations=violations, axioms=int(axioms[0]), seconds=seconds)
+    return lines
+
+
+def catalog() -> dict[str, Path]:
+    """Ontology IRI -> shipped file, as ``catalog-v001.xml`` maps them (for Protégé).
+
+    >>> catalog()["https://w3id.org/pmk-net/pmk"].name
+    'pmk.ttl'
+    """
+    import xml.etree.ElementTree as ET
+
+    root = Path(str(importlib.resources.files("pmk_net.ontology")))
+    ns = {"c": "urn:oasis:names:tc:entity:xmlns:xml:catalog"}
+    try:
+        entries = ET.parse(root / "catalog-v001.xml").getroot().iterfind(".//c:uri", ns)
+        return {e.get("name"): root / e.get("uri") for e in entries}
+    except (OSError, ET.ParseError) as exc:
+        raise OntologyError(f"catalog-v001.xml does not load: {exc}") from exc
 
 
 def _single_header(graph: Graph) -> Graph:

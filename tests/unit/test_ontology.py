@@ -117,6 +117,7 @@ def test_catalog_resolves_every_import_to_a_shipped_file():
     assert imports <= set(declared), f"imports of nothing shipped: {imports - set(declared)}"
     for uri in entries.values():
         assert (ROOT / "ontology" / uri).is_file(), uri
+    assert {iri: p.name for iri, p in onto.catalog().items()} == entries
 
 
 def test_load_returns_an_independent_copy(release):
@@ -375,10 +376,11 @@ def test_hermit_accepts_a_world_and_rejects_a_contradiction_in_it(release):
 # ---------------------------------------------------------------- OWL 2 DL profile (OWL API)
 
 @pytest.mark.slow
-def test_the_release_is_in_the_owl2_dl_profile():
+def test_the_shipped_files_load_through_the_catalog_and_are_owl2_dl():
+    # the OWL API reads the files themselves and resolves their imports by the catalog only
     report = onto.check_owl2_dl()
     assert report.ok, str(report)
-    assert report.axioms > 500
+    assert report.ontologies == len(onto.ONTOLOGY_FILES) and report.axioms > 500
 
 
 @pytest.mark.slow
