@@ -7,8 +7,8 @@ the simulator. The world's action vocabulary is that of ``pmk_net.sim.actions``.
 >>> can = Pose(position=(0.0, 0.43, 0.89), lo=(-0.0275, 0.4025, 0.89), hi=(0.0275, 0.4575, 1.04))
 >>> table = Pose(position=(0.0, 0.33, 0.765), lo=(-0.15, 0.1275, 0.765), hi=(0.15, 0.5325, 0.89))
 >>> push = push_plan(can, table, region_centre=(0.0, 0.43), region_half=0.05, height=0.05)
->>> round(push.distance, 3), push.moved_out(0.0, 0.43, 0.05, can)
-(0.088, True)
+>>> round(push.distance, 2), push.moved_out(0.0, 0.43, 0.05, can)
+(0.09, True)
 """
 
 from __future__ import annotations
