@@ -255,16 +255,16 @@ def _grasp(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     if body is None:
         motion.set_fingers(world, robot, arm, arm.finger_open, steps=24)
         return _result(False, "the fingers closed on nothing (missed grasp)", a, robot, arm)
+    # fault injection: the object slides out of the fingers as the arm lifts
     if slip:
-        for link in arm.finger_links:
-            robot.client.changeDynamics(robot.body, link, lateralFriction=0.0)
+        _finger_collisions(robot, arm, body, enable=False)
     else:
         _attach(robot, arm, body)
     ok, why = motion.line(world, robot, arm, robot.tcp_pose(arm)[0] + np.array([0, 0, lift]), R,
                           tolerate_block=True)
     if slip:
-        for link in arm.finger_links:
-            robot.client.changeDynamics(robot.body, link, lateralFriction=1.0)
+        _finger_collisions(robot, arm, body, enable=True)
+        world.step(4)  # contact points come back with the next steps
     mass = robot.client.getDynamicsInfo(body, -1)[0]
     if arm.held is not None and mass > arm.payload:
         _release(robot, arm)
@@ -275,6 +275,11 @@ def _grasp(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
         motion.set_fingers(world, robot, arm, arm.finger_open, steps=24)
         return _result(False, "the object slipped from the fingers while lifting", a, robot, arm)
     return _result(True, "" if ok else why, a, robot, arm)
+
+
+def _finger_collisions(robot: Robot, arm: Arm, body: int, enable: bool) -> None:
+    for link in arm.finger_links:
+        robot.client.setCollisionFilterPair(robot.body, body, link, -1, int(enable))
 
 
 def _opening(arm: Arm, width: float) -> list[float]:

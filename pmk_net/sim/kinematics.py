@@ -110,7 +110,9 @@ class Kinematics:
         target = np.asarray(position, dtype=float)
         rng = np.random.default_rng(seed)
         best: IKResult | None = None
-        starts = [dict(q0)]
+        # the zero pose is a good second guess: the arms' joint ranges are centred near it
+        starts = [dict(q0)] + ([{**q0, **{j: float(np.clip(0.0, *self.limits[j])) for j in joints}}]
+                               if restarts else [])
         for _ in range(restarts):
             q = dict(q0)
             for j in joints:

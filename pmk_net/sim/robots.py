@@ -14,7 +14,7 @@ from typing import Any, Sequence
 import numpy as np
 import pybullet
 
-from pmk_net.errors import SimulationError
+from pmk_net.errors import BadArguments, SimulationError
 from pmk_net.geometry import matrix_to_quat, quat_to_matrix, rotation_z
 from pmk_net.sim.kinematics import IKResult, Kinematics
 from pmk_net.sim.scene import SceneRobot
@@ -36,8 +36,43 @@ def tiago_share() -> Path:
                           "(pip install example-robot-data==6.0.0)")
 
 
+#: the hand's joints that stay movable: the first knuckle of each finger curls it
+TIAGO_FINGERS = ("hand_thumb_flex_1_joint", "hand_index_flex_1_joint", "hand_middle_flex_1_joint",
+                 "hand_ring_flex_1_joint", "hand_little_flex_1_joint")
+
+
 def tiago_urdf() -> Path:
-    return tiago_share() / "example-robot-data" / "robots" / "tiago_description" / "robots" / "tiago.urdf"
+    """PAL's TIAGo from example-robot-data, with the Hey5 hand's mimic chains frozen.
+
+    The hand has 38 revolute joints (mimic and virtual ones pybullet cannot couple); with all of
+    them the world stepped 10-20x slower (measured). The derived file freezes every hand joint but
+    the first knuckle of each finger, freezes the wheels (the base moves kinematically) and
+    drops the collision of MoveIt's ``hand_safety_box``. Written once next to the temp dir.
+    """
+    import hashlib
+    import re
+    import tempfile
+
+    src = tiago_share() / "example-robot-data" / "robots" / "tiago_description" / "robots" / "tiago.urdf"
+    # the copy lives elsewhere, so its package:// meshes are made absolute
+    text = src.read_text(encoding="utf-8").replace("package://example-robot-data/",
+                                                   f"{tiago_share() / 'example-robot-data'}/")
+
+    def freeze(m: re.Match[str]) -> str:
+        name = m.group(1)
+        keep = name in TIAGO_FINGERS or not (name.startswith("hand_") or name.startswith("wheel_"))
+        return m.group(0) if keep else f'<joint name="{name}" type="fixed"'
+
+    text = re.sub(r'<joint name="([^"]+)" type="(?:revolute|continuous)"', freeze, text)
+    text = re.sub(r'(<link name="hand_safety_box">.*?)<collision>.*?</collision>', r"\1", text, flags=re.S)
+    digest = hashlib.sha256(text.encode()).hexdigest()[:12]
+    out = Path(tempfile.gettempdir()) / "pmk_net" / f"tiago-{digest}.urdf"
+    if not out.is_file():
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_suffix(f".{id(text)}.tmp")
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(out)  # atomic: several world processes may start at once
+    return out
 
 
 @dataclass(frozen=True)
@@ -113,7 +148,7 @@ class Robot:
         if name is None and len(self.arms) == 1:
             return next(iter(self.arms.values()))
         if name not in self.arms:
-            raise SimulationError(f"robot {self.id} has no arm {name!r} (arms: {', '.join(self.arms)})")
+            raise BadArguments(f"robot {self.id} has no arm {name!r} (arms: {', '.join(self.arms)})")
         return self.arms[name]
 
     # -- state -------------------------------------------------------------------------------
@@ -195,12 +230,8 @@ def _yumi(client: Any, spec: SceneRobot) -> Robot:
 def _tiago(client: Any, spec: SceneRobot) -> Robot:
     share = tiago_share()
     r = Robot(client, spec, tiago_urdf(), search_path=str(share))
-    hand = sorted(n for n in r.joint if n.startswith("hand_") and ("flex" in n or "virtual" in n
-                                                                     or n in ("hand_thumb_joint", "hand_index_joint",
-                                                                              "hand_mrl_joint")))
-    hand_j = [r.j(n) for n in hand]
-    closed = [min(r.kin.limits[j][1], 1.2 if n in ("hand_thumb_joint", "hand_index_joint", "hand_mrl_joint") else 0.7)
-              for n, j in zip(hand, hand_j)]
+    hand_j = [r.j(n) for n in TIAGO_FINGERS]
+    closed = [r.kin.limits[j][1] for j in hand_j]
     finger_links = [r.link[n] for n in r.link if n.startswith("hand_") and n not in ("hand_grasping_frame", "hand_safety_box")]
     arm_j = [r.j("torso_lift_joint")] + [r.j(f"arm_{k}_joint") for k in range(1, 8)]
     r.arms["arm"] = Arm(name="arm", joints=arm_j, tcp=r.l("hand_grasping_frame"), fingers=hand_j,

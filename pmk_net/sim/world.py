@@ -47,6 +47,11 @@ class World:
         self._floor()
         self.bodies: dict[str, int] = {o.id: build_object(c, o) for o in scene.objects}
         self.robots: dict[str, Robot] = {r.id: make_robot(c, r) for r in scene.robots}
+        for robot in self.robots.values():
+            # the bases are fixed or moved kinematically: floor contacts only cost time (TIAGo's
+            # mesh wheels and casters on the floor made every step 20x slower, measured)
+            for link in range(-1, c.getNumJoints(robot.body)):
+                c.setCollisionFilterPair(robot.body, self.floor, link, -1, 0)
         self.fixed_cameras: dict[str, SceneCamera] = {cam.id: cam for cam in scene.cameras}
         self.step(120)  # let everything settle on its support
 

@@ -92,7 +92,7 @@ def _gripper(p: str, parent: str) -> list[str]:
                    f'velocity="0.1"/><dynamics damping="1.0"/></joint>')
         # the pad's inner face is at y = 0 when closed: the opening is the sum of both travels
         out.append(f'<link name="{name}">{_inertial(0.02, 0.02)}'
-                   f'{_box(f"{FINGER_LEN / 2} {sign * 0.004} 0", f"{FINGER_LEN} 0.008 0.018", "black")}'
+                   f'{_box(f"{FINGER_LEN / 2} {sign * 0.004} 0", f"{FINGER_LEN} 0.008 0.032", "black")}'
                    f'</link>')
     out.append(f'<joint name="{p}_tcp_joint" type="fixed"><parent link="{p}_gripper"/>'
                f'<child link="{p}_tcp"/><origin xyz="{TCP - WRIST} 0 0" rpy="0 0 0"/></joint>'

@@ -1,0 +1,182 @@
+"""The simulated lab in-process: real pybullet physics and rendering, checked against geometry
+computed here from the scene and the ontology (ground truth only for scoring)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pmk_net.errors import BadArguments, SimulationError
+from pmk_net.sim import motion
+from pmk_net.sim.scene import load_scene
+from pmk_net.sim.world import World
+
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
+
+
+@pytest.fixture(scope="module")
+def lab():
+    with World(load_scene(SCENES / "ioclab.toml")) as world:
+        yield world
+
+
+def _fresh(name: str = "ioclab.toml") -> World:
+    return World(load_scene(SCENES / name))
+
+
+@pytest.mark.parametrize("name", ["ioclab.toml", "ioclab-coffee.toml", "test-kitchen.toml"])
+def test_world_builds_every_scene_at_rest_where_the_scene_says(name: str) -> None:
+    scene = load_scene(SCENES / name)
+    with World(scene) as world:
+        truth = world.ground_truth()["objects"]
+        assert set(truth) == {o.id for o in scene.objects}
+        for obj in scene.objects:
+            got = truth[obj.id]
+            # settled within 3 mm of the scene's pose, upright, box as wide as the class says
+            assert np.allclose(got["position"], obj.position, atol=0.003), obj.id
+            assert got["up"][2] > 0.999, obj.id
+            lo, hi = np.array(got["aabb"])
+            assert hi[2] - lo[2] == pytest.approx(obj.size[2], abs=0.002), obj.id
+            assert hi[0] - lo[0] == pytest.approx(obj.size[0], abs=0.01), obj.id
+        assert set(world.robots) == {r.id for r in scene.robots}
+
+
+def test_cameras_render_frames_with_poses_from_mountings(lab: World) -> None:
+    for cam in lab.camera_ids():
+        frame = lab.frame(cam, width=160, height=120)
+        assert frame.rgb.shape == (120, 160, 3) and frame.rgb.std() > 5
+        assert frame.camera.endswith("/" + cam)
+    fixed = lab.scene.cameras[0]
+    T = lab.camera2world(fixed.id)
+    sight = np.subtract(fixed.look_at, fixed.position)
+    assert np.allclose(T[:3, 3], fixed.position)
+    assert np.allclose(T[:3, 2], sight / np.linalg.norm(sight), atol=1e-6)
+    # the wrist camera moves with the arm: its pose is the link's forward kinematics
+    before = lab.camera2world("yumi-wrist-camera")
+    state = lab.robot_state("yumi")
+    assert np.allclose(state["cameras"]["yumi-wrist-camera"], before)
+
+
+def test_ik_reaches_targets_within_tolerance_and_respects_limits(lab: World) -> None:
+    robot = lab.robot("yumi")
+    kin = robot.kin
+    rng = np.random.default_rng(7)
+    reached = 0
+    for side in ("right", "left"):
+        arm = robot.arm(side)
+        for _ in range(10):
+            q = {j: float(rng.uniform(*kin.limits[j])) for j in arm.joints}
+            kin.set_joints({**robot.q(), **q})
+            target, R = kin.link_pose(arm.tcp)
+            ik = robot.kin_solve(arm, target, R)
+            for j, v in zip(arm.joints, ik.q):
+                lo, hi = kin.limits[j]
+                assert lo - 1e-9 <= v <= hi + 1e-9
+            if ik.ok:
+                kin.set_joints(dict(zip(arm.joints, ik.q)))
+                got, gR = kin.link_pose(arm.tcp)
+                assert np.linalg.norm(got - target) < 1e-3
+                assert np.degrees(np.arccos(np.clip((np.trace(gR.T @ R) - 1) / 2, -1, 1))) < 1.5
+                reached += 1
+    assert reached >= 18
+    # beyond the datasheet reach (0.559 m from the shoulder) nothing is reachable
+    arm = robot.arm("right")
+    shoulder = np.array(lab.client.getLinkState(robot.body, arm.joints[1])[4])
+    far = shoulder + np.array([0.0, 0.7, -0.1])
+    assert not robot.kin_solve(arm, far, None).ok
+
+
+def test_right_arm_reaches_the_glass_in_the_box_left_arm_does_not(lab: World) -> None:
+    robot = lab.robot("yumi")
+    glass = lab.scene.object("wineglass01")
+    stem = np.array(glass.position) + [0, 0, 0.08]
+    R = motion.tool_rotation((0, 1, 0), (1, 0, 0))
+    assert robot.kin_solve(robot.arm("right"), stem, R).ok
+    assert not robot.kin_solve(robot.arm("left"), stem, R).ok
+
+
+def test_a_push_moves_the_can_along_its_direction() -> None:
+    with _fresh() as world:
+        can = world.scene.object("can01")
+        start = np.array(world.ground_truth()["objects"]["can01"]["position"])
+        r = can.size[0] / 2
+        d = np.array([-1.0, 0.0])
+        contact = start + [-d[0] * r, -d[1] * r, 0.05]
+        res = world.act("yumi", {"type": "push", "arm": "right", "contact": contact.tolist(),
+                                 "direction": d.tolist(), "distance": 0.08})
+        assert res["ok"], res
+        end = world.ground_truth()["objects"]["can01"]
+        moved = np.array(end["position"]) - start
+        assert moved[0] < -0.05 and abs(moved[1]) < 0.02
+        assert end["up"][2] > 0.99  # pushed below its centre of mass, it stays upright
+
+
+def test_lateral_grasp_lifts_the_glass_and_place_puts_it_down() -> None:
+    with _fresh() as world:
+        glass = world.scene.object("wineglass01")
+        start = np.array(world.ground_truth()["objects"]["wineglass01"]["position"])
+        grasp = {"type": "grasp", "arm": "right", "mode": "lateral", "position": (start + [0, 0, 0.08]).tolist(),
+                 "width": 0.008, "lift": 0.2}
+        res = world.act("yumi", grasp)
+        assert res["ok"] and res["holding"], res
+        held = np.array(world.ground_truth()["objects"]["wineglass01"]["position"])
+        assert held[2] - start[2] > 0.15
+        assert world.robot_state("yumi")["arms"]["right"]["holding"]
+        # down onto the smallTable's free half, standing
+        table = world.scene.object("smallTable")
+        spot = np.array(table.position) + [0.0, -0.10, table.size[2]]
+        res = world.act("yumi", {"type": "place", "arm": "right", "position": (spot + [0, 0, 0.086]).tolist()})
+        assert res["ok"] and not res["holding"], res
+        end = world.ground_truth()["objects"]["wineglass01"]
+        assert np.allclose(end["position"][:2], spot[:2], atol=0.02) and end["up"][2] > 0.99
+        assert end["position"][2] == pytest.approx(spot[2], abs=0.005)
+        assert glass.id == "wineglass01"
+
+
+def test_a_forced_slip_fails_visibly() -> None:
+    with _fresh() as world:
+        start = np.array(world.ground_truth()["objects"]["wineglass01"]["position"])
+        res = world.act("yumi", {"type": "grasp", "arm": "right", "mode": "lateral",
+                                 "position": (start + [0, 0, 0.08]).tolist(), "width": 0.008, "slip": True})
+        assert not res["ok"] and not res["holding"]
+        assert "slip" in res["reason"]
+        assert world.ground_truth()["objects"]["wineglass01"]["position"][2] < start[2] + 0.05
+
+
+def test_a_grasp_of_empty_air_misses() -> None:
+    with _fresh() as world:
+        res = world.act("yumi", {"type": "grasp", "arm": "right", "mode": "top", "position": [0.3, 0.3, 0.86]})
+        assert not res["ok"] and "nothing" in res["reason"]
+
+
+def test_tiago_drives_to_a_pose_and_stops_at_obstacles() -> None:
+    with _fresh() as world:
+        tiago = world.scene.robot("tiago")
+        goal = [tiago.position[0] + 0.4, tiago.position[1] - 0.3, 0.5]
+        res = world.act("tiago", {"type": "drive", "pose": goal})
+        assert res["ok"], res
+        base = world.ground_truth()["robots"]["tiago"]
+        assert np.allclose(base["position"][:2], goal[:2], atol=0.01)
+        assert math.isclose(base["yaw"], goal[2], abs_tol=0.01)
+        # straight through the servingTable: it bumps, stops, and says so
+        table = world.scene.object("servingTable")
+        res = world.act("tiago", {"type": "drive", "pose": [table.position[0], table.position[1], 0.0]})
+        assert not res["ok"] and "servingTable" in res["bumped"]
+
+
+def test_bad_actions_are_refused_before_anything_moves(lab: World) -> None:
+    before = lab.robot("yumi").q()
+    for action in ({"type": "fly"}, {"type": "push", "arm": "right"}, {"type": "grasp", "position": [0, 0]},
+                   {"type": "grasp", "arm": "right", "position": [0.3, 0.3, 0.9], "mode": "sideways"},
+                   {"type": "drive", "pose": [0, 0, 0]}, "nonsense"):
+        with pytest.raises(BadArguments):
+            lab.act("yumi", action)  # type: ignore[arg-type]
+    with pytest.raises(SimulationError):
+        lab.act("nobody", {"type": "home"})
+    with pytest.raises(SimulationError):
+        lab.frame("no-such-camera")
+    after = lab.robot("yumi").q()
+    assert all(abs(before[j] - after[j]) < 1e-6 for j in before)
