@@ -22,6 +22,7 @@ import argparse
 import json
 import os
 import platform
+import queue
 import socket
 import subprocess
 import sys
@@ -60,13 +61,22 @@ def _pct(xs: list[float], q: float) -> float:
 
 # --- the child: agent B, raw subscriber, raw queryable ------------------------------------
 def child(connect: str, n: int) -> None:
-    raw_lat, pmk_lat = [], []
+    raw_lat, hop_lat, pmk_lat = [], [], []
     done_raw, done_pmk = threading.Event(), threading.Event()
+    hops: queue.SimpleQueue = queue.SimpleQueue()
 
     def on_raw(sample: zenoh.Sample) -> None:
-        raw_lat.append(time.time_ns() - int.from_bytes(sample.payload.to_bytes()[:8], "big"))
-        if len(raw_lat) >= n:
-            done_raw.set()
+        sent = int.from_bytes(sample.payload.to_bytes()[:8], "big")
+        raw_lat.append(time.time_ns() - sent)
+        hops.put(sent)  # the same sample, handed to a loop thread as the agent runtime does
+
+    def hop_loop() -> None:
+        while len(hop_lat) < n:
+            sent = hops.get()
+            hop_lat.append(time.time_ns() - sent)
+        done_raw.set()
+
+    threading.Thread(target=hop_loop, daemon=True).start()
 
     def on_query(q: zenoh.Query) -> None:
         with q:
@@ -88,7 +98,7 @@ def child(connect: str, n: int) -> None:
         print(json.dumps({"ready": True}), flush=True)
         done_raw.wait(120)
         done_pmk.wait(120)
-        print(json.dumps({"raw": raw_lat, "pmk": pmk_lat}), flush=True)
+        print(json.dumps({"raw": raw_lat, "hop": hop_lat, "pmk": pmk_lat}), flush=True)
         sys.stdin.readline()  # stay up for the query round trips until the parent is done
 
 
@@ -196,6 +206,9 @@ def report(lat: dict, rts: dict, catch: list[dict], ns: argparse.Namespace) -> N
     raw50, raw99 = _pct(lat["raw"], 0.5), _pct(lat["raw"], 0.99)
     p50, p99 = _pct(lat["pmk"], 0.5), _pct(lat["pmk"], 0.99)
     print(f"raw zenoh put -> callback                   {us(raw50):8.1f} {us(raw99):8.1f}")
+    h50, h99 = _pct(lat["hop"], 0.5), _pct(lat["hop"], 0.99)
+    print(f"raw put -> callback -> queue -> loop thread {us(h50):8.1f} {us(h99):8.1f}   "
+          f"{h50 / raw50:.2f}x / {h99 / raw99:.2f}x")
     print(f"assert_facts in A -> applied in B           {us(p50):8.1f} {us(p99):8.1f}   "
           f"{p50 / raw50:.2f}x / {p99 / raw99:.2f}x")
     print(f"\nquery round trip, {len(rts['raw get'])} each, µs             p50      p99   ratio p50/p99")

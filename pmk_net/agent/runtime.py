@@ -72,7 +72,7 @@ class Agent:
 
     def __init__(self, world: str, name: str, opts: ZenohOptions | None = None, *,
                  ontology: Graph | None = None, ontology_hash: str | None = None,
-                 digest_period: float = 1.0, join_timeout: float = 3.0, join_wait: float = 1.0) -> None:
+                 digest_period: float = 1.0, join_timeout: float = 10.0, join_wait: float = 1.0) -> None:
         self.world, self.name = check_name("world", world), check_name("agent", name)
         self.opts = opts or ZenohOptions()
         onto, self.ontology_hash, functional = load_knowledge_base(ontology, ontology_hash)
