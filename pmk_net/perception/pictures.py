@@ -37,9 +37,7 @@ def draw_detections(frame: Frame, perception: Perception,
         pts = np.round(det.corners).astype(np.int32).reshape(-1, 1, 2)
         cv2.polylines(img, [pts], True, _GREEN, 1, cv2.LINE_AA)
         cv2.circle(img, tuple(int(v) for v in np.round(det.corners[0])), 2, _RED, -1)
-        rvec, _ = cv2.Rodrigues(tp.tag2camera[:3, :3])
-        side = float(np.linalg.norm(tp.tag2camera[:3, 3])) * det.side_px / frame.K[0, 0]
-        cv2.drawFrameAxes(img, frame.K, None, rvec, tp.tag2camera[:3, 3], side, 1)
+        _axes(img, frame, tp.tag2camera, det.side_px)
         label = f"{det.tag_id}" + (f" {names[det.tag_id]}" if names and det.tag_id in names
                                    else "")
         at = (int(det.corners[:, 0].min()), int(det.corners[:, 1].min()) - 4)
@@ -48,6 +46,20 @@ def draw_detections(frame: Frame, perception: Perception,
         _text(img, f"tag {rej.tag_id}: {rej.reason}",
               (4, frame.height - 6 - int(16 * scale * 1.6) * k), scale, _RED)
     return img
+
+
+def _axes(img: np.ndarray, frame: Frame, tag2camera: np.ndarray, side_px: float) -> None:
+    """The tag's x (red), y (green), z (blue) axes, one tag side long, when all are in view."""
+    length = float(np.linalg.norm(tag2camera[:3, 3])) * side_px / frame.K[0, 0]
+    pts = np.vstack([np.zeros(3), np.eye(3) * length]) @ tag2camera[:3, :3].T + tag2camera[:3, 3]
+    if np.any(pts[:, 2] <= 0):
+        return
+    uv = pts[:, :2] / pts[:, 2:] @ frame.K[:2, :2].T + frame.K[:2, 2]
+    if np.any(uv < 0) or np.any(uv[:, 0] >= frame.width) or np.any(uv[:, 1] >= frame.height):
+        return
+    o = tuple(int(v) for v in np.round(uv[0]))
+    for k, colour in enumerate((_RED, _GREEN, _BLUE), start=1):
+        cv2.line(img, o, tuple(int(v) for v in np.round(uv[k])), colour, 1, cv2.LINE_AA)
 
 
 def _text(img: np.ndarray, text: str, at: tuple[int, int], scale: float,

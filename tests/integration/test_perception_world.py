@@ -125,3 +125,34 @@ def test_the_fixed_camera_of_the_ontology_is_a_sensor():
     sensor = Sensor.from_graph(load_ontology(), str(IOC.FixedCamera))
     assert (sensor.min_range, sensor.max_range) == (0.1, 1.5)
     assert sensor.algorithm == str(IOC.ArucoTagDetection)
+
+
+@pytest.fixture(scope="module")
+def ioclab():
+    scene_mod = pytest.importorskip("pmk_net.sim.scene")
+    world_mod = pytest.importorskip("pmk_net.sim.world")
+    from pathlib import Path
+    scene = scene_mod.load_scene(Path(__file__).resolve().parents[2] / "scenes" / "ioclab.toml")
+    with world_mod.World(scene) as w:
+        yield scene, w
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot, camera", [("yumi", "yumi-wrist-camera"),
+                                           ("tiago", "tiago-head-camera")])
+def test_moving_cameras_place_the_serving_table_from_the_robot_state(ioclab, robot, camera):
+    scene, w = ioclab
+    table = scene.object("servingTable")
+    target = [table.position[0], table.position[1], table.position[2] + table.size[2]]
+    moved = w.act(robot, {"type": "look", "camera": camera, "target": target})
+    assert moved["ok"], moved
+    truth = w.ground_truth()["objects"]["servingTable"]
+    frame = w.frame(camera)  # its camera2world comes from the robot's joint state
+    sensor = Sensor(iri=frame.camera, algorithm=str(IOC.ArucoTagDetection), min_range=0.1,
+                    max_range=5.0)
+    seen = {o.iri.rsplit("/", 1)[1]: o for o in
+            observe(frame, TagDetector(), _catalogue(scene), sensor).observations}
+    assert "servingTable" in seen, list(seen)
+    o = seen["servingTable"]
+    assert np.linalg.norm(np.subtract(o.position, truth["position"])) < 0.015
+    assert yaw_difference(o.yaw, truth["yaw"]) < math.radians(2)
