@@ -107,7 +107,25 @@ def raw_read(path: Path) -> int:
     return n
 
 
+def raw_read_unpack(path: Path) -> int:
+    import msgpack
+    from mcap.reader import make_reader
+    n = 0
+    with open(path, "rb") as f:
+        for _, _, m in make_reader(f).iter_messages(log_time_order=False):
+            n += isinstance(msgpack.unpackb(m.data), dict)
+    return n
+
+
 def rebuild(path: Path) -> int:
+    from pmk_net.recording.load import Recording
+    from pmk_net.recording.rebuild import state_at
+    rec = Recording.load(path)
+    state_at(rec, rec.end)
+    return len(rec.entries)
+
+
+def rebuild_hashes(path: Path) -> int:
     from pmk_net.recording.load import Recording
     from pmk_net.recording.rebuild import state_at
     rec = Recording.load(path)
@@ -159,14 +177,15 @@ def main() -> None:
           f"(ratio {med['with recorder'] / med['without recorder']:.3f})")
 
     path = tmp / "run0.mcap"
-    raw_s, n = best_of(raw_read, path)
-    reb_s, n2 = best_of(rebuild, path)
-    full_s, _ = best_of(full_replica, path, 1)
-    print(f"\n## rebuild vs raw read of the same file ({n2} messages, {path.stat().st_size / 1e6:.2f} MB, best of 3)")
-    print(f"raw mcap read        {n / raw_s:9.0f} msg/s")
-    print(f"rebuild (hashes)     {n2 / reb_s:9.0f} msg/s   ratio {raw_s / reb_s:.2f}x raw read")
-    print(f"rebuild + Replica    {n2 / full_s:9.0f} msg/s   ratio {raw_s / full_s:.2f}x raw read "
-          "(merged view and history, for queries)")
+    raw_s, n = best_of(raw_read, path, 5)
+    print(f"\n## rebuild vs raw read of the same file ({n} messages, {path.stat().st_size / 1e6:.2f} MB, best of 5)")
+    print(f"raw mcap read (mcap library)  {n / raw_s:9.0f} msg/s   1.00x")
+    for label, fn, k in (("raw read + msgpack unpack", raw_read_unpack, 5),
+                         ("rebuild: state at the end", rebuild, 5),
+                         ("rebuild + every writer's hash", rebuild_hashes, 5),
+                         ("rebuild + Replica (queries)", full_replica, 1)):
+        s, m = best_of(fn, path, k)
+        print(f"{label:29s} {m / s:9.0f} msg/s   {raw_s / s:.2f}x")
 
 
 if __name__ == "__main__":

@@ -48,7 +48,8 @@ class WireDelta:
 def _native_key(o: Any) -> tuple | None:
     t = type(o)
     if t is float:
-        return (float, repr(o))  # repr tells -0.0 from 0.0, as the literal's lexical form does
+        # -0.0 equals 0.0 and NaN equals nothing in Python, not as RDF literals: those by repr
+        return (float, o if o and o == o else repr(o))
     if t is int or t is bool or t is str:
         return (t, o)
     return None
@@ -57,7 +58,7 @@ def _native_key(o: Any) -> tuple | None:
 def _wire_object(tail: tuple) -> Any:
     tag = tail[0]
     if tag is float:
-        return float(tail[1])
+        return float(tail[1]) if type(tail[1]) is str else tail[1]
     if tag is list:
         return list(tail[1:])
     return tail[1]
@@ -97,28 +98,30 @@ class WireDecoder:
         if type(values) is not list:
             decode_triples(values, field)  # raises BadTerm
         iris, objects, out = self._iris, self._objects, []
-        add = out.append
+        add, learn = out.append, self._learn
         for v in values:
             # the common shapes inline (this loop is most of a rebuild); the rest via _learn
-            if type(v) is list and len(v) == 3:
+            try:
                 s, p, o = v
-                if s in iris and p in iris:
-                    t = type(o)
-                    if t is float:
-                        add((s, p, float, repr(o)))  # repr tells -0.0 from 0.0, as the literal does
-                        continue
-                    if t is int or t is bool or (t is str and o in iris):
-                        add((s, p, t, o))
-                        continue
-                    if t is list:
-                        try:
-                            tail = objects.get(tuple(o))
-                        except TypeError:
-                            tail = None
-                        if tail is not None:
-                            add((s, p, *tail))
-                            continue
-            add(self._learn(v))
+                if type(v) is not list or s not in iris or p not in iris:
+                    add(learn(v))
+                    continue
+            except (TypeError, ValueError):  # not a 3-list, or an unhashable term
+                add(learn(v))
+                continue
+            t = type(o)
+            if t is float:
+                add((s, p, float, o if o and o == o else repr(o)))
+            elif t is int or t is bool or (t is str and o in iris):
+                add((s, p, t, o))
+            elif t is list:
+                try:
+                    tail = objects.get(tuple(o))
+                except TypeError:
+                    tail = None
+                add((s, p, *tail) if tail is not None else learn(v))
+            else:
+                add(learn(v))
         return tuple(out)
 
     def _learn(self, v: Any) -> Key:

@@ -27,7 +27,9 @@ objects = st.one_of(
     st.sampled_from([["x", X + "string"], ["1", X + "integer"], ["0.5", X + "double"], ["true", X + "boolean"],
                      ["x", None, "en"], ["x", None, "EN"], ["01", X + "integer"], ["nope", X + "integer"],
                      ["x", None, "bad tag"], "_:b1", "not an iri", [["x"]], None, ["x", 3]]))
-triples = st.lists(st.tuples(iris, iris, objects).map(list), max_size=4)
+subjects = st.one_of(iris, iris, iris, st.sampled_from([["http://a/s1"], 5, None]))
+triples = st.one_of(st.lists(st.tuples(subjects, iris, objects).map(list), max_size=4),
+                    st.sampled_from([[["http://a/s1", "http://a/p"]], ["abc"], [{"a": 1}]]))
 
 
 @given(st.lists(triples, min_size=1, max_size=6))
