@@ -28,7 +28,8 @@ from pmk_net.errors import JavaMissing, OntologyError
 from pmk_net.vocab import IOC, OWL, PMK, RDF
 
 __all__ = [
-    "ONTOLOGY_FILES", "HermitReport", "ontology_files", "load_ontology", "ontology_hash",
+    "ONTOLOGY_FILES", "HermitReport", "ontology_files", "load_ontology", "parse_layers",
+    "ontology_hash",
     "hash_files", "functional_properties", "functional_clashes", "check_with_hermit", "export_text",
     "ProfileReport", "check_owl2_dl", "catalog",
 ]
@@ -55,12 +56,26 @@ def ontology_files() -> tuple[Path, ...]:
 
 @lru_cache(maxsize=1)
 def _merged() -> Graph:
+    return parse_layers(ontology_files())
+
+
+def parse_layers(paths: tuple[Path, ...] | list[Path]) -> Graph:
+    """Parse Turtle files into one graph; a file that does not parse is named in the error.
+
+    >>> import pathlib, tempfile
+    >>> bad = pathlib.Path(tempfile.mkdtemp()) / "bad.ttl"
+    >>> _ = bad.write_text("@prefix : <urn:x#> .\\n:a :b .\\n")
+    >>> parse_layers([bad])
+    Traceback (most recent call last):
+    pmk_net.errors.OntologyError: bad.ttl does not parse as Turtle: ...
+    """
     graph = Graph()
-    for path in ontology_files():
+    for path in paths:
         try:
             graph.parse(path, format="turtle")
         except Exception as exc:  # rdflib raises several unrelated types for bad syntax
-            raise OntologyError(f"{path.name} does not parse as Turtle: {exc}") from exc
+            detail = " ".join(str(exc).split())[:300]
+            raise OntologyError(f"{Path(path).name} does not parse as Turtle: {detail}") from exc
     _bind(graph)
     return graph
 

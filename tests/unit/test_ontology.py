@@ -120,6 +120,20 @@ def test_catalog_resolves_every_import_to_a_shipped_file():
     assert {iri: p.name for iri, p in onto.catalog().items()} == entries
 
 
+def test_a_broken_layer_is_named_and_the_good_ones_still_parse(tmp_path):
+    copies = []
+    for path in onto.ontology_files():
+        copy = tmp_path / path.name
+        copy.write_bytes(path.read_bytes())
+        copies.append(copy)
+    good = onto.parse_layers(copies)
+    assert isomorphic(good, onto.load_ontology())
+    text = copies[2].read_text(encoding="utf-8")
+    copies[2].write_text(text.replace("pmk:tagId 6 ;", "pmk:tagId 6 ;;; ,", 1), encoding="utf-8")
+    with pytest.raises(OntologyError, match=r"^ioclab\.ttl does not parse as Turtle"):
+        onto.parse_layers(copies)
+
+
 def test_load_returns_an_independent_copy(release):
     first = onto.load_ontology()
     first.remove((IOC.Can, None, None))
@@ -304,12 +318,13 @@ def test_a_machine_without_java_gets_a_clear_message(tmp_path):
         "import owlready2\n"
         "from pmk_net.errors import JavaMissing\n"
         "from pmk_net.knowledge.ontology import check_with_hermit\n"
-        "for case in ('path', 'exe'):\n"
+        "from pmk_net.knowledge.ontology import check_owl2_dl\n"
+        "for case in ('path', 'exe', 'dl'):\n"
         "    if case == 'exe':\n"
         "        import shutil; shutil.which = lambda name: '/usr/bin/true'\n"
         "        owlready2.JAVA_EXE = '/nonexistent/java'\n"
         "    try:\n"
-        "        check_with_hermit()\n"
+        "        (check_owl2_dl if case == 'dl' else check_with_hermit)()\n"
         "    except JavaMissing as exc:\n"
         "        print(case, 'JavaMissing:', exc)\n")
     env = {k: v for k, v in os.environ.items() if k not in ("JAVA_HOME", "PATH")}
@@ -318,7 +333,7 @@ def test_a_machine_without_java_gets_a_clear_message(tmp_path):
                          timeout=120)
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
-    assert [line.split()[0] for line in lines] == ["path", "exe"], out.stdout
+    assert [line.split()[0] for line in lines] == ["path", "exe", "dl"], out.stdout
     for line in lines:
         assert "needs a Java runtime" in line and "install" in line
     cli = subprocess.run([sys.executable, "-m", "pmk_net.cli", "ontology", "check"],
