@@ -187,7 +187,9 @@ def _print_world(world: str, report: dict[str, Any]) -> None:
         if not any(r["agent"] == w for r in report["members"]):
             table.add_row(w, "[yellow]departed (its knowledge stays)[/yellow]", "—", "—")
     console.print(table)
-    if report["agree"]:
+    if not report["members"] and not report["departed"]:
+        console.print(f"no agent of world {world} was heard from")
+    elif report["agree"]:
         console.print("[green]all digests agree[/green]")
     else:
         console.print("[red]digests differ[/red]" + (f": conflicting hashes at {', '.join(report['conflicts'])}"

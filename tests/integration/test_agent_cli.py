@@ -19,7 +19,7 @@ def _pmk(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
 
 @pytest.mark.slow
 def test_cli_agent_query_and_world(spawn, world, seed_endpoint):
-    writer = spawn("writer")
+    writer, keeper = spawn("writer"), spawn("keeper")
     seq = writer.cmd("assert", add=[[individual(world, "plate4"), str(PMK.mass), 0.75]])["seq"]
     flags = ["--world", world, "--connect", seed_endpoint]
     proc = subprocess.Popen([sys.executable, "-m", "pmk_net.cli", "agent", "service", *flags],
@@ -32,19 +32,28 @@ def test_cli_agent_query_and_world(spawn, world, seed_endpoint):
         out = _pmk("query", "*", "sparql", query, "--json", *flags)
         assert out.returncode == 0, out.stderr
         replies = {r["agent"]: r["reply"] for r in json.loads(out.stdout)}
-        assert set(replies) == {"writer", "service"}
+        assert set(replies) == {"writer", "keeper", "service"}
         assert all(r["answers"] == [{"m": 0.75}] and r["vv"]["writer"] == seq for r in replies.values())
         table = _pmk("query", "service", "sparql", query, *flags)
         assert table.returncode == 0 and "0.75" in table.stdout
         bad = _pmk("query", "service", "no-such", *flags)
         assert bad.returncode == 2 and "unknown_predicate" in bad.stdout
         report = json.loads(_pmk("world", "--stats", "--json", *flags).stdout)
-        assert {m["agent"] for m in report["members"] if m["alive"]} == {"writer", "service"}
+        assert {m["agent"] for m in report["members"] if m["alive"]} == {"writer", "keeper", "service"}
         assert report["agree"] is True and report["stats"]["service"]["vv"] == {"writer": seq}
     finally:
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(20) == 0  # SIGTERM closes the session and exits cleanly
         proc.stderr.close()
-    # the departed service is shown as departed; its (empty) graph is not, it never wrote
+    # gone, the service is no member; it never wrote, so it leaves no graph behind
     report = json.loads(_pmk("world", "--json", *flags).stdout)
-    assert [m["agent"] for m in report["members"]] == ["writer"]
+    assert [m["agent"] for m in report["members"]] == ["keeper", "writer"]
+    # the writer departs; its graph stays with the keeper and is shown as a departed agent's
+    writer.close()
+    keeper.cmd("wait_departed", agent="writer", timeout=5)
+    report = json.loads(_pmk("world", "--json", *flags).stdout)
+    assert report["departed"] == ["writer"] and report["agree"] is True
+    assert [m["agent"] for m in report["members"]] == ["keeper"]
+    assert report["members"][0]["vv"] == {"writer": seq}
+    text = _pmk("world", *flags).stdout
+    assert "departed" in text and "writer" in text
