@@ -323,3 +323,34 @@ def test_recording_docstring_examples_run(module):
     import importlib
     result = doctest.testmod(importlib.import_module(f"pmk_net.recording.{module}"))
     assert result.failed == 0 and result.attempted > 0
+
+
+def test_two_agents_knowledge_differs_by_what_their_digests_had(tmp_path):
+    from pmk_net.wire import Digest
+    a, b, items = _run(10)
+    full = _replica_of(items, 10**9)
+    t = items[-1][0]
+    dig = lambda agent, vv: Digest(agent=agent, time_ns=t, ontology="0" * 64, vv=vv,
+                                   hashes={}).to_msgpack()
+    items += [(t + 1, keys.digest(W, "a"), dig("a", {"a": 10, "b": 4}), "put"),
+              (t + 2, keys.digest(W, "b"), dig("b", {"a": 7, "b": 10}), "put")]
+    _write(tmp_path / "k.mcap", items)
+    rec = Recording.load(tmp_path / "k.mcap")
+    ka, kb = ops.knowledge_of(rec, "a", rec.end), ops.knowledge_of(rec, "b", rec.end)
+    assert ka.vv() == {"a": 10, "b": 4} and kb.vv() == {"a": 7, "b": 10}
+    d = ops.diff(ka, kb)
+    for w, (na, nb) in {"a": (10, 7), "b": (4, 10)}.items():
+        deltas = a if w == "a" else b
+        graph_at = lambda n: set(_replica_at(deltas, n).triples(w))
+        assert set(d.added.get(w, ())) == graph_at(nb) - graph_at(na)
+        assert set(d.removed.get(w, ())) == graph_at(na) - graph_at(nb)
+    assert full.vv() == {"a": 10, "b": 10}
+    with pytest.raises(BadArguments, match="published no digest"):
+        ops.knowledge_of(rec, "a", rec.start)
+
+
+def _replica_at(deltas, n):
+    r = Replica(W, "x")
+    for d in deltas[:n]:
+        r.offer(d)
+    return r
