@@ -18,8 +18,10 @@ def ontology() -> None:
 @click.option("--profile/--no-profile", default=True, show_default=True,
               help="Also check the OWL 2 DL profile with the OWL API (needs a JDK).")
 def check(profile: bool) -> None:
-    """Run HermiT on every layer; exit 1 when inconsistent, a class is unsatisfiable or the
-    release breaks the OWL 2 DL profile."""
+    """Check the release with HermiT and the OWL 2 DL profile.
+
+    Exits 1 when it is inconsistent, a class is unsatisfiable or it breaks the profile.
+    """
     from pmk_net.knowledge.ontology import (check_owl2_dl, check_with_hermit, ontology_files,
                                             ontology_hash)
 
@@ -49,7 +51,10 @@ def check(profile: bool) -> None:
 @click.option("-o", "--output", type=click.Path(dir_okay=False, writable=True), default=None,
               help="File to write (default: standard output).")
 def export(fmt: str, output: str | None) -> None:
-    """Write all layers merged in one file, without the owl:imports between them."""
+    """Write all layers as one Turtle or RDF/XML document.
+
+    The owl:imports between the layers are left out: the one document holds them all.
+    """
     from pmk_net.knowledge.ontology import export_text
 
     try:
