@@ -81,7 +81,10 @@ def replay(world: str, zenoh_opts, file: str, speed: float, fast: bool, kinds: s
     from pmk_net.recording.replay import replay as run_replay
     from pmk_net.transport.tap import TapPublisher
 
-    entries, report = read_all(file)
+    try:
+        entries, report = read_all(file)
+    except PmkError as exc:
+        raise click.ClickException(str(exc)) from None
     recorded = report.metadata.get("pmk", {}).get("world")
     source = click.get_current_context().get_parameter_source("world")
     if recorded and world != recorded:
