@@ -8,7 +8,7 @@ frame, with TinyRenderer at the first resolution as the baseline of the timing r
 the scene's own cameras, a ring of virtual cameras 1 m from the table gives many views at the
 distance the aim is stated for (<= 5 mm p50 at 1 m).
 
-    .venv/bin/python bench/perception.py [--scene scenes/ioclab.toml] [--sizes 640x480,1280x960]
+    .venv/bin/python bench/perception.py [--scene scenes/ioclab.toml] [--sizes 640x480,1024x768,512x384@2]
 """
 
 from __future__ import annotations
@@ -148,7 +148,7 @@ def summary(res: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", default=str(ROOT / "scenes" / "ioclab.toml"))
-    ap.add_argument("--sizes", default="640x480,1280x960,640x480@2",
+    ap.add_argument("--sizes", default="640x480,1024x768",
                     help="WxH, or WxH@S to render S times larger and average down")
     ap.add_argument("--renderers", default="tiny,egl")
     ap.add_argument("--repeats", type=int, default=3)

@@ -16,6 +16,7 @@ import functools
 import math
 import pkgutil
 import time
+import weakref
 from typing import Any, Literal
 
 import numpy as np
@@ -24,7 +25,7 @@ import pybullet
 from pmk_net.errors import SimulationError
 from pmk_net.geometry import Frame, Intrinsics, check_transform, invert, pose_to_transform
 
-__all__ = ["RENDERERS", "bullet", "enable_egl", "egl_enabled", "gl_view_matrix",
+__all__ = ["RENDERERS", "EGL_MAX_SIZE", "bullet", "enable_egl", "egl_enabled", "gl_view_matrix",
            "gl_projection_matrix", "intrinsics_from_projection", "render",
            "link_camera2world"]
 
@@ -33,7 +34,9 @@ RENDERERS: tuple[str, ...] = ("tiny", "egl")
 #: principal point offsets from (W/2, H/2), measured per renderer
 _PRINCIPAL_OFFSET = {"tiny": (0.0, -1.0), "egl": (-0.5, -0.5)}
 _GL_FLIP = np.diag([1.0, -1.0, -1.0, 1.0])
-_egl_plugins: dict[int, int] = {}
+_egl_plugins: dict[int, tuple[int, Any]] = {}
+#: the EGL plugin's largest frame; bigger ones silently fall back to TinyRenderer (measured)
+EGL_MAX_SIZE = (1024, 768)
 
 
 class _ById:
@@ -66,25 +69,30 @@ def enable_egl(client: Any) -> int:
 
     Raises SimulationError when the plugin is missing or does not start.
     """
-    cid = _client_id(client)
-    if cid in _egl_plugins:
-        return _egl_plugins[cid]
     api = bullet(client)
-    if api.getNumBodies() > 0:
+    if api.getNumBodies() > 0 and not egl_enabled(client):
         raise SimulationError("EGL must be enabled before any body is loaded "
                               f"(this client already holds {api.getNumBodies()})")
     loader = pkgutil.get_loader("eglRenderer")
     if loader is None:
         raise SimulationError("pybullet's eglRenderer plugin is not installed")
+    # loading is idempotent per client; never skip it on a remembered id: pybullet reuses the
+    # ids of disconnected clients, and a client without the plugin silently renders with
+    # TinyRenderer (measured: corners then sit half a pixel off the EGL principal point)
     plugin = api.loadPlugin(loader.get_filename(), "_eglRendererPlugin")
     if plugin < 0:
         raise SimulationError("pybullet's EGL renderer plugin failed to load")
-    _egl_plugins[cid] = plugin
+    ref = None if isinstance(client, int) else weakref.ref(client)
+    _egl_plugins[_client_id(client)] = (plugin, ref)
     return plugin
 
 
 def egl_enabled(client: Any) -> bool:
-    return _client_id(client) in _egl_plugins
+    entry = _egl_plugins.get(_client_id(client))
+    if entry is None:
+        return False
+    ref = entry[1]
+    return ref is None or ref() is client
 
 
 def gl_view_matrix(camera2world: np.ndarray) -> list[float]:
@@ -152,6 +160,10 @@ def render(client: Any, camera2world: np.ndarray, *, width: int, height: int, fo
                               "called before the bodies were loaded")
     if renderer not in _PRINCIPAL_OFFSET:
         raise SimulationError(f"unknown renderer {renderer!r} (expected one of {RENDERERS})")
+    if renderer == "egl" and (width > EGL_MAX_SIZE[0] or height > EGL_MAX_SIZE[1]):
+        raise SimulationError(f"EGL renders at most {EGL_MAX_SIZE[0]}x{EGL_MAX_SIZE[1]}, asked "
+                              f"for {width}x{height} (beyond that pybullet silently falls back "
+                              f"to TinyRenderer)")
     stamp = time.time_ns() if time_ns is None else time_ns
     proj = gl_projection_matrix(fov_y_deg, width, height, near, far)
     flags = 0 if with_depth else pybullet.ER_NO_SEGMENTATION_MASK
