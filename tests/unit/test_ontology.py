@@ -198,22 +198,6 @@ def test_hermit_finds_the_release_consistent(hermit_report):
     assert hermit_report.ok and hermit_report.triples > 1000
 
 
-@pytest.mark.slow
-def test_hermit_reports_an_unsatisfiable_class(release):
-    # a drink that is also a material cannot exist (SUMO: physical vs abstract): the check can fail
-    broken = Graph()
-    for triple in release:
-        broken.add(triple)
-    odd = IOC.CrystalDrink
-    broken.add((odd, RDF.type, OWL.Class))
-    broken.add((odd, RDFS.subClassOf, IOC.Drink))
-    broken.add((odd, RDFS.subClassOf, PMK.Material))
-    report = onto.check_with_hermit(broken)
-    assert report.consistent and not report.ok
-    assert report.unsatisfiable == (str(odd),)
-    assert str(odd) in str(report)
-
-
 def test_no_class_is_also_a_property_and_no_property_is_both_kinds(release):
     classes = set(release.subjects(RDF.type, OWL.Class))
     obj = set(release.subjects(RDF.type, OWL.ObjectProperty))
@@ -378,10 +362,25 @@ def _world_facts(release: Graph) -> tuple[Graph, dict[str, URIRef]]:
 
 
 @pytest.mark.slow
-def test_hermit_accepts_a_world_and_rejects_a_contradiction_in_it(release):
-    facts, ids = _world_facts(release)
-    assert onto.check_with_hermit(release + facts).ok
+def test_hermit_accepts_a_world_and_reports_an_unsatisfiable_class(release):
+    # a world's facts are consistent with the release; a drink that is also a material cannot
+    # exist (SUMO: physical vs abstract), and HermiT names exactly that class
+    facts, _ = _world_facts(release)
+    graph = release + facts
+    odd = IOC.CrystalDrink
+    graph.add((odd, RDF.type, OWL.Class))
+    graph.add((odd, RDFS.subClassOf, IOC.Drink))
+    graph.add((odd, RDFS.subClassOf, PMK.Material))
+    report = onto.check_with_hermit(graph)
+    assert report.consistent and not report.ok
+    assert report.unsatisfiable == (str(odd),)
+    assert str(odd) in str(report)
+
+
+@pytest.mark.slow
+def test_hermit_rejects_a_contradiction_in_a_world(release):
     # an artifact last seen by two distinct cameras at once (functional, named parts distinct)
+    facts, ids = _world_facts(release)
     two_cameras = release + facts
     two_cameras.add((ids["Can"], PMK.perceivedBy, IOC.AttachedCamera))
     report = onto.check_with_hermit(two_cameras)
