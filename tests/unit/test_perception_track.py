@@ -4,6 +4,8 @@ import math
 from dataclasses import replace
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from rdflib import Graph, Literal, URIRef
 
 from pmk_net.errors import PerceptionError
@@ -118,3 +120,32 @@ def test_class_change_replaces_the_type():
     apply(g, t.update([replace(obs(), class_iri="https://w3id.org/pmk-net/ioclab#Cup")]))
     assert [str(o) for o in g.objects(URIRef(W + "can1"), RDF.type)] == [
         "https://w3id.org/pmk-net/ioclab#Cup"]
+
+
+FUNCTIONAL = (PMK.positionX, PMK.positionY, PMK.positionZ, PMK.yaw, PMK.aabbMinX, PMK.aabbMaxZ,
+              PMK.perceivedBy, PMK.lastSeenNs, PMK.tagId, RDF.type)
+
+frames = st.lists(st.lists(st.tuples(st.sampled_from(["a", "b", "c"]),
+                                     st.floats(-1, 1), st.floats(-3.1, 3.1),
+                                     st.sampled_from([CAM1, CAM2]), st.floats(0.2, 2.0)),
+                           max_size=5), max_size=12)
+
+
+@settings(max_examples=150, deadline=None)
+@given(frames=frames)
+def test_any_sequence_of_frames_keeps_one_value_per_functional_property(frames):
+    """Whatever is seen, in any order: the graph built from the updates equals the tracker's
+    facts, each individual ever seen keeps exactly one value of each functional property, and
+    that value is the last asserted pose."""
+    t, g = Tracker(refresh_ns=5), Graph()
+    for k, frame in enumerate(frames):
+        seen = [obs(name, x=x, yaw=yaw, t=k * 3, sensor=s, distance=d)
+                for name, x, yaw, s, d in frame]
+        up = t.update(seen)
+        assert not set(up.add) & set(up.remove)
+        apply(g, up)
+        assert set(g) == t.facts()
+    for iri, last in t.known().items():
+        for p in FUNCTIONAL:
+            assert len(list(g.objects(URIRef(iri), p))) == 1, (iri, p)
+        assert value(g, iri.rsplit("/", 1)[1], PMK.positionX) == last.position[0]
