@@ -12,16 +12,20 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 import cv2
 import numpy as np
 
 from pmk_net.errors import PerceptionError
 from pmk_net.geometry import Frame
-from pmk_net.perception.observe import Observation, Perception
+from pmk_net.perception.detect import TagDetector
+from pmk_net.perception.observe import (
+    POSE_PREDICATES, Observation, Perception, Sensor, TaggedObject, observe,
+)
+from pmk_net.vocab import PMK, RDF
 
-__all__ = ["draw_detections", "save_png", "top_view"]
+__all__ = ["draw_detections", "save_png", "top_view", "footprints", "camera_picture"]
 
 _GREEN, _RED, _BLUE, _YELLOW = (0, 220, 0), (230, 40, 40), (40, 90, 255), (250, 220, 0)
 
@@ -126,3 +130,31 @@ def top_view(path: str | Path, observations: Iterable[Observation],
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def camera_picture(path: str | Path, frame: Frame, objects: Sequence[TaggedObject],
+                   sensor: Sensor, detector: TagDetector | None = None) -> Path:
+    """Perceive ``frame`` and write it with its detections drawn (object names from the
+    catalogue); the path written."""
+    result = observe(frame, detector or TagDetector(), objects, sensor)
+    names = {o.tag: o.iri.rsplit("/", 1)[-1] for o in objects}
+    return save_png(path, draw_detections(frame, result, names))
+
+
+def footprints(graph: Any) -> list[Observation]:
+    """What a knowledge graph (a replica's merged view, an agent's graph) says was perceived:
+    every subject with a pose and a box, as Observations for :func:`top_view`."""
+    out = []
+    for s in set(graph.subjects(PMK.aabbMinX, None)):
+        vals = [graph.value(s, p) for p in POSE_PREDICATES]
+        if any(v is None for v in vals):
+            continue
+        v = [float(x.toPython()) for x in vals]
+        tag, cls = graph.value(s, PMK.tagId), graph.value(s, RDF.type)
+        seen, by = graph.value(s, PMK.lastSeenNs), graph.value(s, PMK.perceivedBy)
+        out.append(Observation(
+            iri=str(s), class_iri=str(cls or ""), tag=int(tag.toPython()) if tag is not None
+            else -1, position=tuple(v[0:3]), yaw=v[3], aabb_min=tuple(v[4:7]),
+            aabb_max=tuple(v[7:10]), sensor=str(by or ""), algorithm="",
+            time_ns=int(seen.toPython()) if seen is not None else 0, distance=0.0, side_px=0.0))
+    return sorted(out, key=lambda o: o.iri)

@@ -149,3 +149,16 @@ def test_any_sequence_of_frames_keeps_one_value_per_functional_property(frames):
         for p in FUNCTIONAL:
             assert len(list(g.objects(URIRef(iri), p))) == 1, (iri, p)
         assert value(g, iri.rsplit("/", 1)[1], PMK.positionX) == last.position[0]
+
+
+def test_footprints_read_back_what_the_tracker_asserted(tmp_path):
+    from pmk_net.perception.pictures import footprints, top_view
+    t, g = Tracker(), Graph()
+    apply(g, t.update([obs("can1", x=0.5, yaw=0.3), obs("glass1", x=0.2, y=-0.1)]))
+    got = {o.iri: o for o in footprints(g)}
+    for iri, o in t.known().items():
+        f = got[iri]
+        assert (f.position, f.yaw, f.aabb_min, f.aabb_max, f.tag, f.sensor, f.time_ns) == (
+            o.position, o.yaw, o.aabb_min, o.aabb_max, o.tag, o.sensor, o.time_ns)
+    png = top_view(tmp_path / "top.png", got.values(), [(W + "can1", "right", W + "glass1")])
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
