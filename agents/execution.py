@@ -60,6 +60,7 @@ class Executor:
         self.fault = fault or (lambda step, action: action)
         self.grasps: dict[str, tuple[dict, str]] = {}   # artifact -> (part, approach)
         self.held: dict[str, str] = {}                  # arm IRI -> artifact
+        self.last_tcp: dict[str, list] = {}             # arm IRI -> its tool point, as it last said
         self.stations: dict[str, tuple[float, float, float]] = {}
 
     # --- perception ------------------------------------------------------------------------
@@ -98,6 +99,8 @@ class Executor:
     def _act(self, step: Step, action: dict) -> dict:
         action = self.fault(step, action)
         res = self.world.act(self.body.robot, action)
+        if res.get("tcp_position") and step.arm:
+            self.last_tcp[step.arm] = res["tcp_position"]
         log.info("%s -> %s", action, {k: res.get(k) for k in ("ok", "reason")})
         return res
 
@@ -109,9 +112,13 @@ class Executor:
         before = pose_of(self.k, o)
         part = ex.grasp_part(sv.constraints.get(o, {}), step.approach or "lateral")
         action = ex.grasp_action(self._arm(step), before, part, step.approach or "lateral")
-        res = self._act(step, action)
+        res = self._grasp(step, action, before)
         seen = self.see()
         obs = seen.get(o)
+        if not res.get("ok"):  # the robot's own sense of touch already says no
+            raise StepFailed(step, f"the grasp failed: {res.get('reason')}"
+                                   + (f"; perception sees {short(o)} at z {obs.position[2]:.3f} m" if obs else
+                                      f"; perception no longer sees {short(o)}"))
         if obs is not None and obs.position[2] < before.position[2] + 0.03:
             raise StepFailed(step, f"perception still sees {short(o)} at z {obs.position[2]:.3f} m "
                                    f"(before {before.position[2]:.3f} m): it was not lifted"
@@ -122,6 +129,40 @@ class Executor:
         return (f"{short(o)} lifted by the {short(step.arm)}" if obs is not None else
                 f"{short(o)} no longer seen where it stood: held by the {short(step.arm)}")
 
+    def _grasp(self, step: Step, action: dict, obj: ex.Pose) -> dict:
+        """The world's own grasp first; if the arm cannot get there, a few other headings around
+        the line from the base to the object (refused before the fingers touch anything)."""
+        bx, by = self.body.base[0], self.body.base[1]
+        ahead = math.atan2(obj.position[1] - by, obj.position[0] - bx)
+        res = self._act(step, action)
+        for turn in (0, 30, -30, 60, -60):
+            if res.get("ok") or not any(w in str(res.get("reason")) for w in ("reach", "no grasp pose")):
+                return res
+            h = ahead + math.radians(turn)
+            a = dict(action)
+            if a["mode"] == "lateral":
+                a["approach"] = [math.cos(h), math.sin(h), 0.0]
+            else:
+                a["closing"] = [-math.sin(h), math.cos(h), 0.0]
+            res = self._act(step, a)
+        return res
+
+    def carry(self, step: Step, to: list) -> None:
+        """Lift the held object clear of everything and travel high, keeping the hand's
+        orientation, before the place descends: the world's free moves avoid no obstacle."""
+        name = self._arm(step)
+        state = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
+        tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
+        if not tcp or not rot:
+            return
+        keep = {"approach": [r[0] for r in rot], "closing": [r[1] for r in rot]}
+        high = max(to[2], tcp[2]) + 0.12
+        for p in ([tcp[0], tcp[1], high], [to[0], to[1], high]):
+            res = self.world.act(self.body.robot, {"type": "move", "arm": name, "position": p, **keep})
+            if not res.get("ok"):
+                log.info("carry waypoint %s: %s", p, res.get("reason"))
+                return
+
     def _place(self, step: Step, sv: Survey) -> str:
         o, loc = step.artifact or "", step.location or ""
         centre = sv.centres.get(loc)
@@ -129,6 +170,7 @@ class Executor:
             raise StepFailed(step, f"no centre known for {short(loc)}")
         part, approach = self.grasps.get(o) or (ex.grasp_part(sv.constraints.get(o, {}), "lateral"), "lateral")
         action = ex.place_action(self._arm(step), centre, centre[2], part, approach)
+        self.carry(step, action["position"])
         res = self._act(step, action)
         self.held.pop(step.arm or "", None)
         self._holds(step, None)

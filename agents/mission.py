@@ -107,7 +107,8 @@ class Mission:
         out = []
         sensor = URIRef(self.x.eyes.cameras.get(self.x.body.look_camera or "", ""))
         arm = self.onto.value(sensor, PMK.mountedOn)
-        for region in self.onto.objects(arm, PMK.hasWorkspaceRegion) if arm is not None else []:
+        regions = sorted(self.onto.objects(arm, PMK.hasWorkspaceRegion)) if arm is not None else []
+        for region in regions:
             lim = [self.onto.value(region, p) for p in (PMK.minX, PMK.maxX, PMK.minY, PMK.maxY)]
             if any(v is None for v in lim):
                 continue

@@ -23,7 +23,7 @@ __all__ = ["Pose", "Push", "push_plan", "push_plans", "grasp_part", "grasp_actio
            "push_action", "station", "PUSH_MARGIN"]
 
 #: how far beyond the region's edge an obstacle is pushed (the detection error is ~mm)
-PUSH_MARGIN = 0.01
+PUSH_MARGIN = 0.015
 
 
 @dataclass(frozen=True)
