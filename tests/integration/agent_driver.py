@@ -84,10 +84,16 @@ def main() -> None:
     ap.add_argument("--listen", action="append", default=[])
     ap.add_argument("--connect", action="append", default=[])
     ap.add_argument("--digest-period", type=float, default=1.0)
+    ap.add_argument("--secure", help="JSON {user, password}: authenticate to a router with access control")
     ns = ap.parse_args()
     logging.basicConfig(level=logging.WARNING, stream=sys.stderr,
                         format=f"%(asctime)s {ns.name} %(levelname).1s %(name)s: %(message)s")
     opts = ZenohOptions(listen=tuple(ns.listen), connect=tuple(ns.connect))
+    if ns.secure:
+        from pmk_net.transport.access import client_options
+
+        sec = json.loads(ns.secure)
+        opts = client_options(opts, user=sec["user"], password=sec["password"])
     with Agent(ns.world, ns.name, opts, digest_period=ns.digest_period) as agent:
         print(json.dumps({"ok": True, "ready": True, "zid": agent.link.zid, "vv": agent.vv()}), flush=True)
         for line in sys.stdin:

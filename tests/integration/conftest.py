@@ -33,10 +33,11 @@ def free_port() -> int:
 class DriverProc:
     """An agent in a subprocess (tests/integration/agent_driver.py), commanded by JSON lines."""
 
-    def __init__(self, name: str, world: str, connect: str, *extra: str) -> None:
+    def __init__(self, name: str, world: str, connect: str | None, *extra: str) -> None:
         self.name = name
+        where = ["--connect", connect] if connect else []
         self.proc = subprocess.Popen(
-            [sys.executable, str(DRIVER), name, "--world", world, "--connect", connect, *extra],
+            [sys.executable, str(DRIVER), name, "--world", world, *where, *extra],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=None, text=True, bufsize=1,
             env={**os.environ, "PYTHONUNBUFFERED": "1"})
         self._lines: queue.Queue[str | None] = queue.Queue()
