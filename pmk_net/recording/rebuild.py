@@ -19,7 +19,7 @@ from pmk_net.knowledge.replica import Replica
 from pmk_net.recording.load import Recording
 from pmk_net.recording.wiredelta import Key, WireDecoder, WireDelta
 from pmk_net.vocab import graph_iri
-from pmk_net.wire.codec import MOD, Triple, hex256, triple_hash
+from pmk_net.wire.codec import MOD, Triple, hex256
 
 __all__ = ["State", "WriterGraph", "state_at", "state_at_vv", "INSPECTOR"]
 
@@ -53,11 +53,11 @@ class State:
         return {w: hex256(self._hash(g)) for w, g in sorted(self.writers.items()) if g.seq > 0}
 
     def _hash(self, g: WriterGraph) -> int:
-        memo, triple, h = self.hash_memo, self.decoder.triple, 0
+        memo, hash_of, h = self.hash_memo, self.decoder.hash, 0
         for key in g.triples:
             v = memo.get(key)
             if v is None:
-                v = memo[key] = triple_hash(triple(key))
+                v = memo[key] = hash_of(key)
             h += v
         return h % MOD
 

@@ -20,11 +20,16 @@ True
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from typing import Any
 
+from rdflib.namespace import XSD
+
 from pmk_net.errors import BadTerm, ProtocolError
-from pmk_net.wire.codec import Triple, decode_triple, decode_triples, encode_term, unpack
+from pmk_net.wire.codec import (
+    Triple, decode_triple, decode_triples, encode_term, float_lexical, triple_hash, unpack,
+)
 from pmk_net.wire.messages import Delta, Source
 
 __all__ = ["WireDelta", "WireDecoder", "Key"]
@@ -32,6 +37,7 @@ __all__ = ["WireDelta", "WireDecoder", "Key"]
 #: (subject, predicate, tag, *object): tag is the object's wire type (float, int, bool, str, list)
 Key = tuple
 _U64 = 1 << 64
+_DOUBLE, _BOOLEAN, _INTEGER = str(XSD.double), str(XSD.boolean), str(XSD.integer)
 
 
 @dataclass(frozen=True, slots=True)
@@ -146,6 +152,21 @@ class WireDecoder:
         if t is None:
             t = self._triples[key] = decode_triple([key[0], key[1], _wire_object(key[2:])])
         return t
+
+    def hash(self, key: Key) -> int:
+        """``triple_hash`` of the key's triple; the common shapes without building rdflib terms."""
+        s, p, tag = key[0], key[1], key[2]
+        if tag is float:
+            o = f'"{float_lexical(_wire_object(key[2:]))}"^^<{_DOUBLE}>'
+        elif tag is bool:
+            o = f'"{"true" if key[3] else "false"}"^^<{_BOOLEAN}>'
+        elif tag is int:
+            o = f'"{key[3]}"^^<{_INTEGER}>'
+        elif tag is str:
+            o = f"<{key[3]}>"
+        else:
+            return triple_hash(self.triple(key))
+        return int.from_bytes(hashlib.sha256(f"<{s}> <{p}> {o} .".encode("utf-8")).digest(), "big")
 
     def to_delta(self, wd: WireDelta) -> Delta:
         return Delta(agent=wd.agent, seq=wd.seq, time_ns=wd.time_ns, graph=wd.graph,

@@ -17,12 +17,14 @@ from pmk_net.recording.wiredelta import WireDecoder
 from pmk_net.transport import keys
 from pmk_net.vocab import graph_iri
 from pmk_net.wire import Delta
+from pmk_net.wire.codec import triple_hash
 
 W = "props"
 X = str(XSD)
 iris = st.sampled_from(["http://a/s1", "http://a/s2", "http://a/p", "http://a/q", "urn:x:y"])
 objects = st.one_of(
-    st.integers(-3, 3), st.booleans(), st.sampled_from([0.0, -0.0, 0.5, 1.0, float("inf"), float("nan")]),
+    st.integers(-3, 3), st.integers(-2**63, 2**64 - 1), st.booleans(), st.floats(width=64),
+    st.sampled_from([0.0, -0.0, 0.5, 1.0, float("inf"), float("nan")]),
     iris, st.sampled_from(["x", "y"]).map(lambda s: [s]),
     st.sampled_from([["x", X + "string"], ["1", X + "integer"], ["0.5", X + "double"], ["true", X + "boolean"],
                      ["x", None, "en"], ["x", None, "EN"], ["01", X + "integer"], ["nope", X + "integer"],
@@ -49,7 +51,9 @@ def test_the_wire_decoder_accepts_exactly_what_the_codec_accepts(adds):
             else:
                 raise AssertionError(f"the codec rejects {add} ({exc}) but the wire decoder accepts it")
             continue
-        assert dec.to_delta(dec.delta(payload)) == expected
+        wd = dec.delta(payload)
+        assert dec.to_delta(wd) == expected
+        assert [dec.hash(k) for k in wd.add] == [triple_hash(t) for t in expected.add]
 
 
 @given(st.lists(st.tuples(st.sampled_from("ab"), triples, triples), min_size=1, max_size=8),
