@@ -91,6 +91,7 @@ class Agent:
         self._joined = threading.Event()
         self._peer_seen = threading.Event()
         self._join_replies = 0
+        self._mismatches: set[tuple[str, str, int]] = set()
         self._stopping = False
 
     # --- lifecycle ---------------------------------------------------------------------
@@ -333,7 +334,20 @@ class Agent:
             self.stats.count("digests.ontology_differs")
         self.peers[d.agent] = d
         self._peer_seen.set()
+        self._check_hashes(d)
         self.sync.on_digest(d)
+
+    def _check_hashes(self, d: Digest) -> None:
+        """Equal seqs must mean equal hashes (§6); a difference means two histories of a writer."""
+        mine = self.replica.hashes()
+        for writer, seq in d.vv.items():
+            if seq and seq == self.replica.seq(writer) and d.hashes.get(writer) != mine.get(writer):
+                key = (d.agent, writer, seq)
+                if key not in self._mismatches:
+                    self._mismatches.add(key)
+                    self.stats.reject("digest", ValueError(
+                        f"{d.agent} holds {writer}@{seq} with hash {str(d.hashes.get(writer))[:12]}…, "
+                        f"here {mine.get(writer, '')[:12]}…"), "hash_mismatch")
 
     def _on_presence(self, p: Presence) -> None:
         if p.agent is None:

@@ -97,6 +97,11 @@ def test_bad_payloads_are_rejected_counted_and_survived(spawn, client, world):
         assert len(errors) == len(replies) == 2 and {e["error"] for e in errors} == {"bad_request"}, sel
         assert {e["agent"] for e in errors} == {"victim", "friend"}
 
+    # a digest that holds friend's graph at the same seq with another hash is a divergence
+    put(keys.digest(world, "mallory"), _pack({"v": 1, "agent": "mallory", "time_ns": 1, "ontology": "0" * 64,
+                                              "vv": {"friend": friend_seq}, "hashes": {"friend": "f" * 64}}))
+    assert _wait_rejected(client, "victim", {"digest/hash_mismatch": 1})["rejected"]["digest/hash_mismatch"] == 1
+
     # still running: the friend's fact arrived and is answered; the counters say what happened
     replies = client.query("victim", "sparql", {"query": f"ASK {{ <{individual(world, 'cup2')}> ?p ?o }}"})
     assert replies[0].reply.answers == [{"boolean": True}]
