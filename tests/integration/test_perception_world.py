@@ -156,3 +156,71 @@ def test_moving_cameras_place_the_serving_table_from_the_robot_state(ioclab, rob
     o = seen["servingTable"]
     assert np.linalg.norm(np.subtract(o.position, truth["position"])) < 0.015
     assert yaw_difference(o.yaw, truth["yaw"]) < math.radians(2)
+
+
+def _true_boxes(scene, truth):
+    """World AABBs from the simulator's poses and the scene's sizes (no collision margins)."""
+    from pmk_net.geometry import box_aabb, cylinder_aabb
+    out = {}
+    for o in scene.objects:
+        g = truth[o.id]
+        w_, d_, h_ = o.size
+        out[o.id] = (cylinder_aabb(g["position"], max(w_, d_), h_)
+                     if o.shape in ("cylinder", "stemmedGlass", "cup")
+                     else box_aabb(g["position"], g["yaw"], w_, d_, h_))
+    return out
+
+
+def _margins(a, b, tol=0.01):
+    """Signed margins of Table 1's on/inside tests (positive: holds), tolerance ``tol``."""
+    (alo, ahi), (blo, bhi) = a, b
+    within = min(min(alo[k] - blo[k], bhi[k] - ahi[k]) for k in (0, 1)) + tol
+    contact = tol - abs(alo[2] - bhi[2])
+    overlap = min(ahi[2], bhi[2]) - max(alo[2], blo[2]) - tol
+    return {"on": min(within, contact), "inside": min(within, overlap)}
+
+
+@pytest.mark.slow
+def test_perceived_facts_give_the_spatial_situation_of_the_truth(ioclab):
+    """Case 1 from images only: the relations the reasoning draws from the fixed camera's facts
+    are those Table 1 gives on the simulator's true boxes (computed here), for every pair the
+    truth decides by more than the perception error (8 mm)."""
+    from pathlib import Path
+
+    from rdflib import Graph
+
+    from pmk_net.knowledge.ontology import load_ontology
+    from pmk_net.perception.pictures import footprints, top_view
+    from pmk_net.reasoning import Context, answer
+
+    scene, w = ioclab
+    onto = load_ontology()
+    sensor = Sensor.from_graph(onto, str(IOC.FixedCamera))
+    facts = Graph()
+    seen = observe(w.frame("fixed-camera"), TagDetector(), _catalogue(scene), sensor)
+    for t in Tracker().update(seen.observations).add:
+        facts.add(t)
+    ctx = Context(scene.world, ontology=onto, facts=facts)
+    rel = {(a["subject"].rsplit("/", 1)[1], a["relation"], a["object"].rsplit("/", 1)[1])
+           for a in answer(ctx, "spatial", {}).answers}
+    boxes = _true_boxes(scene, w.ground_truth()["objects"])
+    ids = sorted({o.iri.rsplit("/", 1)[1] for o in seen.observations})
+    decided = 0
+    for a in ids:
+        for b in ids:
+            if a == b:
+                continue
+            for name, m in _margins(boxes[a], boxes[b]).items():
+                if abs(m) > 0.008:
+                    decided += 1
+                    assert ((a, name, b) in rel) == (m > 0), (a, name, b, round(m, 4))
+    # the case's own situation is among what the truth decides
+    for a, name, b in [("wineglass01", "inside", "box01"), ("can01", "on", "smallTable"),
+                       ("smallTable", "on", "mainTable")]:
+        assert _margins(boxes[a], boxes[b])[name] > 0.008 and (a, name, b) in rel
+    assert decided >= 30
+    logs = Path(__file__).resolve().parents[2] / "logs" / "perception"
+    png = top_view(logs / "ioclab_top_view.png", footprints(facts),
+                   [r for r in sorted(rel) if r[1] in ("on", "inside")],
+                   title="ioclab: perceived by the fixed camera")
+    assert png.stat().st_size > 10_000
