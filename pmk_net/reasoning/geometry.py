@@ -16,7 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Tolerances", "RELATIONS", "boxes_from_pose", "relation_matrices", "footprint_overlap"]
+__all__ = ["Tolerances", "RELATIONS", "boxes_from_pose", "relation_matrices", "relation_pairs",
+           "footprint_overlap"]
 
 RELATIONS = ("on", "inside", "left", "right")
 
@@ -92,6 +93,36 @@ def relation_matrices(a, b, tol: Tolerances, same: np.ndarray | None = None) -> 
         for m in out.values():
             m &= ~same
     return out
+
+
+def relation_pairs(a, b, tol: Tolerances, same: np.ndarray | None = None) -> dict:
+    """The same relations as :func:`relation_matrices`, as index pairs ``(i, j)`` per relation.
+
+    Every relation needs the y ranges to meet (within ``tol.within``), so only the pairs that
+    pass that one (n × m) test are looked at further: much less work in a spread-out scene.
+
+    >>> boxes = np.array([[0, 0, 0, 1, 1, 1], [0, 0, 1, 1, 1, 2.0]])
+    >>> i, j = relation_pairs(boxes, boxes, Tolerances(), np.eye(2, dtype=bool))["on"]
+    >>> i.tolist(), j.tolist()
+    ([1], [0])
+    """
+    a, b = _as("boxes a", a, (-1, 6)), _as("boxes b", b, (-1, 6))
+    meet = ((a[:, 1][:, None] <= b[:, 4][None, :] + tol.within)
+            & (b[:, 1][None, :] <= a[:, 4][:, None] + tol.within))
+    if same is not None:
+        meet &= ~same
+    ii, jj = np.nonzero(meet)
+    A, B = a[ii], b[jj]
+    within = ((A[:, 0] >= B[:, 0] - tol.within) & (A[:, 3] <= B[:, 3] + tol.within)
+              & (A[:, 1] >= B[:, 1] - tol.within) & (A[:, 4] <= B[:, 4] + tol.within))
+    over_y = (A[:, 1] < B[:, 4] - tol.overlap) & (B[:, 1] < A[:, 4] - tol.overlap)
+    over_z = (A[:, 2] < B[:, 5] - tol.overlap) & (B[:, 2] < A[:, 5] - tol.overlap)
+    side = over_y & over_z
+    masks = {"on": within & (np.abs(A[:, 2] - B[:, 5]) <= tol.contact),
+             "inside": within & over_z,
+             "left": side & (A[:, 3] <= B[:, 0] + tol.contact),
+             "right": side & (A[:, 0] >= B[:, 3] - tol.contact)}
+    return {rel: (ii[m], jj[m]) for rel, m in masks.items()}
 
 
 def footprint_overlap(a, rect) -> np.ndarray:

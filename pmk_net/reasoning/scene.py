@@ -45,17 +45,25 @@ def _column(kb: Kb, prop: URIRef) -> dict:
     return out
 
 
-def _class_sizes(kb: Kb, x: URIRef, cache: dict) -> tuple:
-    key = tuple(sorted(map(str, kb.types(x))))
+def _types_column(kb: Kb) -> dict:
+    out: dict = {}
+    for s, _, o in kb.facts.triples((None, RDF.type, None)):
+        out.setdefault(s, []).append(str(o))
+    return {s: tuple(sorted(v)) for s, v in out.items()}
+
+
+def _class_sizes(kb: Kb, x: URIRef, cache: dict, key: tuple | None = None) -> tuple:
+    key = key if key is not None else tuple(sorted(map(str, kb.types(x))))
     if key not in cache:
         cache[key] = tuple(to_float(kb.class_value(x, p)) for p in SIZE_PROPS)
     return cache[key]
 
 
-def _size_of(kb: Kb, x, own: list[dict], cache: dict) -> tuple[list[float], bool] | str:
+def _size_of(kb: Kb, x, own: list[dict], cache: dict,
+             key: tuple | None = None) -> tuple[list[float], bool] | str:
     mine = [to_float(col.get(x)) for col in own]
     if any(v is None for v in mine):
-        inherited = _class_sizes(kb, x, cache)
+        inherited = _class_sizes(kb, x, cache, key)
         mine = [m if m is not None else c for m, c in zip(mine, inherited)]
     w, d, h, diam = mine
     # a cylinder's footprint does not grow under yaw: width = depth = diameter (or unstated)
@@ -69,8 +77,7 @@ def _size_of(kb: Kb, x, own: list[dict], cache: dict) -> tuple[list[float], bool
     return [w, d, h], round_
 
 
-def _excluded(kb: Kb, x, cache: dict) -> bool:
-    key = tuple(sorted(map(str, kb.types(x))))
+def _excluded(kb: Kb, x, cache: dict, key: tuple) -> bool:
     if key not in cache:
         cache[key] = any(kb.is_a(x, c) for c in _NOT_LOCATED_CLASSES)
     return cache[key]
@@ -85,11 +92,13 @@ def locate(kb: Kb, only: set | None = None) -> Located:
     subjects = set(pose[0]) | set(pose[1]) | set(pose[2]) | set().union(*map(set, aabb))
     if only is not None:
         subjects &= set(only)
+    types = _types_column(kb)
     out, excl_cache, size_cache = Located(), {}, {}
     rows_pose, rows_yaw, rows_size, rows_round, pose_iris = [], [], [], [], []
     aabb_rows = []
     for x in sorted(subjects, key=str):
-        if only is None and _excluded(kb, x, excl_cache):
+        key = types.get(x, ())
+        if only is None and _excluded(kb, x, excl_cache, key):
             continue
         box = [to_float(col.get(x)) for col in aabb]
         if all(v is not None for v in box):
@@ -100,7 +109,7 @@ def locate(kb: Kb, only: set | None = None) -> Located:
             names = [str(n).split("#")[1] for n, v in zip(POSE_PROPS, p) if v is None]
             out.skipped[x] = "no pmk:" + ", pmk:".join(names) + " (and no complete pmk:aabb*)"
             continue
-        size = _size_of(kb, x, own_size, size_cache)
+        size = _size_of(kb, x, own_size, size_cache, key)
         if isinstance(size, str):
             out.skipped[x] = size
             continue

@@ -11,7 +11,7 @@ import numpy as np
 from pmk_net.errors import MissingFact
 from pmk_net.reasoning.args import Arg
 from pmk_net.reasoning.context import Answer
-from pmk_net.reasoning.geometry import RELATIONS, Tolerances, relation_matrices
+from pmk_net.reasoning.geometry import RELATIONS, Tolerances, relation_pairs
 from pmk_net.reasoning.kb import Kb
 from pmk_net.reasoning.scene import Located, locate
 
@@ -77,20 +77,21 @@ def run(ctx, kb: Kb, args: dict) -> Answer:
     a_idx = rows_of(loc, kb, args["subject"], "subject")
     b_idx = rows_of(loc, kb, args["object"], "object")
     same = a_idx[:, None] == b_idx[None, :]
-    mats = relation_matrices(loc.boxes[a_idx], loc.boxes[b_idx], tol, same)
+    found = relation_pairs(loc.boxes[a_idx], loc.boxes[b_idx], tol, same)
     rels = [args["relation"]] if args["relation"] else list(RELATIONS)
-    answers, lines = [], []
+    names = [str(i) for i in loc.iris]
+    a_rows, b_rows = a_idx.tolist(), b_idx.tolist()
+    lines = [f"{rel}(a, b): " + RULES[rel].format(w=tol.within, c=tol.contact, o=tol.overlap)
+             for rel in rels]
+    answers: list[dict] = []
     for rel in rels:
-        lines.append(f"{rel}(a, b): " + RULES[rel].format(w=tol.within, c=tol.contact,
-                                                          o=tol.overlap))
-    for rel in rels:
-        ii, jj = np.nonzero(mats[rel])
-        for i, j in zip(ii.tolist(), jj.tolist()):
-            s, o = loc.iris[a_idx[i]], loc.iris[b_idx[j]]
-            answers.append({"subject": str(s), "relation": rel, "object": str(o)})
-            if len(lines) < EXPLAIN_LIMIT + len(rels):
-                lines.append(f"{kb.name(s)} {rel} {kb.name(o)}: "
-                             + _why(rel, loc.boxes[a_idx[i]], loc.boxes[b_idx[j]]))
+        ii, jj = found[rel]
+        pairs = [(a_rows[i], b_rows[j]) for i, j in zip(ii.tolist(), jj.tolist())]
+        for a, b in pairs[:max(0, EXPLAIN_LIMIT - len(answers))]:
+            lines.append(f"{kb.name(loc.iris[a])} {rel} {kb.name(loc.iris[b])}: "
+                         + _why(rel, loc.boxes[a], loc.boxes[b]))
+        answers.extend({"subject": names[a], "relation": rel, "object": names[b]}
+                       for a, b in pairs)
     if len(answers) > EXPLAIN_LIMIT:
         lines.append(f"... and {len(answers) - EXPLAIN_LIMIT} more relations")
     boxes_from = {"pose": 0, "aabb": 0}
