@@ -15,6 +15,7 @@ import socket
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -28,6 +29,18 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def query_all(client: Any, agent: str, predicate: str, args: dict | None = None, *, expect: int = 1,
+              timeout: float = 10.0) -> list:
+    """Ask until ``expect`` agents answered: a session that just joined may not yet be linked
+    to every peer (gossip connects it within milliseconds, but a get sent before that reaches
+    only the peers already linked)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        replies = client.query(agent, predicate, args, timeout=2.0)
+        if len(replies) >= expect or time.monotonic() > deadline:
+            return replies
 
 
 class DriverProc:

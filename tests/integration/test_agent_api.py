@@ -7,6 +7,7 @@ import threading
 import pytest
 from rdflib import BNode, Literal, URIRef
 
+from conftest import query_all
 from pmk_net.agent import Agent, AgentTimeout
 from pmk_net.errors import BadTerm, UnknownPredicate
 from pmk_net.transport.config import ZenohOptions
@@ -33,7 +34,7 @@ def test_robot_api(world, seed_endpoint, client):
         assert agent.vv() == {"robot": 8} and [d.seq for d in seen] == list(range(1, 9))
         # a robot-specific predicate is served like the others
         agent.provide("arm-state", lambda a, args: ([{"arm": args.get("arm", "left"), "ok": True}], ["asked"]))
-        replies = client.query("robot", "arm-state", {"arm": "right"})
+        replies = query_all(client, "robot", "arm-state", {"arm": "right"})
         assert replies[0].reply.answers == [{"arm": "right", "ok": True}]
         assert agent.ask("arm-state").answers == [{"arm": "left", "ok": True}]
         with pytest.raises(UnknownPredicate):

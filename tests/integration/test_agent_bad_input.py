@@ -9,6 +9,7 @@ import msgpack
 import zenoh
 from rdflib import Literal, URIRef
 
+from conftest import query_all
 from pmk_net.transport import keys
 from pmk_net.vocab import PMK, graph_iri, individual
 from pmk_net.wire import Delta
@@ -35,7 +36,7 @@ def _error_of(replies: list) -> dict:
 
 
 def _stats(client, agent: str) -> dict:
-    replies = client.query(agent, "stats")
+    replies = query_all(client, agent, "stats")
     assert len(replies) == 1 and replies[0].reply is not None
     return replies[0].reply.answers[0]
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import pytest
 
+from conftest import query_all
+
 from pmk_net.vocab import PMK, individual
 
 
@@ -21,7 +23,7 @@ def test_two_agents_share_a_fact_and_agree(spawn, client, world):
     state_b = b.cmd("wait", vv={"alpha": seq}, timeout=10)
     state_a = a.cmd("state")
     assert state_b["hashes"]["alpha"] == state_a["hashes"]["alpha"]
-    replies = client.query("beta", "sparql", _sparql_mass(world, "glass7"))
+    replies = query_all(client, "beta", "sparql", _sparql_mass(world, "glass7"))
     assert [r.agent for r in replies] == ["beta"]
     assert replies[0].reply.answers == [{"m": 0.25}]
     assert replies[0].reply.vv["alpha"] >= seq

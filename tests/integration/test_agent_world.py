@@ -8,6 +8,8 @@ import time
 
 import pytest
 
+from conftest import query_all
+
 from pmk_net.vocab import PMK, individual
 
 NAMES = ("ana", "ben", "cai")
@@ -49,7 +51,7 @@ def test_three_agents_agree_and_answer_each_others_facts(spawn, client, world):
     line = f"<{individual(world, 'thing0')}> <{PMK.mass}> \"0.5\"^^<http://www.w3.org/2001/XMLSchema#double> ."
     assert states[0]["hashes"]["ana"] == _expected_hash([line])
     # a fact asserted in ana is answered by cai, and query/*/sparql hears every live agent once
-    replies = client.query("*", "sparql", _mass_query(world, "thing0"))
+    replies = query_all(client, "*", "sparql", _mass_query(world, "thing0"), expect=len(NAMES))
     assert sorted(r.agent for r in replies) == sorted(NAMES)
     for r in replies:
         assert r.reply is not None and r.reply.answers == [{"m": 0.5}], r
