@@ -18,7 +18,7 @@ from rdflib import Graph, Literal, URIRef
 
 from pmk_net.knowledge.ontology import load_ontology
 from pmk_net.reasoning import Context, answer
-from pmk_net.reasoning.geometry import Tolerances, relation_matrices
+from pmk_net.reasoning.geometry import Tolerances, relation_pairs
 from pmk_net.reasoning.kb import Kb
 from pmk_net.reasoning.scene import locate
 from pmk_net.vocab import IOC, PMK, RDF, individual
@@ -112,10 +112,8 @@ def main() -> None:
         facts = scene(n, onto)
         ctx = Context(WORLD, onto, facts)
         t_pmk, ans = timed(lambda: answer(ctx, "spatial", {}), args.repeat)
-        kb = Kb(facts, onto, WORLD)
         t_read, loc = timed(lambda: locate(Kb(facts, onto, WORLD)), args.repeat)
-        same = loc.index()
-        t_np, _ = timed(lambda: relation_matrices(loc.boxes, loc.boxes, TOL), args.repeat)
+        t_np, _ = timed(lambda: relation_pairs(loc.boxes, loc.boxes, TOL), args.repeat)
         merged = Graph()
         for t in facts:
             merged.add(t)
@@ -126,7 +124,6 @@ def main() -> None:
         theirs = {(str(r.a), rel, str(r.b)) for r in rows
                   for rel in ("on", "inside", "right", "left") if r[rel].toPython() is True}
         assert ours == theirs, f"answers differ at n={n}: {len(ours ^ theirs)} triples"
-        del kb, same
         print(f"{n:>8} {len(ours):>9} {t_pmk * 1e3:>11.2f} {t_read * 1e3:>8.2f} "
               f"{t_np * 1e3:>8.2f} {t_sq * 1e3:>11.1f} {t_sq / t_pmk:>14.0f}x")
 
