@@ -3,6 +3,14 @@
 pick: some usable grasp part (its state requirement met) is no wider than the gripper's
 aperture, and the mass is within the arm's payload. push: the artifact has a manipulation
 region, and the force to slide it, μ·m·g, is within the arm's (else its gripper's) force.
+
+>>> from rdflib import Graph, Literal, URIRef
+>>> from pmk_net.vocab import PMK
+>>> g, can = Graph(), URIRef("urn:can")
+>>> for p, v in [(PMK.diameter, 0.055), (PMK.mass, 0.55)]:
+...     _ = g.add((can, p, Literal(v)))
+>>> grasp_parts(Kb(g, Graph()), can), body_width(Kb(g, Graph()), can)
+([], 0.055)
 """
 
 from __future__ import annotations
@@ -16,7 +24,8 @@ from pmk_net.reasoning.kb import Kb
 from pmk_net.reasoning.reach import RobotArm, find_arm, robot_arms
 from pmk_net.vocab import PMK
 
-__all__ = ["SPEC", "SPEC_MC", "ACTIONS", "run", "run_constraints", "grasp_parts", "G"]
+__all__ = ["SPEC", "SPEC_MC", "ACTIONS", "run", "run_constraints", "grasp_parts", "body_width",
+           "G"]
 
 ACTIONS = ("pick", "push")
 G = 9.80665  # standard gravity, m/s²

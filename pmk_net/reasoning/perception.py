@@ -1,5 +1,14 @@
 """Perception knowledge (paper 5.4): sensors, what they observe, how, in what range, and
 which sensor of a device group stands in for a failed one.
+
+>>> from rdflib import Graph, Literal, URIRef
+>>> from pmk_net.vocab import PMK, RDF
+>>> g, cam = Graph(), URIRef("urn:cam")
+>>> _ = g.add((cam, RDF.type, PMK.MeasuringDevice))
+>>> _ = g.add((cam, PMK.maxRange, Literal(1.5)))
+>>> d = describe(Kb(g, Graph()), cam)
+>>> d["range"], d["status"]
+([None, 1.5], 'ok')
 """
 
 from __future__ import annotations

@@ -4,6 +4,17 @@ An arm reaches a point when, in its robot's base frame (the robot's pose facts),
 lies in one of the arm's workspace regions (pmk:minX…maxY, and pmk:minZ/maxZ when given) and
 its horizontal distance from the arm's mount point (pmk:mountX/Y, base frame, default the
 base origin) is at most the arm's pmk:reach.
+
+>>> from rdflib import Graph, Literal, URIRef
+>>> from pmk_net.vocab import PMK
+>>> g, arm, ws = Graph(), URIRef("urn:arm"), URIRef("urn:ws")
+>>> for s, p, v in [(arm, PMK.reach, 0.5), (ws, PMK.minX, 0.1), (ws, PMK.maxX, 0.5),
+...                 (ws, PMK.minY, -0.3), (ws, PMK.maxY, 0.3)]:
+...     _ = g.add((s, p, Literal(v)))
+>>> _ = g.add((arm, PMK.hasWorkspaceRegion, ws))
+>>> ra = RobotArm(URIRef("urn:robot"), arm, "right", (1.0, 0.0, 0.0, 0.0))
+>>> [reaches(Kb(g, Graph()), ra, p)[0] for p in ((1.3, 0.1, 0.0), (0.7, 0.0, 0.0))]
+[rdflib.term.URIRef('urn:ws'), None]
 """
 
 from __future__ import annotations

@@ -3,6 +3,14 @@
 The paper's OccupiedPlacementRegion :- ∃hasregionID(obj, ID) ∧ ∃hasspatialRelation(obj, on):
 an artifact occupies a region when it stands on the region's surface (its bottom meets the
 surface's top) and its footprint overlaps the region's rectangle.
+
+>>> import numpy as np
+>>> pr = PlacedRegion(URIRef("urn:pr1"), URIRef("urn:table"), "PR1", (), (0.0, 0.0, 0.7),
+...                   np.array([-0.1, -0.1, 0.7, 0.1, 0.1, 0.7]))
+>>> loc = Located([URIRef("urn:cup"), URIRef("urn:far")],
+...               np.array([[0.0, 0.0, 0.7, 0.08, 0.08, 0.8], [0.5, 0.5, 0.7, 0.6, 0.6, 0.8]]))
+>>> occupants(pr, loc, Tolerances())
+[rdflib.term.URIRef('urn:cup')]
 """
 
 from __future__ import annotations

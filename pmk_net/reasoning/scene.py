@@ -2,6 +2,15 @@
 
 Reads the facts in bulk (one pass per property) so that 1000 objects cost milliseconds;
 class-level sizes are resolved once per set of asserted classes.
+
+>>> from rdflib import Graph, Literal, URIRef
+>>> from pmk_net.vocab import PMK, RDF
+>>> g, x = Graph(), URIRef("https://w3id.org/pmk-net/world/w/crate1")
+>>> for p, v in [(PMK.positionX, 1.0), (PMK.positionY, 0.0), (PMK.positionZ, 0.5),
+...              (PMK.width, 0.2), (PMK.depth, 0.4), (PMK.height, 0.1)]:
+...     _ = g.add((x, p, Literal(v)))
+>>> locate(Kb(g, Graph())).boxes.round(2).tolist()
+[[0.9, -0.2, 0.5, 1.1, 0.2, 0.6]]
 """
 
 from __future__ import annotations

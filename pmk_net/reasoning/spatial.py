@@ -2,6 +2,18 @@
 
 "right" means greater world x: an observer facing +y has +x on the right (the authors'
 Prolog orders by x and compares the y and z ranges).
+
+>>> from rdflib import Graph, Literal, URIRef
+>>> from pmk_net.vocab import PMK
+>>> g = Graph()
+>>> for name, z in (("table", 0.0), ("cup", 0.7)):
+...     x = URIRef(f"https://w3id.org/pmk-net/world/w/{name}")
+...     for p, v in [(PMK.positionX, 0.0), (PMK.positionY, 0.0), (PMK.positionZ, z),
+...                  (PMK.width, 1.0 - z), (PMK.depth, 1.0 - z), (PMK.height, 0.7)]:
+...         _ = g.add((x, p, Literal(v)))
+>>> [(a["subject"][-3:], a["relation"], a["object"][-5:])
+...  for a in run(None, Kb(g, Graph(), "w"), {**{k: a.default for k, a in SPEC.items()}}).answers]
+[('cup', 'on', 'table')]
 """
 
 from __future__ import annotations
