@@ -289,7 +289,7 @@ class Agent:
         return delta
 
     # --- incoming -----------------------------------------------------------------------------
-    def _on_delta(self, s: Sample, who: str | None = None) -> None:
+    def _on_delta(self, s: Sample) -> None:
         self.stats.count("deltas.received")
         try:
             if s.agent is None:
