@@ -45,7 +45,7 @@ def ring(target, distance: float, n: int) -> list:
 
 
 def run_one(scene_path: str, renderer: str, width: int, height: int, repeats: int,
-            supersample: int = 1, views: int = 8) -> dict:
+            supersample: int = 1, views: int = 8, align: bool = False) -> dict:
     """One renderer and size, in its own process (EGL is loaded per process, before bodies)."""
     from pmk_net.perception import Sensor, TagDetector, TaggedObject, observe
     from pmk_net.sim.camera import render
@@ -57,7 +57,7 @@ def run_one(scene_path: str, renderer: str, width: int, height: int, repeats: in
     objects = [TaggedObject(tag=o.tag, iri=individual(scene.world, o.id), class_iri=o.class_iri,
                             tag_size=o.tag_size, tag_offset=o.tag_offset, size=o.size,
                             shape=o.shape) for o in scene.objects]
-    detector = TagDetector()
+    detector = TagDetector(align=align)
     rows, render_s, perceive_s, rejected = [], [], [], []
     with World(scene, renderer=renderer) as world:
         truth = world.ground_truth()["objects"]
@@ -154,13 +154,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--views", type=int, default=8, help="ring views 1 m from the table")
     ap.add_argument("--detail", action="store_true", help="print every observation")
+    ap.add_argument("--align", action="store_true", help="TagDetector(align=True): ECC corners")
     a = ap.parse_args(argv)
     sizes = []
     for spec in a.sizes.split(","):
         dims, _, ss = spec.partition("@")
         w, h = (int(v) for v in dims.split("x"))
         sizes.append((w, h, int(ss or 1)))
-    print(f"# perception bench — {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+    print(f"# perception bench{' (align)' if a.align else ''} — {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
           f"{platform.node()}, {platform.processor() or platform.machine()}, "
           f"{mp.cpu_count()} cores, Python {platform.python_version()}")
     print(f"scene {Path(a.scene).name}. 'scene cameras': every camera of the world, each "
@@ -174,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     for renderer in a.renderers.split(","):
         for w, h, ss in sizes:
-            res = run_isolated(a.scene, renderer, w, h, a.repeats, ss, a.views)
+            res = run_isolated(a.scene, renderer, w, h, a.repeats, ss, a.views, a.align)
             results.append(res)
             print(summary(res), flush=True)
     base = next((r for r in results if "error" not in r), None)

@@ -80,6 +80,10 @@ class TagDetector:
     worse than both this many pixels and this fraction of the tag's side is rejected — a corner
     pulled off by a partly hidden border gave 0.5-0.7 px (3-4 % of the side) and centimetres
     of error, clean tags 0.02-0.15 px at 640x480 and up to 0.6 px (1.2 %) at 1280x960;
+    ``align``: refine the corners by aligning the tag's known pattern to the image (ECC on a
+    homography over every pixel of the tag). Off by default: on the IOC-Lab bench it cut the
+    corner error's tail (p90 0.30 -> 0.13 px, TinyRenderer) and the yaw error 3-10x, but
+    raised the position p50 of oblique 1 m views from 0.1-0.7 mm to 1-2 mm;
     ``upright``: refine the pose with its normal fixed to the expected one (x, y, z and yaw
     only) — tags lie flat on the top faces of upright objects, and fixing the tilt removes most
     of the depth error of small tags.
@@ -88,7 +92,7 @@ class TagDetector:
     def __init__(self, *, min_side_px: float = 12.0, max_normal_deg: float = 25.0,
                  apriltag_min_px: float = 20.0, upscale_below_px: float = 40.0,
                  max_reprojection_px: float = 0.35, max_reprojection_rel: float = 0.015,
-                 upright: bool = True) -> None:
+                 upright: bool = True, align: bool = False) -> None:
         if min_side_px <= 0 or not 0 < max_normal_deg <= 180:
             raise PerceptionError(f"detector: expected min_side_px > 0 and 0 < max_normal_deg "
                                   f"<= 180, got {min_side_px}, {max_normal_deg}")
@@ -99,6 +103,7 @@ class TagDetector:
         self.upscale_below_px = upscale_below_px
         self.max_reprojection_px = max_reprojection_px
         self.max_reprojection_rel = max_reprojection_rel
+        self.align = align
         self._april = self._detector(cv2.aruco.CORNER_REFINE_APRILTAG)
         self._subpix = self._detector(cv2.aruco.CORNER_REFINE_SUBPIX)
 
@@ -126,6 +131,8 @@ class TagDetector:
         for i, d in found.items():
             if d.side_px < self.upscale_below_px:
                 found[i] = self._upscaled(grey, d) or d
+        if self.align:
+            found = {i: _aligned(grey, d) or d for i, d in found.items()}
         return [found[i] for i in sorted(found)]
 
     def _upscaled(self, grey: np.ndarray, det: Detection) -> Detection | None:
@@ -220,6 +227,36 @@ def _solve(corners: np.ndarray, K: np.ndarray, tag_size: float) -> list[tuple[np
         if out:  # IPPE only when IPPE_SQUARE gave nothing finite (fronto-parallel NaN)
             return out
     return out
+
+
+def _aligned(grey: np.ndarray, det: Detection) -> Detection | None:
+    """``det`` with its corners from the homography that best maps the tag's own pattern onto
+    the image (cv2.findTransformECC), or None when that does not converge nearby."""
+    from pmk_net.perception.tag_assets import CELL_PX, tag_image
+
+    tpl = tag_image(det.tag_id).astype(np.float32)
+    a, b = CELL_PX - 0.5, tpl.shape[0] - CELL_PX - 0.5  # the black square's corners
+    src = np.array([[a, a], [b, a], [b, b], [a, b]], np.float32)
+    H0 = cv2.getPerspectiveTransform(src, det.corners.astype(np.float32))
+    # work on a patch around the tag: ECC over the whole frame would cost 10x more
+    margin = det.side_px
+    x0, y0 = np.maximum(np.floor(det.corners.min(axis=0) - margin).astype(int), 0)
+    x1, y1 = np.ceil(det.corners.max(axis=0) + margin).astype(int) + 1
+    patch = grey[y0:y1, x0:x1].astype(np.float32)
+    shift = np.array([[1, 0, -x0], [0, 1, -y0], [0, 0, 1]], np.float32)
+    try:
+        _, H = cv2.findTransformECC(tpl, patch, (shift @ H0).astype(np.float32),
+                                    cv2.MOTION_HOMOGRAPHY, _ECC_STOP, None, 1)
+    except cv2.error:
+        return None
+    pts = cv2.perspectiveTransform(src.reshape(-1, 1, 2), H).reshape(4, 2).astype(float)
+    pts += [x0, y0]
+    if not np.all(np.isfinite(pts)) or np.abs(pts - det.corners).max() > 1.0:
+        return None
+    return Detection(det.tag_id, pts, det.refine + "+aligned")
+
+
+_ECC_STOP = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-6)
 
 
 def _normal_frame(normal: np.ndarray) -> np.ndarray:

@@ -173,3 +173,16 @@ def test_a_corner_pulled_off_its_place_is_rejected_by_reprojection():
     bad[2] += [2.0, 1.5]  # as when a border is partly hidden
     result = det.pose(frame, Detection(4, bad, d.refine), 0.05)
     assert "reproject" in result.reason
+
+
+def test_pattern_alignment_keeps_corners_on_the_truth():
+    truth = transform(rotation_z(-0.6), [0.03, 0.02, 0.0])
+    frame = synthetic_frame([(6, 0.05, truth)], CAMERA)
+    (plain,) = TagDetector().detect(frame.rgb)
+    (aligned,) = TagDetector(align=True).detect(frame.rgb)
+    assert aligned.refine.endswith("+aligned")
+    h = 0.025
+    corners = apply(invert(CAMERA) @ truth, [[-h, h, 0], [h, h, 0], [h, -h, 0], [-h, -h, 0]])
+    expected = (corners[:, :2] / corners[:, 2:]) @ K[:2, :2].T + K[:2, 2]
+    assert np.abs(aligned.corners - expected).max() < 0.3
+    assert np.abs(aligned.corners - plain.corners).max() < 1.0
