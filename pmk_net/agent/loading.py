@@ -20,6 +20,15 @@ log = logging.getLogger("pmk_net.agent")
 EMPTY_ONTOLOGY_HASH = hashlib.sha256(b"").hexdigest()
 
 
+def _is_release(ontology: Graph, release: object) -> bool:
+    """Whether a given graph is the release itself (then the digest names the release's hash)."""
+    try:
+        shipped = release.load_ontology()
+    except (PmkError, OSError):
+        return False
+    return len(shipped) == len(ontology) and set(shipped) == set(ontology)
+
+
 def load_knowledge_base(ontology: Graph | None = None, ontology_hash: str | None = None
                         ) -> tuple[Graph, str, frozenset[URIRef]]:
     """(ontology graph, its hash for the digest, its functional properties)."""
@@ -36,6 +45,8 @@ def load_knowledge_base(ontology: Graph | None = None, ontology_hash: str | None
     if ontology is None:
         return Graph(), ontology_hash or EMPTY_ONTOLOGY_HASH, frozenset()
     functional = release.functional_properties(ontology) if release is not None else frozenset()
+    if ontology_hash is None and release is not None and _is_release(ontology, release):
+        ontology_hash = release.ontology_hash()
     if ontology_hash is None:
         lines = sorted(ontology.serialize(format="nt", encoding="utf-8").splitlines())
         ontology_hash = hashlib.sha256(b"\n".join(lines)).hexdigest()

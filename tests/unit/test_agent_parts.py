@@ -85,3 +85,17 @@ def test_errors_become_section_5_replies_and_records():
     assert record.error["error"] == "unknown_predicate" and record.reply is None
     reply, err, record, exc = a.handle("sparql", {"query": "ASK { ?s <http://x/p> 2 }"})
     assert err is None and reply.answers == [{"boolean": True}] and record.reply["answers"] == reply.answers
+
+
+def test_the_digest_names_the_release_whether_loaded_here_or_given():
+    from pmk_net.agent.loading import EMPTY_ONTOLOGY_HASH, load_knowledge_base
+    from pmk_net.knowledge.ontology import load_ontology, ontology_hash
+
+    given = load_ontology()
+    _, h_given, functional = load_knowledge_base(given)
+    _, h_loaded, _ = load_knowledge_base()
+    assert h_given == h_loaded == ontology_hash() and functional
+    _, h_empty, none = load_knowledge_base(Graph())
+    assert h_empty == EMPTY_ONTOLOGY_HASH and none == frozenset()
+    given.add((URIRef("http://x/a"), URIRef("http://x/b"), Literal(1)))
+    assert load_knowledge_base(given)[1] not in (ontology_hash(), EMPTY_ONTOLOGY_HASH)
