@@ -66,6 +66,12 @@ def _spawn(*args: str) -> subprocess.Popen:
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
 
 
+def _cpu_s(pid: int) -> float:
+    """User + system CPU seconds of a process (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def one_round(n: int, record_to: Path | None) -> dict[str, float]:
     import zenoh
 
@@ -83,9 +89,12 @@ def one_round(n: int, record_to: Path | None) -> dict[str, float]:
         writer = _spawn(*me, "writer", "--world", world, "--connect", seed, "--deltas", str(n))
         for p in (reader, writer):
             assert p.stdout.readline().strip() == "ready"
+        cpu0 = _cpu_s(rec.pid) if rec is not None else 0.0
         writer.stdin.write("go\n")
         writer.stdin.flush()
         out = {**json.loads(writer.stdout.readline()), **json.loads(reader.stdout.readline())}
+        if rec is not None:
+            out["recorder_cpu_s"] = _cpu_s(rec.pid) - cpu0
         for p in (writer, reader):
             p.stdin.write("quit\n")
             p.stdin.flush()
@@ -175,6 +184,9 @@ def main() -> None:
         print(f"{k:18s} {v:9.0f} deltas/s   (rounds: {each})")
     print(f"recorder cost: {100 * (1 - med['with recorder'] / med['without recorder']):.1f} % "
           f"(ratio {med['with recorder'] / med['without recorder']:.3f})")
+    busy = [x["recorder_cpu_s"] / max(x["publish_s"], x["apply_s"]) for x in rounds["with recorder"]]
+    print(f"recorder CPU while the deltas flowed: {100 * statistics.median(busy):.1f} % of one core "
+          f"(rounds: {', '.join(f'{100 * b:.1f}' for b in busy)})")
 
     path = tmp / "run0.mcap"
     raw_s, n = best_of(raw_read, path, 5)

@@ -1,1 +1,16 @@
+"""MCAP recording, replay and offline inspection of a world's knowledge traffic (docs/recording.md).
 
+    format.py    how keys map to channels; the liveliness record
+    mcapio.py    the chunked zstd writer, the torn-tail-tolerant reader, recovery
+    recorder.py  tap -> queue -> writer, for ``pmk record``
+    wiredelta.py deltas in wire form, validated by the codec with a memory
+    load.py      a recording sorted into deltas, digests, answers, membership, rejected
+    rebuild.py   the knowledge state at any time or version vector
+    inspect.py   times, diffs, RDF export, predicates asked of a rebuilt state
+    summary.py, timeline.py, foxglove.py   what ``pmk inspect`` prints, draws and exports
+    replay.py    putting a recording back on a world
+    synthetic.py a load generator for benchmarks
+    commands.py  ``pmk record``, ``pmk replay``, ``pmk inspect``
+
+Nothing here imports zenoh: the tap and the replay publisher are in ``pmk_net.transport.tap``.
+"""

@@ -50,7 +50,11 @@ def record(world: str, zenoh_opts, output: str, flush_every: int, flush_interval
 
     if flush_every < 1 or flush_interval <= 0:
         raise click.BadParameter("--flush-every must be >= 1 and --flush-interval > 0")
-    Path(output).parent.mkdir(parents=True, exist_ok=True)
+    try:
+        Path(output).parent.mkdir(parents=True, exist_ok=True)
+        Path(output).open("ab").close()
+    except OSError as exc:
+        raise click.ClickException(f"cannot write {output}: {exc.strerror}") from None
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

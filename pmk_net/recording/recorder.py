@@ -20,7 +20,9 @@ from pmk_net.transport.config import ZenohOptions
 __all__ = ["Recorder", "RecorderStats"]
 
 log = logging.getLogger(__name__)
-_IDLE = 0.05  # seconds the writer waits for traffic before checking the flush timer and stop
+#: the writer wakes this often and takes whatever queued meanwhile: one wake-up per batch
+#: rather than per message (a wake-up per message cost ~0.1 ms of CPU each, measured)
+_BATCH = 0.02
 
 
 @dataclass
@@ -61,29 +63,14 @@ class Recorder:
             with Tap(self.world, self.opts, self._deliver):
                 if ready is not None:
                     ready()
-                while not stop.is_set():
-                    self._pump(writer, _IDLE)
+                while not stop.wait(_BATCH):
+                    self._drain(writer)
+                    writer.tick()
             self._drain(writer)  # what arrived before the tap closed
         finally:
             self.stats.stopped_ns = time.time_ns()
             writer.finish(self.stats.as_metadata())
         return self.stats
-
-    def _pump(self, writer: RecordingWriter, wait: float) -> None:
-        try:
-            item = self._inbox.get(timeout=wait)
-        except queue.Empty:
-            writer.tick()
-            return
-        self._write(writer, item)
-        # take what is already queued without waiting, so bursts are written in one go
-        for _ in range(self.flush_every * 10):
-            try:
-                item = self._inbox.get_nowait()
-            except queue.Empty:
-                break
-            self._write(writer, item)
-        writer.tick()
 
     def _drain(self, writer: RecordingWriter) -> None:
         while True:
