@@ -79,7 +79,8 @@ class TagDetector:
     ``max_reprojection_px``, ``max_reprojection_rel``: a pose whose corners reproject (RMS)
     worse than both this many pixels and this fraction of the tag's side is rejected — a corner
     pulled off by a partly hidden border gave 0.5-0.7 px (3-4 % of the side) and centimetres
-    of error, clean tags 0.02-0.15 px at 640x480 and up to 0.6 px (1.2 %) at 1280x960;
+    of error, clean tags 0.02-0.15 px at 640x480 and up to 0.6 px (1.2 %) at 1280x960
+    (TinyRenderer);
     ``align``: refine the corners by aligning the tag's known pattern to the image (ECC on a
     homography over every pixel of the tag). Off by default: on the IOC-Lab bench it cut the
     corner error's tail (p90 0.30 -> 0.13 px, TinyRenderer) and the yaw error 3-10x, but
@@ -262,11 +263,11 @@ _ECC_STOP = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-6)
 def _normal_frame(normal: np.ndarray) -> np.ndarray:
     """A rotation taking +z to ``normal`` (the identity for +z)."""
     z = normal / np.linalg.norm(normal)
-    x = np.cross([0.0, 1.0, 0.0], z) if abs(z[0]) > 0.9 else np.cross(z, [1.0, 0.0, 0.0])
-    x = np.cross(x, z) if abs(z[0]) <= 0.9 else x
-    if np.dot(z, [0.0, 0.0, 1.0]) > 1 - 1e-12:
+    if z[2] > 1 - 1e-12:
         return np.eye(3)
-    x = x / np.linalg.norm(x)
+    ref = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = ref - np.dot(ref, z) * z
+    x /= np.linalg.norm(x)
     return np.column_stack([x, np.cross(z, x), z])
 
 

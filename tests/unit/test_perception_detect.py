@@ -186,3 +186,19 @@ def test_pattern_alignment_keeps_corners_on_the_truth():
     expected = (corners[:, :2] / corners[:, 2:]) @ K[:2, :2].T + K[:2, 2]
     assert np.abs(aligned.corners - expected).max() < 0.3
     assert np.abs(aligned.corners - plain.corners).max() < 1.0
+
+
+def test_a_tag_on_a_vertical_face_is_found_with_its_expected_normal():
+    # the tag's z (its normal) along world -y, its x along world x: a face towards the camera
+    R = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
+    truth = transform(R, [0.02, 0.0, 0.05])
+    cam = look_at([0.3, -0.45, 0.3], [0.0, 0.0, 0.05])  # oblique: depth from perspective
+    frame = synthetic_frame([(9, 0.05, truth)], cam)
+    det = TagDetector()
+    (d,) = det.detect(frame.rgb)
+    up = det.pose(frame, d, 0.05)  # expecting +z: this tag is 90° off
+    assert "implausible" in up.reason
+    side = det.pose(frame, d, 0.05, expected_normal=[0.0, -1.0, 0.0])
+    assert np.linalg.norm(side.tag2world[:3, 3] - truth[:3, 3]) < 0.002
+    assert np.allclose(side.tag2world[:3, 2], [0, -1, 0], atol=1e-9)
+    assert math.degrees(rotation_angle(side.tag2world[:3, :3], R)) < 1.0
