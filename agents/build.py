@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from rdflib import Graph, URIRef
+from rdflib import Graph, Literal, URIRef
 
 from agents.execution import Body, Executor
 from agents.knowing import robot_facts
@@ -13,7 +13,7 @@ from agents.mission import Mission
 from agents.perceiving import Eyes
 from pmk_net.perception import TaggedObject
 from pmk_net.planning.tasks import load_task
-from pmk_net.vocab import PMK
+from pmk_net.vocab import IOC, PMK, RDF, individual
 
 __all__ = ["RobotConfig", "build_mission", "tagged_objects"]
 
@@ -53,7 +53,15 @@ def build_mission(cfg: RobotConfig, *, scene: Any, world_link: Any, knowledge: A
                   ontology: Graph, task: str, say: Callable[[str], None],
                   fault: Callable | None = None, max_replans: int = 2) -> Mission:
     me = next(r for r in scene.catalogue().robots if r.id == cfg.robot)
-    knowledge.assert_facts(add=robot_facts(scene.world, cfg.robot, cfg.cls, me.position, me.yaw))
+    mine = robot_facts(scene.world, cfg.robot, cfg.cls, me.position, me.yaw)
+    the_task = load_task(ontology, task)
+    if the_task.scope({str(IOC[cfg.cls])}).served:
+        # where the customer waits is what the serving robot is told, like its own pose
+        c = URIRef(individual(scene.world, "customer"))
+        mine += [(c, RDF.type, IOC.Customer)] + [
+            (c, p, Literal(float(v))) for p, v in
+            zip((PMK.positionX, PMK.positionY, PMK.positionZ), scene.customer)]
+    knowledge.assert_facts(add=mine)
     grippers = {a: str(g) for a in cfg.arms if (g := ontology.value(URIRef(a), PMK.hasGripper))}
     body = Body(robot=cfg.robot, arm_names=dict(cfg.arms), grippers=grippers,
                 look_camera=cfg.look_camera, fixed_cameras=cfg.fixed_cameras,
@@ -65,7 +73,8 @@ def build_mission(cfg: RobotConfig, *, scene: Any, world_link: Any, knowledge: A
     body.look_arm = str(mount) if mount is not None and str(mount) in cfg.arms else None
     eyes = Eyes(world_link, knowledge, ontology, tagged_objects(scene), cfg.cameras)
     ex = Executor(world_link, knowledge, eyes, body, say, fault=fault)
+    ex.pose_facts = [t for t in mine if t[0] == URIRef(individual(scene.world, cfg.robot))]
     return Mission(world=scene.world, robot=cfg.robot, robot_class=cfg.cls,
-                   task=load_task(ontology, task), knowledge=knowledge, ontology=ontology,
+                   task=the_task, knowledge=knowledge, ontology=ontology,
                    executor=ex, say=say, max_replans=max_replans)
 

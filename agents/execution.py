@@ -21,7 +21,7 @@ from pmk_net.errors import PmkError
 from pmk_net.planning import execute as ex
 from pmk_net.planning.model import Step
 from pmk_net.planning.situation import Survey
-from pmk_net.vocab import PMK
+from pmk_net.vocab import PMK, individual
 
 __all__ = ["StepFailed", "Executor", "Body"]
 
@@ -61,6 +61,8 @@ class Executor:
         self.grasps: dict[str, tuple[dict, str]] = {}   # artifact -> (part, approach)
         self.held: dict[str, str] = {}                  # arm IRI -> artifact
         self.last_tcp: dict[str, list] = {}             # arm IRI -> its tool point, as it last said
+        self.pose_facts: list = []                       # the robot's own pose triples
+        self.world_name = eyes.objects[0].iri.split("/world/")[1].split("/")[0] if eyes.objects else ""
         self.stations: dict[str, tuple[float, float, float]] = {}
 
     # --- perception ------------------------------------------------------------------------
@@ -245,6 +247,7 @@ class Executor:
         if not res.get("ok"):
             raise StepFailed(step, f"the base did not get there: {res.get('reason')}")
         self.body.base = list(res.get("base") or pose)
+        self._moved_base()
         return f"at {short(to)}: base ({self.body.base[0]:.2f}, {self.body.base[1]:.2f})"
 
     def _serve(self, step: Step, sv: Survey) -> str:
@@ -259,6 +262,16 @@ class Executor:
         if obs.position[2] < 0.3:
             raise StepFailed(step, f"{short(o)} is on the floor")
         return f"{short(o)} offered at ({obs.position[0]:.2f}, {obs.position[1]:.2f}, {obs.position[2]:.2f})"
+
+    def _moved_base(self) -> None:
+        """Replace the robot's own pose facts by where its base now stands (odometry)."""
+        old = [t for t in self.pose_facts if t[1] in (PMK.positionX, PMK.positionY, PMK.yaw)]
+        s = URIRef(individual(self.world_name, self.body.robot))
+        new = [(s, PMK.positionX, Literal(float(self.body.base[0]))),
+               (s, PMK.positionY, Literal(float(self.body.base[1]))),
+               (s, PMK.yaw, Literal(float(self.body.base[2])))]
+        self.k.assert_facts(add=new, remove=old)
+        self.pose_facts = [t for t in self.pose_facts if t not in old] + new
 
     def located_at(self, o: str, place: str) -> None:
         node = URIRef(o)

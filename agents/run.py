@@ -1,0 +1,101 @@
+"""The entry point both robot agents share: join the world's knowledge, reach the simulated world,
+wait for this robot's turn (as the shared knowledge shows it), then carry out its sub-tasks.
+
+    python -m agents.yumi --scene scenes/ioclab.toml --task ServeWine --connect tcp/127.0.0.1:7447
+
+Prints the paper-style account on stdout; the last line is ``RESULT ok|failed: …``; exits 0 only
+when this robot's part is done and checked by perception.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import sys
+import time
+from typing import Any
+
+import click
+
+from agents.build import RobotConfig
+from pmk_net.cliopts import world_options
+
+__all__ = ["command"]
+
+log = logging.getLogger("agents")
+
+
+def _say(line: str) -> None:
+    click.echo(line)
+    sys.stdout.flush()
+
+
+def _fault(kind: str | None, target_class: str):
+    """A fault injected on purpose (tests): ``slip`` makes every grasp slip from the fingers."""
+    if kind is None:
+        return None
+    if kind != "slip":
+        raise click.BadParameter(f"unknown fault {kind!r} (known: slip)")
+
+    def inject(step, action: dict) -> dict:
+        return {**action, "slip": True} if action.get("type") == "grasp" else action
+    return inject
+
+
+def _wait_turn(mission: Any, agent: Any, timeout: float) -> bool:
+    """Until the previous sub-task's goal holds in the merged view, re-checked on every change."""
+    deadline = time.monotonic() + timeout
+    from pmk_net.agent.runtime import AgentTimeout
+    while time.monotonic() < deadline:
+        if mission.turn_has_come():
+            return True
+        seen = sum(agent.vv().values())
+        try:
+            agent.wait_for(lambda r, seen=seen: sum(r.vv().values()) > seen,
+                           timeout=min(5.0, max(0.1, deadline - time.monotonic())))
+        except AgentTimeout:
+            pass
+    return False
+
+
+def command(cfg: RobotConfig) -> click.Command:
+    @click.command(name=cfg.robot)
+    @world_options
+    @click.option("--scene", "scene_file", required=True, type=click.Path(exists=True, dir_okay=False),
+                  help="The scene file: its catalogue of tags and classes (no positions are used).")
+    @click.option("--task", default="ServeWine", show_default=True, help="The task of the ontology to do.")
+    @click.option("--turn-timeout", default=900.0, show_default=True, help="How long to wait for this robot's turn (s).")
+    @click.option("--fault", default=None, help="Inject a fault on purpose: 'slip' (every grasp slips).")
+    @click.option("-v", "--verbose", count=True)
+    def main(world: str, zenoh_opts: Any, scene_file: str, task: str, turn_timeout: float,
+             fault: str | None, verbose: int) -> None:
+        logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(verbose, 2)],
+                            format=f"%(asctime)s %(levelname).1s {cfg.robot} %(name)s: %(message)s",
+                            stream=sys.stderr)
+        from agents.build import build_mission
+        from pmk_net.agent.runtime import Agent
+        from pmk_net.knowledge.ontology import load_ontology
+        from pmk_net.planning.tasks import load_task
+        from pmk_net.sim.scene import load_scene
+        from pmk_net.transport.simlink import SimClient
+
+        scene = dataclasses.replace(load_scene(scene_file), world=world)
+        onto = load_ontology()
+        the_task = load_task(onto, task)
+        with Agent(world, cfg.robot, zenoh_opts, ontology=onto) as agent, SimClient(world, zenoh_opts) as sim:
+            if not sim.wait_ready(30):
+                raise click.ClickException(f"world {world}: no simulated world answers")
+            mission = build_mission(cfg, scene=scene, world_link=sim, knowledge=agent, ontology=onto,
+                                    task=task, say=_say, fault=_fault(fault, the_task.target_class))
+            _say(f"[{cfg.robot}] joined world {world}; task {task}: "
+                 + ", ".join(st.label for st in mission.scope.subtasks))
+            if not _wait_turn(mission, agent, turn_timeout):
+                _say(f"RESULT failed: {cfg.robot}'s turn never came within {turn_timeout:.0f} s")
+                sys.exit(2)
+            out = mission.run()
+            _say(f"RESULT {'ok' if out.ok else 'failed'}: {out.message} "
+                 f"({out.steps} steps, {out.replans} replans, {mission.x.eyes.frames} frames)")
+            agent.call(lambda: None)  # let the last deltas leave before the session closes
+            time.sleep(0.5)  # give subscribers a moment for the final deltas (no ack in zenoh put)
+        sys.exit(0 if out.ok else 1)
+    return main

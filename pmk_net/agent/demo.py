@@ -1,0 +1,216 @@
+"""``pmk demo serve-wine|serve-coffee``: the case study end to end, each part its own process.
+
+The world server (pybullet), the recorder (``pmk record``), the YuMi and the TIAGo agents are
+started with ``subprocess`` (never a fork after ``zenoh.open``); the world listens on a free
+loopback port and everyone else connects to it. Their lines are shown as they come; the run
+succeeds only when the simulator (ground truth, used for this final check alone) shows the
+drink at the customer.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import json
+import math
+import os
+import queue
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import click
+
+from pmk_net.cliopts import world_options
+
+__all__ = ["demo", "Supervisor", "DEMOS", "check_served"]
+
+#: demo name -> (task in the ontology, scene shipped with the package)
+DEMOS = {"serve-wine": ("ServeWine", "ioclab.toml"), "serve-coffee": ("ServeCoffee", "ioclab-coffee.toml")}
+#: how near the customer (horizontally, m) a held drink counts as served
+SERVED_WITHIN = 1.0
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def shipped_scene(name: str) -> Path:
+    return Path(str(importlib.resources.files("pmk_net.scenes") / name))
+
+
+@dataclass
+class Child:
+    name: str
+    proc: subprocess.Popen
+    lines: list[str] = field(default_factory=list)
+
+
+class Supervisor:
+    """Starts children, relays their stdout lines (prefixed), stops them in reverse order."""
+
+    def __init__(self, echo=click.echo) -> None:
+        self.children: list[Child] = []
+        self.events: queue.Queue[tuple[str, str | None]] = queue.Queue()
+        self.echo = echo
+
+    def start(self, name: str, args: list[str]) -> Child:
+        env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONHASHSEED": "0"}
+        proc = subprocess.Popen([sys.executable, *args], stdout=subprocess.PIPE, stderr=None,
+                                stdin=subprocess.DEVNULL, text=True, bufsize=1, env=env)
+        child = Child(name, proc)
+        self.children.append(child)
+        threading.Thread(target=self._read, args=(child,), daemon=True).start()
+        return child
+
+    def _read(self, child: Child) -> None:
+        assert child.proc.stdout is not None
+        for line in child.proc.stdout:
+            child.lines.append(line.rstrip("\n"))
+            self.events.put((child.name, line.rstrip("\n")))
+        self.events.put((child.name, None))
+
+    def wait_line(self, name: str, test, timeout: float) -> str:
+        """Relay lines until ``name`` prints one that ``test`` accepts."""
+        deadline = time.monotonic() + timeout
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise click.ClickException(f"{name} did not get ready within {timeout:.0f} s")
+            try:
+                who, line = self.events.get(timeout=left)
+            except queue.Empty:
+                continue
+            if line is None:
+                if who == name:
+                    raise click.ClickException(f"{name} exited before it was ready")
+                continue
+            self.show(who, line)
+            if who == name and test(line):
+                return line
+
+    def relay_until_exit(self, names: set[str], timeout: float) -> bool:
+        """Relay every line until all of ``names`` have exited; False on timeout."""
+        open_ = set(names)
+        deadline = time.monotonic() + timeout
+        while open_:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return False
+            try:
+                who, line = self.events.get(timeout=left)
+            except queue.Empty:
+                continue
+            if line is None:
+                open_.discard(who)
+            else:
+                self.show(who, line)
+        return True
+
+    def show(self, who: str, line: str) -> None:
+        self.echo(f"{who:>7} | {line}")
+
+    def code(self, name: str) -> int | None:
+        child = next(c for c in self.children if c.name == name)
+        try:
+            return child.proc.wait(10)
+        except subprocess.TimeoutExpired:
+            return None
+
+    def stop(self) -> None:
+        for child in reversed(self.children):
+            if child.proc.poll() is None:
+                child.proc.send_signal(signal.SIGINT)
+        for child in reversed(self.children):
+            try:
+                child.proc.wait(15)
+            except subprocess.TimeoutExpired:
+                child.proc.kill()
+                child.proc.wait(5)
+
+
+def check_served(truth: dict[str, Any], target_class: str) -> tuple[bool, str]:
+    """The final check, on the simulator's ground truth: a drink of the task's class is held up
+    near the customer."""
+    cls = target_class.rsplit("#", 1)[-1]
+    cx, cy = truth["customer"][0], truth["customer"][1]
+    best = None
+    for oid, o in truth["objects"].items():
+        if o["class"] != cls:
+            continue
+        x, y, z = o["position"]
+        d = math.hypot(x - cx, y - cy)
+        if best is None or d < best[0]:
+            best = (d, oid, z)
+    if best is None:
+        return False, f"no {cls} in the world"
+    d, oid, z = best
+    ok = d <= SERVED_WITHIN and z > 0.3
+    return ok, (f"{oid} is {d:.2f} m from the customer, {z:.2f} m above the floor "
+                f"({'served' if ok else 'NOT served'}; needs ≤ {SERVED_WITHIN} m and off the floor)")
+
+
+def run_demo(name: str, scene: Path, world: str, zenoh_opts: Any, log_dir: Path, timeout: float,
+             fault: str | None = None, echo=click.echo) -> int:
+    from pmk_net.knowledge.ontology import load_ontology
+    from pmk_net.planning.tasks import load_task
+    from pmk_net.transport.config import ZenohOptions
+    from pmk_net.transport.simlink import SimClient
+
+    task, _ = DEMOS[name]
+    target_class = load_task(load_ontology(), task).target_class
+    port = free_port()
+    seed = f"tcp/127.0.0.1:{port}"
+    peer = ["--world", world, "--mode", zenoh_opts.mode, "--listen", "tcp/127.0.0.1:0", "--connect", seed]
+    log_dir.mkdir(parents=True, exist_ok=True)
+    mcap = log_dir / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}-{port}.mcap"
+    sup = Supervisor(echo)
+    codes: dict[str, int | None] = {}
+    finished, ok, why = False, False, "not checked"
+    echo(f"pmk demo {name}: task {task}, scene {scene}, world {world}, seed {seed}")
+    try:
+        sup.start("world", ["-m", "pmk_net.sim.server", "--scene", str(scene), "--world", world,
+                            "--listen", seed])
+        sup.wait_line("world", lambda l: l.startswith("{") and json.loads(l).get("ready"), 120)
+        sup.start("record", ["-m", "pmk_net.cli", "record", *peer, "-o", str(mcap)])
+        sup.wait_line("record", lambda l: l.startswith("recording world"), 60)
+        extra = ["--fault", fault] if fault else []
+        for robot in ("yumi", "tiago"):
+            sup.start(robot, ["-m", f"agents.{robot}", *peer, "--scene", str(scene), "--task", task, *extra])
+        finished = sup.relay_until_exit({"yumi", "tiago"}, timeout)
+        codes = {r: sup.code(r) for r in ("yumi", "tiago")}
+        with SimClient(world, ZenohOptions(connect=(seed,))) as sim:
+            ok, why = check_served(sim.ground_truth(), target_class)
+    finally:
+        sup.stop()
+    echo("")
+    echo(f"agents: yumi exit {codes.get('yumi')}, tiago exit {codes.get('tiago')}"
+         + ("" if finished else f" (stopped after {timeout:.0f} s)"))
+    echo(f"simulator check: {why}")
+    echo(f"knowledge traffic recorded in {mcap}")
+    success = ok and finished and all(c == 0 for c in codes.values())
+    echo(f"RESULT: {'SUCCESS' if success else 'FAILURE'} — {task}")
+    return 0 if success else 1
+
+
+@click.command()
+@click.argument("name", type=click.Choice(sorted(DEMOS)))
+@click.option("--scene", "scene_file", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="Another scene file (the shipped one of the demo by default).")
+@click.option("--logs", "log_dir", type=click.Path(file_okay=False), default="logs", show_default=True,
+              help="Where the MCAP recording goes.")
+@click.option("--timeout", default=900.0, show_default=True, help="Give up after this many seconds.")
+@click.option("--fault", default=None, help="Inject a fault on purpose (tests): 'slip' makes every grasp slip.")
+@world_options
+def demo(name: str, scene_file: str | None, log_dir: str, timeout: float, fault: str | None,
+         world: str, zenoh_opts: Any) -> None:
+    """Run a serve task end to end: world, YuMi, TIAGo and recorder, each its own process."""
+    scene = Path(scene_file) if scene_file else shipped_scene(DEMOS[name][1])
+    sys.exit(run_demo(name, scene, world, zenoh_opts, Path(log_dir), timeout, fault))
