@@ -165,6 +165,15 @@ class Link:
         self.session.put(keys.answers(self.world, self.agent, predicate), payload,
                          congestion_control=zenoh.CongestionControl.BLOCK)
 
+    def confirm_log(self, writer: str, seq: int, timeout: float) -> int:
+        """Blocking: ask every holder of ``writer``'s graph for delta ``seq``; the number of
+        replies. Each reply leaves its holder after the puts sent before this get (one link,
+        one priority, in order), so this tells that those deltas arrived. Never call it on a
+        thread that must answer the get itself."""
+        selector = keys.log(self.world, writer) + f"?from={seq};to={seq}"
+        replies = self.session.get(selector, consolidation=zenoh.ConsolidationMode.NONE, timeout=timeout)
+        return sum(1 for r in replies if r.ok is not None)
+
     # --- background gets ------------------------------------------------------------------
     def fetch_log(self, writer: str, start: int, end: int, timeout: float, context: Any = None) -> None:
         """Ask every holder of ``writer``'s graph for seqs start..end; one Fetched when done."""

@@ -44,3 +44,20 @@ def test_robot_api(world, seed_endpoint, client):
         agent.wait_for(lambda r: r.seq("robot") == 8, timeout=1)
     with pytest.raises(AgentTimeout):
         agent.vv()  # stopped
+
+
+def test_flush_returns_once_every_holder_has_the_last_delta(world, seed_endpoint, spawn):
+    watcher = spawn("watcher")
+    agent = Agent(world, "burst", ZenohOptions(connect=(seed_endpoint,))).start()
+    try:
+        watcher.cmd("wait_alive", agents=["burst"])
+        n, size = 30, 300
+        for i in range(n):
+            agent.assert_facts(add=[(URIRef(individual(world, f"o{i}-{j}")), PMK.mass, Literal(float(j)))
+                                    for j in range(size)])
+        assert agent.flush() == 2  # this replica and the watcher's confirmed the last delta
+        assert watcher.cmd("state")["vv"]["burst"] == n
+        watcher.close()
+        assert agent.flush(timeout=1.0) == 1  # only this replica holds it now
+    finally:
+        agent.stop()  # stop() flushes too: closing a session drops what zenoh still queues
