@@ -15,6 +15,7 @@
     │   └── JavaMissing          HermiT needs a Java runtime
     ├── SceneError               a scene file with errors: file, entry and what was expected
     ├── SimulationError
+    ├── TransportError           a zenoh session that cannot open (endpoint taken, nothing to connect)
     ├── GeometryError            (also a ValueError) an array of the wrong shape, a bad transform
     ├── PerceptionError          (also a ValueError) an image or catalogue perception cannot use
     └── NoPlan                   no sequence of actions reaches the goal (planning)
@@ -26,7 +27,7 @@ __all__ = [
     "PmkError", "ProtocolError", "UnsupportedVersion", "BadTerm", "WrongWriter",
     "PayloadTooLarge", "BadName", "UnknownIndividual", "UnknownPredicate", "BadArguments",
     "MissingFact", "OntologyError", "JavaMissing", "SceneError", "SimulationError",
-    "GeometryError", "PerceptionError", "NoPlan",
+    "GeometryError", "PerceptionError", "NoPlan", "TransportError",
 ]
 
 
@@ -150,3 +151,11 @@ class NoPlan(PmkError):
     def __init__(self, goal: str, reason: str) -> None:
         self.goal, self.reason = goal, reason
         super().__init__(f"no plan reaches {goal}: {reason}")
+
+
+class TransportError(PmkError):
+    """The zenoh session could not be opened with the given endpoints or configuration."""
+
+    def __init__(self, what: str, detail: str) -> None:
+        self.what, self.detail = what, detail
+        super().__init__(f"{what}: {detail}")

@@ -17,6 +17,7 @@ from typing import Any
 import click
 
 from pmk_net.cliopts import world_options
+from pmk_net.errors import PmkError
 
 __all__ = ["agent", "query", "world"]
 
@@ -38,11 +39,14 @@ def agent(name: str, world: str, zenoh_opts: Any, digest_period: float) -> None:
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    with Agent(world, name, zenoh_opts, digest_period=digest_period) as a:
-        click.echo(f"agent {name} joined world {world} (zenoh {a.link.zid}) at vv {a.vv()}", err=True)
-        while not stop.wait(0.5):
-            pass
-        click.echo(f"agent {name} stopping", err=True)
+    try:
+        with Agent(world, name, zenoh_opts, digest_period=digest_period) as a:
+            click.echo(f"agent {name} joined world {world} (zenoh {a.link.zid}) at vv {a.vv()}", err=True)
+            while not stop.wait(0.5):
+                pass
+            click.echo(f"agent {name} stopping", err=True)
+    except PmkError as exc:
+        raise click.ClickException(str(exc)) from None
 
 
 def _parse_args(pairs: tuple[str, ...]) -> dict[str, str]:
@@ -111,8 +115,11 @@ def query(target: str, predicate: str, args: tuple[str, ...], world: str, zenoh_
         keys.query(world, target, predicate)
     except ValueError as exc:
         raise click.BadParameter(str(exc)) from exc
-    with Client(world, zenoh_opts) as c:
-        replies = c.query(target, predicate, _parse_args(args), timeout=timeout)
+    try:
+        with Client(world, zenoh_opts) as c:
+            replies = c.query(target, predicate, _parse_args(args), timeout=timeout)
+    except PmkError as exc:
+        raise click.ClickException(str(exc)) from None
     if as_json:
         click.echo(json.dumps([{"agent": a.agent, **({"reply": a.reply.to_wire()} if a.reply else
                                                     {"error": a.error.to_wire()})} for a in replies],
@@ -158,10 +165,13 @@ def world(world: str, zenoh_opts: Any, with_stats: bool, wait: float, as_json: b
     """List the world's members, their version vectors, and whether their digests agree."""
     from pmk_net.transport.client import Client
 
-    with Client(world, zenoh_opts) as c:
-        members = c.members()
-        digests = c.digests(expect=set(members), wait=wait)
-        stats = {a.agent: a.reply.answers[0] for a in c.query("*", "stats") if a.reply} if with_stats else {}
+    try:
+        with Client(world, zenoh_opts) as c:
+            members = c.members()
+            digests = c.digests(expect=set(members), wait=wait)
+            stats = {a.agent: a.reply.answers[0] for a in c.query("*", "stats") if a.reply} if with_stats else {}
+    except PmkError as exc:
+        raise click.ClickException(str(exc)) from None
     report = world_report(members, digests)
     if with_stats:
         report["stats"] = stats

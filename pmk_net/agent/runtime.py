@@ -57,6 +57,7 @@ class _Waiter:
     condition: Callable[[Any], bool]
     done: threading.Event
     subject: str = "replica"  # or "membership"
+    error: BaseException | None = None
 
 
 _STOP = object()
@@ -203,6 +204,8 @@ class Agent:
         if not waiter.done.wait(timeout):
             self.call(lambda: self._waiters.remove(waiter) if waiter in self._waiters else None)
             raise AgentTimeout(f"agent {self.name}: condition not met within {timeout} s")
+        if waiter.error is not None:
+            raise waiter.error
 
     def provide(self, predicate: str, fn: Callable[[Any, dict[str, Any]], tuple[list[Any], list[str]]]) -> None:
         """Answer ``predicate`` with ``fn(answerer, args) -> (answers, explanation)`` on the loop
@@ -279,9 +282,8 @@ class Agent:
         for w in list(self._waiters):
             try:
                 met = w.condition(self.replica if w.subject == "replica" else self.membership)
-            except Exception:
-                log.exception("agent %s: a wait_for condition raised", self.name)
-                met = True  # a broken condition must not hang its caller forever
+            except Exception as exc:  # handed to the waiting caller, who wrote the condition
+                w.error, met = exc, True
             if met:
                 self._waiters.remove(w)
                 w.done.set()

@@ -18,8 +18,8 @@ import zenoh
 
 from pmk_net.errors import ProtocolError
 from pmk_net.transport import keys
-from pmk_net.transport.config import ZenohOptions, zenoh_config
-from pmk_net.transport.link import settle
+from pmk_net.transport.config import ZenohOptions
+from pmk_net.transport.link import open_session, settle
 from pmk_net.vocab import check_name
 from pmk_net.wire import Digest, QueryError, QueryReply, QueryRequest
 from pmk_net.wire.codec import unpack
@@ -48,7 +48,7 @@ class Client:
         self.session: zenoh.Session | None = None
 
     def __enter__(self) -> "Client":
-        self.session = zenoh.open(zenoh_config(self.opts))
+        self.session = open_session(self.opts)
         settle(self.session)
         return self
 

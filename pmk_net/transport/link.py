@@ -11,18 +11,20 @@ callbacks run on zenoh's threads). Gets run in the background and report one
 from __future__ import annotations
 
 import logging
+import re
 import threading
 import time
 from typing import Any, Callable
 
 import zenoh
 
+from pmk_net.errors import TransportError
 from pmk_net.transport import keys
 from pmk_net.transport.config import ZenohOptions, zenoh_config
 from pmk_net.transport.events import Fetched, Presence, Request, Sample
 from pmk_net.vocab import check_name
 
-__all__ = ["Link", "settle"]
+__all__ = ["Link", "settle", "open_session"]
 
 log = logging.getLogger(__name__)
 
@@ -40,6 +42,16 @@ def _agent_of(key: str) -> str | None:
         return check_name("agent", name)
     except ValueError:
         return None
+
+
+def open_session(opts: ZenohOptions) -> zenoh.Session:
+    """``zenoh.open`` with its errors as :class:`TransportError` (without zenoh's source paths)."""
+    try:
+        return zenoh.open(zenoh_config(opts))
+    except zenoh.ZError as exc:
+        detail = re.sub(r" at /\S+?\.rs:\d+\.?", "", str(exc))
+        raise TransportError(f"cannot open a zenoh {opts.mode} session (listen {list(opts.listen) or 'default'}, "
+                             f"connect {list(opts.connect)})", detail) from None
 
 
 def settle(session: zenoh.Session, quiet: float = 0.15, limit: float = 2.0) -> int:
@@ -72,7 +84,7 @@ class Link:
 
     # --- lifecycle ---------------------------------------------------------------------
     def open(self) -> "Link":
-        self.session = zenoh.open(zenoh_config(self.opts))
+        self.session = open_session(self.opts)
         try:
             self._declare(self.session)
             settle(self.session)

@@ -42,6 +42,8 @@ def test_robot_api(world, seed_endpoint, client):
         with pytest.raises(AgentTimeout):
             agent.wait_for(lambda r: r.seq("robot") > 100, timeout=0.2)
         agent.wait_for(lambda r: r.seq("robot") == 8, timeout=1)
+        with pytest.raises(ZeroDivisionError):  # a broken condition reaches its caller
+            agent.wait_for(lambda r: 1 / 0 > 0, timeout=1)
     with pytest.raises(AgentTimeout):
         agent.vv()  # stopped
 
