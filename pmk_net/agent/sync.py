@@ -118,4 +118,7 @@ class Sync:
         if mine > seq_before:
             self.fetch_log(writer, mine + 1, end, who)
         else:
+            # nobody could serve the range (a forged early delta names seqs no one wrote):
+            # back off, or the log -> snapshot -> gap -> log cycle repeats at full speed
+            self.inflight[self._key(context)] = self.now() + self.retry_s
             self.fetch_snapshot(who or "*")

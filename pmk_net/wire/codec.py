@@ -211,7 +211,7 @@ def unpack(payload: bytes | bytearray | memoryview, *, limit: int = MAX_PAYLOAD)
         raise ProtocolError(f"payload must be a msgpack map, got {type(message).__name__}")
     if "v" not in message:
         raise ProtocolError("payload has no 'v' field (expected \"v\": 1)")
-    if message["v"] != PROTOCOL_VERSION or isinstance(message["v"], bool):
+    if type(message["v"]) is not int or message["v"] != PROTOCOL_VERSION:  # 1.0 and True are not 1
         raise UnsupportedVersion(message["v"], PROTOCOL_VERSION)
     return message
 

@@ -115,7 +115,7 @@ class Delta:
 
     @classmethod
     def from_wire(cls, msg: Mapping[str, Any]) -> "Delta":
-        if msg.get("v") != PROTOCOL_VERSION or isinstance(msg.get("v"), bool):
+        if type(msg.get("v")) is not int or msg.get("v") != PROTOCOL_VERSION:  # 1.0 and True are not 1
             raise UnsupportedVersion(msg.get("v"), PROTOCOL_VERSION)
         graph = _field(msg, "graph", str, "the writer's graph IRI")
         _iri(graph, "graph")
