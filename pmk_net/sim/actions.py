@@ -102,7 +102,7 @@ def _move(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
 
 def _home(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     arm = robot.arm(a.get("arm"))
-    err = motion.move_joints(world, robot, arm.joints, arm.home)
+    err = motion.go_home(world, robot, arm)
     ok = err < motion.TRACK_TOL
     return _result(ok, "" if ok else f"blocked on the way home (tracking error {err:.3f})", a, robot, arm)
 
@@ -210,15 +210,65 @@ def _grasp_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> l
     if mode == "top":
         closing = _vec(a, "closing", default=_horizontal_from(robot, arm, g).tolist())
         return [motion.tool_rotation((0, 0, -1), closing), motion.tool_rotation((0, 0, -1), -closing)]
-    app = _unit(_vec(a, "approach"), "approach") if "approach" in a else _horizontal_from(robot, arm, g)
+    if "approach" in a:
+        apps = [_unit(_vec(a, "approach"), "approach")]
+    else:  # from the arm's shoulder first, then turned either way (clear of box walls, say)
+        base = _horizontal_from(robot, arm, g)
+        apps = [_rot_z(base, t) for t in (0.0, 0.5, -0.5)]
     frames = []
-    for pitch in (0.0, 0.35, 0.7):  # tilt the approach down when the level one is out of reach
-        d = app.copy()
-        d[2] = 0.0
-        d = _unit(d, "approach") * math.cos(pitch) + np.array([0, 0, -math.sin(pitch)])
-        for up in (1, -1):
-            frames.append(motion.tool_rotation(d, np.cross([0, 0, up], d)))
+    for app in apps:
+        for pitch in (0.0, 0.35):  # tilt the approach down when the level one is out of reach
+            d = app.copy()
+            d[2] = 0.0
+            d = _unit(d, "approach") * math.cos(pitch) + np.array([0, 0, -math.sin(pitch)])
+            for up in (1, -1):
+                frames.append(motion.tool_rotation(d, np.cross([0, 0, up], d)))
     return frames
+
+
+def _rot_z(v: np.ndarray, t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]])
+
+
+def _choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray], g: np.ndarray, top: bool,
+                  lift: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]] | None:
+    """The first grasp frame reachable through its whole approach (above, pre-grasp, grasp,
+    lift) whose arm sweeps through no other object's box."""
+    for R in frames:
+        pre = g - R[:, 0] * 0.05
+        above = pre + np.array([0, 0, 0.0 if top else 0.18])
+        then = [pre, g, g + np.array([0.0, 0.0, lift])]
+        q = motion.approach_config(robot, arm, above, R, then, tries=1, world=world)
+        if q is None:
+            continue
+        if _approach_hits(world, robot, arm, _chain(robot, arm, q, R, then), g):
+            continue
+        return R, pre, above, then
+    return None
+
+
+def _chain(robot: Robot, arm: Arm, q: tuple[float, ...], R: np.ndarray,
+           points: list[np.ndarray]) -> list[tuple[float, ...]]:
+    """The joints at each of ``points``, solved in order from ``q`` (as the lines will go)."""
+    out, cur = [q], robot.q()
+    cur.update(zip(arm.joints, q))
+    pos, orn = robot.base_pose()
+    robot.kin.set_base(pos, orn)
+    for p in points:
+        for k in (0.5, 1.0):
+            target = p if k == 1.0 else (np.asarray(robot.kin.link_pose(arm.tcp)[0]) + p) / 2
+            ik = robot.kin.solve(arm.tcp, arm.joints, target, R, cur, restarts=0, elbow=arm.elbow,
+                                 iters=motion.WAYPOINT_ITERS)
+            cur.update(zip(arm.joints, ik.q))
+            out.append(ik.q)
+    return out
+
+
+def _approach_hits(world: "World", robot: Robot, arm: Arm, configs: list[tuple[float, ...]], g: np.ndarray) -> bool:
+    """Whether the arm, at the approach's configurations, is inside any object's box but the one
+    being grasped (the box containing ``g``; an open box counts by its walls)."""
+    return any(motion.config_hits(world, robot, arm, q, margin=0.01, spare=g) for q in configs)
 
 
 def _grasp(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
@@ -230,20 +280,14 @@ def _grasp(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
         return _result(False, "the gripper already holds something", a, robot, arm)
     frames = _grasp_frames(robot, arm, a, g)
     top = a.get("mode", "lateral") == "top"
-    plan = None
-    for R in frames:
-        pre = g - R[:, 0] * 0.05
-        above = pre + np.array([0, 0, 0.0 if top else 0.12])
-        if all(robot.kin_solve(arm, p, R, restarts=2).ok for p in (above, g)):
-            plan = (R, pre, above)
-            break
+    plan = _choose_grasp(world, robot, arm, frames, g, top, lift)
     if plan is None:
         return _result(False, f"no grasp pose at {g.round(3).tolist()} is within the {arm.name} arm's reach",
                        a, robot, arm)
-    R, pre, above = plan
+    R, pre, above, then = plan
     width = _num(a, "width", 0.0, 0.0, 0.2)
     motion.set_fingers(world, robot, arm, _opening(arm, width + 0.02), steps=24)
-    ok, why = motion.transit(world, robot, arm, above, R)
+    ok, why = motion.approach(world, robot, arm, above, R, then)
     for p in ((pre, g) if ok else ()):
         ok, why = motion.line(world, robot, arm, p, R)
         if not ok:
@@ -297,10 +341,10 @@ def _place(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
         return _result(False, "nothing is held to place", a, robot, arm)
     _, R = robot.tcp_pose(arm)
     above = p + np.array([0, 0, 0.10])
-    if not all(robot.kin_solve(arm, q, R, restarts=2).ok for q in (above, p)):
+    if motion.approach_config(robot, arm, above, R, [p]) is None:
         return _result(False, f"the place pose {p.round(3).tolist()} is out of the {arm.name} arm's reach",
                        a, robot, arm)
-    ok, why = motion.transit(world, robot, arm, above, R)
+    ok, why = motion.approach(world, robot, arm, above, R, [p])
     if ok:
         ok, why = motion.line(world, robot, arm, p, R, tolerate_block=True)
     if not ok:
@@ -342,11 +386,11 @@ def _push(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     # fingers down, half open: the object sits in the fork between the fingertips
     R = motion.tool_rotation((0, 0, -1), np.cross([0, 0, 1], d))
     start = contact - d * 0.05
-    for p in (start + [0, 0, 0.10], start, contact + d * dist):
-        if not robot.kin_solve(arm, p, R, restarts=2).ok:
-            return _result(False, f"the push path through {p.round(3).tolist()} is out of reach", a, robot, arm)
+    if motion.approach_config(robot, arm, start + [0, 0, 0.10], R, [start, contact + d * dist]) is None:
+        return _result(False, f"the push from {start.round(3).tolist()} along {d[:2].round(2).tolist()} is out "
+                       f"of the {arm.name} arm's reach", a, robot, arm)
     motion.set_fingers(world, robot, arm, _opening(arm, 0.03), steps=12)
-    ok, why = motion.transit(world, robot, arm, start + [0, 0, 0.10], R)
+    ok, why = motion.approach(world, robot, arm, start + [0, 0, 0.10], R, [start, contact + d * dist])
     if ok:
         ok, why = motion.line(world, robot, arm, start, R, pieces=2)
     if not ok:
@@ -361,7 +405,10 @@ def _push(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
         felt |= set(motion.finger_contacts(robot, arm))
         if not ok:
             break
-    motion.line(world, robot, arm, robot.tcp_pose(arm)[0] + [0, 0, 0.10], R, pieces=2, tolerate_block=True)
+    # back off first (the fingers may rest on what they pushed), then up
+    motion.line(world, robot, arm, robot.tcp_pose(arm)[0] - np.r_[d[:2], 0.0] * 0.04, R, pieces=1,
+                tolerate_block=True)
+    motion.line(world, robot, arm, robot.tcp_pose(arm)[0] + [0, 0, 0.12], R, pieces=2, tolerate_block=True)
     felt -= {world.floor}
     if not ok:
         return _result(False, why, a, robot, arm)

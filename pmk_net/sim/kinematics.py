@@ -135,9 +135,11 @@ class Kinematics:
              elbow: int | None = None) -> IKResult:
         q = {j: float(np.clip(q0.get(j, 0.0), *self.limits[j])) for j in self.movable}
         cols = [self.movable.index(j) for j in joints]
-        lam2 = 0.05 ** 2
         ep = er = np.inf
         for it in range(1, iters + 1):
+            # first half: damped, with the elbow bias; then little damping to converge precisely
+            late = it > iters // 2
+            lam2 = (0.01 if late else 0.05) ** 2
             self.set_joints(q)
             pos, R = self.link_pose(link)
             e_pos = target - pos
@@ -153,7 +155,7 @@ class Kinematics:
                 e = np.concatenate([e_pos, 0.3 * e_rot])
             JJ = J.T @ np.linalg.inv(J @ J.T + lam2 * np.eye(J.shape[0]))
             step = JJ @ e
-            if elbow is not None:
+            if elbow is not None and not late:
                 # gradient of the elbow's height, projected into the task's null space
                 up = self.jacobian(elbow, q)[0][2, cols]
                 step += 0.05 * (np.eye(len(cols)) - JJ @ J) @ up

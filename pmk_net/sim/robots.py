@@ -183,12 +183,12 @@ class Robot:
 
     # -- kinematics --------------------------------------------------------------------------
     def kin_solve(self, arm: Arm, position: Sequence[float], rotation: np.ndarray | None, *,
-                  restarts: int = 4, link: int | None = None) -> IKResult:
+                  restarts: int = 4, link: int | None = None, iters: int = 150, seed: int = 0) -> IKResult:
         """Limit-respecting IK for ``arm``'s tool (or ``link``) from the robot's current joints."""
         pos, orn = self.base_pose()
         self.kin.set_base(pos, orn)
         return self.kin.solve(arm.tcp if link is None else link, arm.joints, position, rotation, self.q(),
-                              restarts=restarts, elbow=arm.elbow)
+                              restarts=restarts, elbow=arm.elbow, iters=iters, seed=seed)
 
     def command(self, joints: Sequence[int], targets: Sequence[float], *, force_scale: float = 1.0,
                 max_velocity: float | None = None) -> None:
