@@ -58,7 +58,12 @@ def render(summary: dict[str, Any], console: Any) -> None:
     """Print ``summary`` as rich tables on ``console``."""
     from rich.table import Table
 
-    state = "complete" if summary["complete"] else f"TORN ({summary['torn']}) — read up to the last whole chunk"
+    if summary["complete"]:
+        state = "complete"
+    elif summary["torn"]:
+        state = f"TORN ({summary['torn']}) — read up to the last whole chunk"
+    else:
+        state = "OPEN (no footer: still being written, or its writer was killed) — read up to the last flushed chunk"
     console.print(f"[bold]{summary['file']}[/]  world [cyan]{summary['world']}[/]  {summary['messages']} messages "
                   f"over {summary['duration_s']:.3f} s  {state}")
     console.print(f"agents: {', '.join(summary['agents']) or '(none)'}")

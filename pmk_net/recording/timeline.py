@@ -90,8 +90,8 @@ def _events(rec: Recording, ax, lanes: list[str], colours: dict, end_s: float) -
     if rj:
         ax.scatter(rj, [-0.8] * len(rj), marker="x", color="red", label="rejected message")
     ax.set_yticks(range(len(lanes)), lanes)
-    ax.set_ylim(-1.2, max(len(lanes) - 0.4, 0.6))
+    ax.set_ylim(-1.4, max(len(lanes) - 0.4, 0.6))
     ax.set_ylabel("agent")
     handles, labels = ax.get_legend_handles_labels()
     if handles:
-        ax.legend(loc="upper left", fontsize="x-small", ncol=4)
+        ax.legend(loc="lower left", fontsize="x-small", ncol=7)  # the row below the lanes is free
