@@ -62,6 +62,9 @@ class Executor:
         self.held: dict[str, str] = {}                  # arm IRI -> artifact
         self.last_tcp: dict[str, list] = {}             # arm IRI -> its tool point, as it last said
         self.pose_facts: list = []                       # the robot's own pose triples
+        state = world.robot_state(body.robot)
+        #: where each arm's tool rests at the start, out of the way (its own proprioception)
+        self.rest = {name: a.get("tcp_position") for name, a in (state.get("arms") or {}).items()}
         self.world_name = eyes.objects[0].iri.split("/world/")[1].split("/")[0] if eyes.objects else ""
         self.stations: dict[str, tuple[float, float, float]] = {}
 
@@ -80,15 +83,24 @@ class Executor:
         return seen
 
     def home(self, step: Step, tcp: list | None = None) -> None:
-        """Take the free arm out of the cameras' view: straight up first, so that the swing
-        home passes above what it just handled."""
+        """Take the free arm out of the cameras' view without sweeping the table: up, then
+        over to above where it rested at the start, keeping the hand's orientation (the
+        world's free moves, and its joint-space "home", avoid no obstacle)."""
         name = self._arm(step)
         if name is None or step.arm in self.held:
             return
-        if tcp:
-            self.world.act(self.body.robot, {"type": "move", "arm": name,
-                                             "position": [tcp[0], tcp[1], tcp[2] + 0.12]})
-        self.world.act(self.body.robot, {"type": "home", "arm": name})
+        state = self.world.robot_state(self.body.robot)["arms"].get(name) or {}
+        here, rot = state.get("tcp_position"), state.get("tcp_rotation")
+        rest = self.rest.get(name)
+        if not here or not rot or not rest:
+            return
+        keep = {"approach": [r[0] for r in rot], "closing": [r[1] for r in rot]}
+        high = max(here[2], rest[2]) + 0.15
+        for p in ([here[0], here[1], high], [rest[0], rest[1], high]):
+            res = self.world.act(self.body.robot, {"type": "move", "arm": name, "position": p, **keep})
+            if not res.get("ok"):
+                log.info("rest waypoint %s: %s", p, res.get("reason"))
+                return
 
     def look_at(self, where) -> dict:
         return self.see(where)
@@ -158,12 +170,17 @@ class Executor:
         if not tcp or not rot:
             return
         keep = {"approach": [r[0] for r in rot], "closing": [r[1] for r in rot]}
-        high = max(to[2], tcp[2]) + 0.12
-        for p in ([tcp[0], tcp[1], high], [to[0], to[1], high]):
-            res = self.world.act(self.body.robot, {"type": "move", "arm": name, "position": p, **keep})
+        for lift in (0.12, 0.08, 0.05):  # the highest travel the arm reaches at both ends
+            high = max(to[2], tcp[2]) + lift
+            res = self.world.act(self.body.robot, {"type": "move", "arm": name,
+                                                   "position": [tcp[0], tcp[1], high], **keep})
             if not res.get("ok"):
-                log.info("carry waypoint %s: %s", p, res.get("reason"))
+                continue
+            res = self.world.act(self.body.robot, {"type": "move", "arm": name,
+                                                   "position": [to[0], to[1], high], **keep})
+            if res.get("ok"):
                 return
+            log.info("carry at %.2f m: %s", high, res.get("reason"))
 
     def _place(self, step: Step, sv: Survey) -> str:
         o, loc = step.artifact or "", step.location or ""
@@ -174,6 +191,9 @@ class Executor:
         action = ex.place_action(self._arm(step), centre, centre[2], part, approach)
         self.carry(step, action["position"])
         res = self._act(step, action)
+        if not res.get("ok") and "stuck" in str(res.get("reason")):
+            # open wide and let go before the arm moves on, or it drags the object along
+            self.world.act(self.body.robot, {"type": "gripper", "arm": self._arm(step), "open": True})
         self.held.pop(step.arm or "", None)
         self._holds(step, None)
         self.home(step, res.get("tcp_position"))
@@ -207,9 +227,9 @@ class Executor:
         for arm in arms:
             for push in pushes:
                 res = self._act(step, ex.push_action(self.body.arm_names.get(arm or ""), push))
-                if res.get("ok") or "out of reach" not in str(res.get("reason")):
+                if res.get("ok") or "reach" not in str(res.get("reason")):
                     break
-            if res.get("ok") or "out of reach" not in str(res.get("reason")):
+            if res.get("ok") or "reach" not in str(res.get("reason")):
                 step = replace(step, arm=arm)
                 break
         self.home(step, res.get("tcp_position"))
