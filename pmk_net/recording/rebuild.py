@@ -15,16 +15,25 @@ from typing import Iterable, Mapping
 
 from rdflib import Dataset, Graph, URIRef
 
+from pmk_net.errors import PmkError
 from pmk_net.knowledge.replica import Replica
 from pmk_net.recording.load import Recording
 from pmk_net.recording.wiredelta import Key, WireDecoder, WireDelta
 from pmk_net.vocab import graph_iri
 from pmk_net.wire.codec import MOD, Triple, hex256
 
-__all__ = ["State", "WriterGraph", "state_at", "state_at_vv", "INSPECTOR"]
+__all__ = ["State", "WriterGraph", "state_at", "state_at_vv", "INSPECTOR", "MissingDeltas"]
 
 #: the agent name of an offline replica (never a writer: it only reads)
 INSPECTOR = "pmk-inspect"
+
+
+class MissingDeltas(PmkError, LookupError):
+    """A version vector asks for deltas the recording does not hold."""
+
+    def __init__(self, writer: str, have: int, want: int) -> None:
+        self.writer, self.have, self.want = writer, have, want
+        super().__init__(f"the recording lacks delta {have + 1} of {writer} (the vv asks for {want})")
 
 
 @dataclass
@@ -120,7 +129,7 @@ def _build(rec: Recording, t: int, offered: dict[str, list[WireDelta]], vv: Mapp
             chain.append(d)
         g.held = len(by_seq) - g.seq
         if vv is not None and g.seq < vv[writer]:
-            raise LookupError(f"the recording lacks delta {g.seq + 1} of {writer} (digest vv wants {vv[writer]})")
+            raise MissingDeltas(writer, g.seq, vv[writer])
     return State(rec.world, t, writers, applied, rec.decoder, rec.hash_memo)
 
 
