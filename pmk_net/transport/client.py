@@ -59,14 +59,19 @@ class Client:
 
     def query(self, agent: str, predicate: str, args: dict[str, Any] | None = None,
               timeout: float = 5.0) -> list[Answered]:
-        """Ask ``agent`` (or ``*``) ``predicate``; one :class:`Answered` per replying agent."""
+        """Ask ``agent`` (or ``*``) ``predicate``; one :class:`Answered` per replying agent.
+
+        While gossip is still linking a new session, a query can reach an agent twice (directly
+        and through a peer that brokers for it); the first reply of each agent is kept."""
         key = keys.query(self.world, agent, predicate)
         payload = QueryRequest(args=dict(args or {})).to_msgpack()
-        out = []
+        out: dict[str, Answered] = {}
         for reply in self.session.get(key, payload=payload, consolidation=zenoh.ConsolidationMode.NONE,
                                       timeout=timeout):
-            out.append(self._answered(reply))
-        return sorted(out, key=lambda a: a.agent)
+            answered = self._answered(reply)
+            if answered.agent == "?" or answered.agent not in out:
+                out[answered.agent if answered.agent != "?" else f"?{len(out)}"] = answered
+        return sorted(out.values(), key=lambda a: a.agent)
 
     @staticmethod
     def _answered(reply: zenoh.Reply) -> Answered:

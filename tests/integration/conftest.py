@@ -73,12 +73,20 @@ class DriverProc:
             raise RuntimeError(f"agent {self.name} exited (code {self.proc.poll()})")
         return json.loads(line)
 
-    def cmd(self, op: str, timeout: float = 30, **fields: Any) -> dict[str, Any]:
+    def send(self, op: str, **fields: Any) -> None:
+        """Send a command without waiting (several agents can then work at once); read the
+        answer with :meth:`result`."""
         self.proc.stdin.write(json.dumps({"op": op, **fields}) + "\n")
         self.proc.stdin.flush()
+
+    def result(self, timeout: float = 30) -> dict[str, Any]:
         out = self.next(timeout)
         assert out.get("ok"), out
         return out
+
+    def cmd(self, op: str, timeout: float = 30, **fields: Any) -> dict[str, Any]:
+        self.send(op, **fields)
+        return self.result(timeout)
 
     def kill(self) -> None:
         self.proc.kill()

@@ -45,14 +45,21 @@ def test_three_agents_agree_and_answer_each_others_facts(spawn, client, world):
     vv = {}
     for i, a in enumerate(agents):
         vv[a.name] = a.cmd("assert", add=[_fact(world, f"thing{i}", i + 0.5)])["seq"]
+    for a in agents:  # then all three write at once
+        a.send("bulk", n=300, prefix=f"http://example.org/{world}/")
+    for a in agents:
+        vv[a.name] = a.result(timeout=60)["seq"]
+    assert vv == {n: 301 for n in NAMES}
     states = _wait_all(agents, vv)
     _same_digests(states)
-    # the hash of ana's graph is what §6 says it is, computed here from the triple alone
-    line = f"<{individual(world, 'thing0')}> <{PMK.mass}> \"0.5\"^^<http://www.w3.org/2001/XMLSchema#double> ."
-    assert states[0]["hashes"]["ana"] == _expected_hash([line])
+    # the hash of ana's graph is what §6 says it is, computed here from the triples alone
+    dbl = "^^<http://www.w3.org/2001/XMLSchema#double>"
+    lines = [f"<{individual(world, 'thing0')}> <{PMK.mass}> \"0.5\"{dbl} ."]
+    lines += [f"<http://example.org/{world}/ana/s{i}> <{PMK.mass}> \"{float(i)!r}\"{dbl} ." for i in range(300)]
+    assert states[0]["hashes"]["ana"] == _expected_hash(lines)
     # a fact asserted in ana is answered by cai, and query/*/sparql hears every live agent once
     replies = query_all(client, "*", "sparql", _mass_query(world, "thing0"), expect=len(NAMES))
-    assert sorted(r.agent for r in replies) == sorted(NAMES)
+    assert sorted(r.agent for r in replies) == sorted(NAMES), [(r.agent, r.key, r.reply and r.reply.vv) for r in replies]
     for r in replies:
         assert r.reply is not None and r.reply.answers == [{"m": 0.5}], r
 
