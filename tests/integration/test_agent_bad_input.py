@@ -31,8 +31,11 @@ def _get(session, selector: str, payload: bytes | None = None) -> list:
 
 
 def _error_of(replies: list) -> dict:
-    assert len(replies) == 1 and replies[0].err is not None, replies
-    return msgpack.unpackb(replies[0].err.payload.to_bytes(), raw=False)
+    """The one agent's error reply (a query can arrive twice while gossip links a new session,
+    through a brokering peer and directly: identical replies count once)."""
+    errors = {r.err.payload.to_bytes() for r in replies if r.err is not None}
+    assert len(errors) == 1 and all(r.err is not None for r in replies), replies
+    return msgpack.unpackb(errors.pop(), raw=False)
 
 
 def _stats(client, agent: str) -> dict:
@@ -95,7 +98,7 @@ def test_bad_payloads_are_rejected_counted_and_survived(spawn, client, world):
     for sel in ("?from=abc", "?from=0", "?from=3;to=2"):
         replies = _get(z, keys.log(world, "friend") + sel)  # both hold friend's graph: both refuse
         errors = [msgpack.unpackb(r.err.payload.to_bytes(), raw=False) for r in replies if r.err is not None]
-        assert len(errors) == len(replies) == 2 and {e["error"] for e in errors} == {"bad_request"}, sel
+        assert len(errors) == len(replies) >= 2 and {e["error"] for e in errors} == {"bad_request"}, sel
         assert {e["agent"] for e in errors} == {"victim", "friend"}
 
     # a digest that holds friend's graph at the same seq with another hash is a divergence

@@ -92,7 +92,9 @@ def test_plain_client_writes_asks_and_checks_the_digest(spawn, world, seed_endpo
         # ask a predicate over our fact and read the answer, in the protocol's encoding
         query = f"SELECT ?l WHERE {{ <{s_iri}> <{label}> ?l }}"
         replies = _ask(z, f"pmk/{world}/query/keeper/sparql", {"query": query})
-        assert len(replies) == 1 and replies[0].ok is not None
+        # one answer (a query may arrive twice while gossip is still linking: same reply twice)
+        assert replies and all(r.ok is not None for r in replies)
+        assert len({r.ok.payload.to_bytes() for r in replies}) == 1
         assert str(replies[0].ok.key_expr) == f"pmk/{world}/query/keeper/sparql"
         reply = msgpack.unpackb(replies[0].ok.payload.to_bytes(), raw=False)
         assert reply["v"] == 1 and reply["predicate"] == "sparql" and reply["agent"] == "keeper"
@@ -134,6 +136,6 @@ def test_plain_client_writes_asks_and_checks_the_digest(spawn, world, seed_endpo
         assert d["hashes"][me] == _graph_hash(final)
         # an error reply is §5's map
         bad = _ask(z, f"pmk/{world}/query/keeper/no-such-predicate", {})
-        assert len(bad) == 1 and bad[0].err is not None
+        assert bad and all(r.err is not None for r in bad)
         err = msgpack.unpackb(bad[0].err.payload.to_bytes(), raw=False)
         assert err["v"] == 1 and err["error"] == "unknown_predicate" and err["message"]
