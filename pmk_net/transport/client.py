@@ -61,8 +61,9 @@ class Client:
               timeout: float = 5.0) -> list[Answered]:
         """Ask ``agent`` (or ``*``) ``predicate``; one :class:`Answered` per replying agent.
 
-        While gossip is still linking a new session, a query can reach an agent twice (directly
-        and through a peer that brokers for it); the first reply of each agent is kept."""
+        A query was once seen answered twice by the same agent in a fresh mesh (cause not
+        pinned down; 600 gets of a reproduction had no duplicate): the first reply of each
+        agent is kept."""
         key = keys.query(self.world, agent, predicate)
         payload = QueryRequest(args=dict(args or {})).to_msgpack()
         out: dict[str, Answered] = {}

@@ -31,8 +31,8 @@ def _get(session, selector: str, payload: bytes | None = None) -> list:
 
 
 def _error_of(replies: list) -> dict:
-    """The one agent's error reply (a query can arrive twice while gossip links a new session,
-    through a brokering peer and directly: identical replies count once)."""
+    """The one agent's error reply; identical replies count once (a fresh mesh once answered a
+    query twice, see Client.query)."""
     errors = {r.err.payload.to_bytes() for r in replies if r.err is not None}
     assert len(errors) == 1 and all(r.err is not None for r in replies), replies
     return msgpack.unpackb(errors.pop(), raw=False)

@@ -92,7 +92,7 @@ def test_plain_client_writes_asks_and_checks_the_digest(spawn, world, seed_endpo
         # ask a predicate over our fact and read the answer, in the protocol's encoding
         query = f"SELECT ?l WHERE {{ <{s_iri}> <{label}> ?l }}"
         replies = _ask(z, f"pmk/{world}/query/keeper/sparql", {"query": query})
-        # one answer (a query may arrive twice while gossip is still linking: same reply twice)
+        # one answer (identical duplicates tolerated: a fresh mesh once answered a query twice)
         assert replies and all(r.ok is not None for r in replies)
         assert len({r.ok.payload.to_bytes() for r in replies}) == 1
         assert str(replies[0].ok.key_expr) == f"pmk/{world}/query/keeper/sparql"
