@@ -82,7 +82,7 @@ def test_late_joiner_after_ten_thousand_deltas(spawn, world):
 
 
 @pytest.mark.slow
-def test_kill_9_is_noticed_and_the_restarted_agent_catches_up(spawn, world):
+def test_kill_9_is_noticed_and_the_restarted_agent_catches_up(spawn, client, world):
     a, b, c = spawn("ana"), spawn("ben"), spawn("cai")
     for x in (a, b):
         x.cmd("wait_alive", agents=list(NAMES))
@@ -95,6 +95,10 @@ def test_kill_9_is_noticed_and_the_restarted_agent_catches_up(spawn, world):
         left = next(m for m in state["members"] if m["agent"] == "cai")
         assert not left["alive"] and left["left_ns"] - t_kill < 2_000_000_000
         print(f"{x.name} noticed the kill of cai after {(left['left_ns'] - t_kill) / 1e6:.1f} ms")
+    # query/*/sparql now hears the two live agents, each still holding cai's graph
+    ask = {"query": "ASK { ?s ?p ?o }"}
+    replies = query_all(client, "*", "sparql", ask, expect=2)
+    assert [r.agent for r in replies] == ["ana", "ben"] and all(r.reply.vv["cai"] == seq_c for r in replies)
     # knowledge outlives its author: cai's graph stays, and answers say it is from a departed agent
     reply = a.cmd("ask", predicate="sparql", args={"query": "ASK { ?s ?p ?o }"})["reply"]
     assert reply["vv"]["cai"] == seq_c
