@@ -16,7 +16,7 @@ from pmk_net.planning.inquiry import SPARQL_PREFIXES, term
 from pmk_net.reasoning import Context, answer
 from pmk_net.vocab import IOC, PMK, RDF, individual
 
-__all__ = ["LocalKnowledge", "pose_of", "rows", "robot_facts", "status_facts", "short"]
+__all__ = ["LocalKnowledge", "pose_of", "all_poses", "rows", "robot_facts", "status_facts", "short"]
 
 _POSE = ("positionX", "positionY", "positionZ", "yaw", "aabbMinX", "aabbMinY", "aabbMinZ",
          "aabbMaxX", "aabbMaxY", "aabbMaxZ")
@@ -42,6 +42,21 @@ def pose_of(knowledge: Any, iri: str) -> Pose:
     v = [found[p] for p in _POSE if p != "yaw"]
     return Pose(position=(v[0], v[1], v[2]), lo=(v[3], v[4], v[5]), hi=(v[6], v[7], v[8]),
                 yaw=found.get("yaw", 0.0))
+
+
+def all_poses(knowledge: Any) -> dict[str, Pose]:
+    """Every artifact with a perceived box (for keeping a base clear of the furniture)."""
+    out: dict[str, dict[str, float]] = {}
+    for r in rows(knowledge, "SELECT ?s ?p ?v WHERE { ?s ?p ?v . FILTER(STRSTARTS(STR(?p), "
+                             "STR(pmk:aabb)) || ?p = pmk:positionX || ?p = pmk:positionY "
+                             "|| ?p = pmk:positionZ) }"):
+        out.setdefault(r["s"], {})[short(r["p"])] = float(r["v"])
+    poses = {}
+    for s, v in out.items():
+        if all(k in v for k in _POSE if k != "yaw"):
+            x = [v[k] for k in _POSE if k != "yaw"]
+            poses[s] = Pose(position=(x[0], x[1], x[2]), lo=(x[3], x[4], x[5]), hi=(x[6], x[7], x[8]))
+    return poses
 
 
 def robot_facts(world: str, robot: str, cls: str, position, yaw: float) -> list[tuple]:

@@ -14,7 +14,7 @@ from typing import Any, Callable
 from rdflib import Graph, URIRef
 
 from agents.execution import Executor, StepFailed
-from agents.knowing import pose_of, rows, short, status_facts
+from agents.knowing import all_poses, pose_of, rows, short, status_facts
 from agents.report import print_plan, print_transcript, step_line
 from pmk_net.errors import MissingFact, NoPlan, PmkError
 from pmk_net.planning import execute as ex
@@ -43,6 +43,7 @@ class Mission:
         self.max_replans = max_replans
         self.status: dict[str, str] = {}
         self.wait_turn = wait_turn
+        self.place: str | None = None  # where a mobile base stands now, as a planning place
 
     def iri(self) -> str:
         return individual(self.world, self.robot)
@@ -122,7 +123,7 @@ class Mission:
     # --- planning and execution ---------------------------------------------------------------
     def plan(self) -> Session:
         s = prepare(self.ask, self.task, world=self.world, robot=self.iri(),
-                    robot_class=str(IOC[self.cls]))
+                    robot_class=str(IOC[self.cls]), place=self.place)
         print_transcript(s.inquiry.transcript, self.say)
         print_plan(s.plan, self.say)
         if self.scope.mobile:
@@ -132,21 +133,25 @@ class Mission:
     def stations(self, s: Session) -> None:
         """Where the base must stand for each navigate step (from perceived poses)."""
         drink = pose_of(self.k, s.target)
+        furniture = [p for iri, p in all_poses(self.k).items() if iri != s.target]
         for st in s.plan.steps:
             if st.action != "navigate" or st.target is None:
                 continue
             surface = st.target[: -len("-station")] if st.target.endswith("-station") else None
+            if st.target in self.x.stations:
+                continue
             if surface:
                 self.x.stations[st.target] = ex.station(
                     drink.position, pose_of(self.k, surface), reach=self.x.body.reach,
                     clearance=self.x.body.clearance, start=self.x.body.base[:2],
-                    side_offset=self.x.body.side_offset)
+                    side_offset=self.x.body.side_offset, obstacles=furniture)
             else:
                 c = pose_of_point(self.k, st.target)
                 here = ex.Pose(position=c, lo=(c[0] - 0.05, c[1] - 0.05, 0), hi=(c[0] + 0.05, c[1] + 0.05, 0.1))
                 self.x.stations[st.target] = ex.station(
                     c, here, reach=self.x.body.reach, clearance=self.x.body.clearance,
-                    start=self.x.body.base[:2], side_offset=self.x.body.side_offset)
+                    start=self.x.body.base[:2], side_offset=self.x.body.side_offset,
+                    obstacles=furniture)
 
     def run(self) -> Outcome:
         self.set_status(self.task.iri, "running")
@@ -166,6 +171,8 @@ class Mission:
                     if self.scope.mobile and step.action == "pick":
                         self.x.look_at(pose_of(self.k, step.artifact or "").position)
                     outcome = self.x.run(step, s.survey)
+                    if step.action == "navigate":
+                        self.place = step.target
                     done += 1
                     self.say(f"  ✓ {step_line(i, step)}: {outcome}")
                     if owner not in owners[i:]:

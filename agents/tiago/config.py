@@ -7,6 +7,6 @@ CONFIG = RobotConfig(
     robot="tiago", cls="TIAGo",
     cameras={"tiago-head-camera": str(IOC.TIAGo_HeadCamera)},
     look_camera="tiago-head-camera",
-    arms={str(IOC.TIAGo_Arm): None},
-    clearance=0.4, side_offset=-0.15,
+    arms={str(IOC.TIAGo_Arm): "arm"},
+    clearance=0.35, side_offset=-0.15,
 )

@@ -162,7 +162,8 @@ def station(target: Sequence[float], surface: Pose, *, reach: tuple[float, float
 
     ``reach`` is the (min, max) forward distance the arm handles; ``clearance`` the base's
     radius; ``side_offset`` where the arm sits left (+) or right (−) of the base's axis. Of the
-    four sides of the surface the one nearest ``start`` that is free of ``obstacles`` wins.
+    four sides of the surface, those free of ``obstacles`` and with a straight drive from
+    ``start`` clear of them come first, then the nearest.
     """
     if not reach[0] < reach[1]:
         raise BadArguments(f"reach must be (min, max) with min < max, got {reach}")
@@ -183,7 +184,14 @@ def station(target: Sequence[float], surface: Pose, *, reach: tuple[float, float
         by = ty + n[1] * forward - side[1] * side_offset
         if any(_overlaps((bx, by), clearance, o) for o in (surface, *obstacles)):
             continue
-        found.append((math.hypot(bx - start[0], by - start[1]), (bx, by, yaw)))
+        blocked = any(_crosses(start, (bx, by), clearance, o) for o in (surface, *obstacles))
+        found.append((blocked, math.hypot(bx - start[0], by - start[1]), (bx, by, yaw)))
     if not found:
         raise MissingFact("the surface", "side a mobile base can stand at within the arm's reach")
-    return min(found)[1]
+    return min(found)[2]
+
+
+def _crosses(a: Sequence[float], b: Sequence[float], r: float, o: Pose, n: int = 40) -> bool:
+    """Whether a base of radius ``r`` driving straight from a to b touches the box ``o``."""
+    return any(_overlaps((a[0] + (b[0] - a[0]) * k / n, a[1] + (b[1] - a[1]) * k / n), r, o)
+               for k in range(n + 1))

@@ -58,7 +58,7 @@ def goal_of(scope: Scope, find: Callable[[str], list[str]], target: str | None =
 
 
 def prepare(ask: Callable[[str, dict], Any], task: Task, *, world: str, robot: str,
-            robot_class: str, search: str = "astar") -> Session:
+            robot_class: str, search: str = "astar", place: str | None = None) -> Session:
     """Ask PMK the paper's questions for ``robot``'s part of ``task`` and plan it."""
     inq = Inquiry(ask)
     scope = task.scope({robot_class})
@@ -72,6 +72,6 @@ def prepare(ask: Callable[[str, dict], Any], task: Task, *, world: str, robot: s
     if scope.served:  # the place's individual (w:customer) where known, else its class
         customer = (instances(inq, world, scope.destination) or [scope.destination])[0]
     situation, sv = survey(inq, robot=robot, target=targets[0], mobile=scope.mobile,
-                           customer=customer)
+                           customer=customer, place=place)
     found = plan(situation, goal, scope.functions, search)
     return Session(task, scope, targets[0], goal, found, sv, inq)

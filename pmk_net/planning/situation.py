@@ -171,7 +171,7 @@ def _ask_obstacle(inq: Inquiry, sv: Survey, o: str, robot: str) -> None:
 
 
 def survey(inq: Inquiry, *, robot: str, target: str, mobile: bool = False,
-           customer: str | None = None) -> tuple[Situation, Survey]:
+           customer: str | None = None, place: str | None = None) -> tuple[Situation, Survey]:
     """Ask the paper's questions about ``target`` and build the planner's situation."""
     sv = Survey()
     inq.step = "1. which sensors and algorithms to run"
@@ -208,12 +208,12 @@ def survey(inq: Inquiry, *, robot: str, target: str, mobile: bool = False,
                 sv.note_region(x)
     return _assemble(inq, sv, robot=robot, target=target, arms=arms, grasp_arms=grasp_arms,
                      target_regions=target_regions, place_reach=place_reach,
-                     mobile=mobile, customer=customer), sv
+                     mobile=mobile, customer=customer, place=place), sv
 
 
 def _assemble(inq: Inquiry, sv: Survey, *, robot: str, target: str, arms: dict[str, Arm],
               grasp_arms: set[str], target_regions: list[str], place_reach: dict[str, list[str]],
-              mobile: bool, customer: str | None) -> Situation:
+              mobile: bool, customer: str | None, place: str | None = None) -> Situation:
     obstacle_regions = {o: _regions(inq, sv, o, tagged=False) for o in sv.obstacles
                         if sv.feasible[o].get("pick") and sv.feasible[o].get("place", True)}
     all_regions = set(target_regions) | {r for rs in place_reach.values() for r in rs}
@@ -230,7 +230,7 @@ def _assemble(inq: Inquiry, sv: Survey, *, robot: str, target: str, arms: dict[s
         for o in who:
             if o not in held:
                 at.setdefault(o, region)
-    home = base_place(robot)
+    home = place or base_place(robot)
     reach = _reach(at, arms, grasp_arms, target, sv, place_reach, home, mobile, locations)
     pickable = {o for o in [target, *sv.obstacles] if sv.feasible[o].get("pick")}
     # pushing is for what cannot be picked: a pick-and-place keeps the obstacle under control
