@@ -172,20 +172,23 @@ def _replay_into_fresh_agents(out, rec, spawn, seed, final_vv, final_hashes) -> 
 @pytest.mark.slow
 def test_a_recording_cut_by_kill_9_is_recovered_up_to_its_last_flushed_chunk(world, seed_endpoint, spawn, tmp_path):
     out = tmp_path / "cut.mcap"
-    recorder = RecorderProc(world, seed_endpoint, out, "--flush-every", "100", "--flush-interval", "1000")
+    recorder = RecorderProc(world, seed_endpoint, out, "--flush-every", "100", "--flush-interval", "0.2")
     yumi = spawn("yumi", "--digest-period", "5")
+    wait_recorded(out, lambda r: any(g.agent == "yumi" for _, g in r.digests))  # the recorder hears yumi
     prefix = "http://example.org/bulk/"
     n = 1050
     assert yumi.cmd("bulk", n=n, prefix=prefix, timeout=60)["seq"] == n
-    wait_recorded(out, lambda r: len(r.entries) >= 1000, timeout=30)
+    before = wait_recorded(out, lambda r: len(r.entries) >= 1000, timeout=30).entries
     assert recorder.stop(signal.SIGKILL) == -signal.SIGKILL
 
     entries, report = read_all(out)
-    assert not report.complete and len(entries) % 100 == 0 and len(entries) >= 1000
+    assert not report.complete
+    # every message readable before the kill is still there: only the open chunk can be lost
+    assert entries[:len(before)] == before
     rec = Recording.load(out)
     state = state_at(rec, rec.end)
     k = state.vv()["yumi"]
-    assert [d.seq for _, d in rec.deltas["yumi"]] == list(range(1, k + 1))  # a prefix, no hole
+    assert k >= 900 and [d.seq for _, d in rec.deltas["yumi"]] == list(range(1, k + 1))  # a prefix
     expected = sum(triple_hash(decode_triple([f"{prefix}yumi/s{i}", str(PMK.mass), float(i)]))
                    for i in range(k)) % MOD
     assert state.hashes()["yumi"] == hex256(expected)
