@@ -79,6 +79,11 @@ class Mission:
                     return True
         return False
 
+    def task_failed(self) -> bool:
+        """Whether any robot's knowledge says this task failed."""
+        rows_ = rows(self.k, 'SELECT ?s WHERE { <%s> pmk:taskStatus ?s }' % self.task.iri)
+        return any(str(r.get("s")) == "failed" for r in rows_)
+
     # --- perception before planning -----------------------------------------------------------
     def perceive(self) -> None:
         """Run the task's perceive steps whose sensor is one of this robot's cameras."""

@@ -49,6 +49,8 @@ def _wait_turn(mission: Any, agent: Any, timeout: float) -> bool:
     while time.monotonic() < deadline:
         if mission.turn_has_come():
             return True
+        if mission.task_failed():
+            return False
         seen = sum(agent.vv().values())
         try:
             agent.wait_for(lambda r, seen=seen: sum(r.vv().values()) > seen,
@@ -56,6 +58,17 @@ def _wait_turn(mission: Any, agent: Any, timeout: float) -> bool:
         except AgentTimeout:
             pass
     return False
+
+
+def _idle(mission: Any) -> None:
+    import signal
+    import threading
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    mission.perceive()
+    _say(f"[{mission.robot}] perceived the scene; answering queries until stopped")
+    stop.wait()
 
 
 def command(cfg: RobotConfig) -> click.Command:
@@ -66,9 +79,10 @@ def command(cfg: RobotConfig) -> click.Command:
     @click.option("--task", default="ServeWine", show_default=True, help="The task of the ontology to do.")
     @click.option("--turn-timeout", default=900.0, show_default=True, help="How long to wait for this robot's turn (s).")
     @click.option("--fault", default=None, help="Inject a fault on purpose: 'slip' (every grasp slips).")
+    @click.option("--idle", is_flag=True, help="Only perceive the scene, then answer queries until stopped.")
     @click.option("-v", "--verbose", count=True)
     def main(world: str, zenoh_opts: Any, scene_file: str, task: str, turn_timeout: float,
-             fault: str | None, verbose: int) -> None:
+             fault: str | None, idle: bool, verbose: int) -> None:
         logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(verbose, 2)],
                             format=f"%(asctime)s %(levelname).1s {cfg.robot} %(name)s: %(message)s",
                             stream=sys.stderr)
@@ -89,8 +103,13 @@ def command(cfg: RobotConfig) -> click.Command:
                                     task=task, say=_say, fault=_fault(fault, the_task.target_class))
             _say(f"[{cfg.robot}] joined world {world}; task {task}: "
                  + ", ".join(st.label for st in mission.scope.subtasks))
+            if idle:
+                _idle(mission)
+                return
             if not _wait_turn(mission, agent, turn_timeout):
-                _say(f"RESULT failed: {cfg.robot}'s turn never came within {turn_timeout:.0f} s")
+                why = ("another robot reported the task failed (pmk:taskStatus)" if mission.task_failed()
+                       else f"{cfg.robot}'s turn never came within {turn_timeout:.0f} s")
+                _say(f"RESULT failed: {why}")
                 sys.exit(2)
             out = mission.run()
             _say(f"RESULT {'ok' if out.ok else 'failed'}: {out.message} "

@@ -1,0 +1,62 @@
+"""``pmk up``: the world, both robot agents and the recorder, perceiving and answering until Ctrl-C.
+
+The same processes as ``pmk demo`` (pmk_net/agent/demo.py), but the robots only perceive the
+scene and answer queries: ask them with ``pmk query --connect <seed> '*' spatial``.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import click
+
+from pmk_net.agent.demo import Supervisor, free_port, shipped_scene
+from pmk_net.cliopts import world_options
+
+__all__ = ["up"]
+
+
+@click.command()
+@click.option("--scene", "scene_file", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="The scene file (scenes/ioclab.toml by default).")
+@click.option("--logs", "log_dir", type=click.Path(file_okay=False), default="logs", show_default=True)
+@click.option("--port", default=0, help="The seed port on 127.0.0.1 (a free one by default).")
+@world_options
+def up(scene_file: str | None, log_dir: str, port: int, world: str, zenoh_opts: Any) -> None:
+    """Start the world, the agents and the recorder; perceive and answer until Ctrl-C."""
+    scene = Path(scene_file) if scene_file else shipped_scene("ioclab.toml")
+    seed = f"tcp/127.0.0.1:{port or free_port()}"
+    peer = ["--world", world, "--listen", "tcp/127.0.0.1:0", "--connect", seed]
+    Path(log_dir).mkdir(parents=True, exist_ok=True)
+    mcap = Path(log_dir) / f"up-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    sup = Supervisor()
+    try:
+        sup.start("world", ["-m", "pmk_net.sim.server", "--scene", str(scene), "--world", world,
+                            "--listen", seed])
+        sup.wait_line("world", lambda l: l.startswith("{") and json.loads(l).get("ready"), 120)
+        sup.start("record", ["-m", "pmk_net.cli", "record", *peer, "-o", str(mcap)])
+        sup.wait_line("record", lambda l: l.startswith("recording world"), 60)
+        for robot in ("yumi", "tiago"):
+            sup.start(robot, ["-m", f"agents.{robot}", *peer, "--scene", str(scene), "--idle"])
+        click.echo(f"world {world} is up; seed {seed}; recording to {mcap}. Try:\n"
+                   f"  pmk query --world {world} --connect {seed} '*' spatial\nCtrl-C stops.")
+        while not stop.is_set():
+            try:
+                who, line = sup.events.get(timeout=0.5)
+            except Exception:
+                continue
+            if line is not None:
+                sup.show(who, line)
+    finally:
+        sup.stop()
+    click.echo(f"stopped; knowledge traffic in {mcap}")
+    sys.exit(0)
