@@ -1,0 +1,107 @@
+"""``pmk demo`` end to end: real processes (world server with pybullet, recorder, YuMi and TIAGo
+agents) on real zenoh over 127.0.0.1, real rendering and OpenCV, the real reasoning.
+
+The demo's own exit code is checked against the simulator's ground truth by the demo (the only
+place ground truth is used); these tests hold it to that, read the MCAP it left, and check the
+account reads like the paper's Section 5.9 (questions in the paper's order, a plan, a result).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from pmk_net.agent.demo import shipped_scene
+
+pytestmark = pytest.mark.slow
+
+ORDER = ["perception(", "spatial(", "robot-reachability-grasping(", "placement-region(",
+         "robot-reachability-placement("]
+
+
+def run_demo(tmp_path: Path, name: str, *extra: str, timeout: float = 900) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pmk_net.cli", "demo", name, "--logs", str(tmp_path),
+                           "--timeout", "600", *extra],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def yumi_lines(out: str) -> list[str]:
+    return [l.split("|", 1)[1] for l in out.splitlines() if l.strip().startswith("yumi |")]
+
+
+def assert_paper_order(out: str) -> None:
+    text = "\n".join(yumi_lines(out))
+    at = [text.find(q) for q in ORDER]
+    assert all(i >= 0 for i in at), dict(zip(ORDER, at))
+    assert at == sorted(at), dict(zip(ORDER, at))
+
+
+def recorded(tmp_path: Path) -> Path:
+    (mcap,) = list(tmp_path.glob("*.mcap"))
+    assert mcap.stat().st_size > 1000
+    return mcap
+
+
+def assert_both_agents_recorded(mcap: Path) -> None:
+    from mcap.reader import make_reader
+    with open(mcap, "rb") as f:
+        topics = {ch.topic for ch in make_reader(f).get_summary().channels.values()}
+    assert any(t.endswith("/delta/yumi") for t in topics), topics
+    assert any(t.endswith("/delta/tiago") for t in topics), topics
+
+
+def test_serve_wine(tmp_path: Path) -> None:
+    res = run_demo(tmp_path, "serve-wine")
+    assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-2000:]
+    assert "RESULT: SUCCESS" in res.stdout
+    assert "push can01" in res.stdout  # the can is too wide and heavy to pick: PMK says push
+    assert_paper_order(res.stdout)
+    assert_both_agents_recorded(recorded(tmp_path))
+
+
+def test_serve_coffee(tmp_path: Path) -> None:
+    res = run_demo(tmp_path, "serve-coffee")
+    assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-2000:]
+    assert "pick wineglass01" in res.stdout and "push wineglass01" not in res.stdout
+    assert "(top grasp)" in res.stdout
+    assert_both_agents_recorded(recorded(tmp_path))
+
+
+def third_scene(tmp_path: Path) -> Path:
+    """The wine scene with the glass on the mainTable (no box) and a cup in the way instead."""
+    text = shipped_scene("ioclab.toml").read_text()
+    lines, out, obj = text.splitlines(), [], None
+    for line in lines:
+        if line.startswith("id = "):
+            obj = line.split('"')[1]
+        if obj == "wineglass01" and line.startswith("position"):
+            line = "position = [0.25, 0.12, 0.765]          # on the mainTable, right region"
+        if obj == "can01" and line.startswith("class"):
+            line = 'class = "Cup"'
+        if obj == "can01" and line.startswith("tag"):
+            line = "tag = 9"
+        out.append(line)
+    path = tmp_path / "third.toml"
+    path.write_text("\n".join(out) + "\n")
+    return path
+
+
+def test_a_third_scene_with_no_change_of_code(tmp_path: Path) -> None:
+    scene = third_scene(tmp_path)
+    res = run_demo(tmp_path, "serve-wine", "--scene", str(scene))
+    assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-2000:]
+    assert "pick can01" in res.stdout  # the cup in the way is within the gripper: picked, not pushed
+
+
+def test_a_grasp_that_slips_is_never_reported_as_success(tmp_path: Path) -> None:
+    res = run_demo(tmp_path, "serve-wine", "--fault", "slip")
+    assert res.returncode != 0
+    assert "RESULT: SUCCESS" not in res.stdout
+    assert "RESULT: FAILURE" in res.stdout
+    yumi = "\n".join(yumi_lines(res.stdout))
+    assert "✗" in yumi and "replanning" in yumi            # noticed, then tried again
+    assert "RESULT failed" in yumi                         # and stopped with a clear message
+    assert "NOT served" in res.stdout                      # the simulator agrees
