@@ -4,18 +4,23 @@
 The topology is a router that every agent and client connects to (no gossip mesh): zenoh's
 user/password authentication identifies the side that opens a link to the side that accepts
 it, so only links accepted by one place carry a trusted user name. The router holds the
-dictionary of users and enforces, on what it receives, that a put on ``pmk/<world>/delta/<b>``
-comes from user ``b``; users that are not agents (query clients, recorders) may publish no
-delta at all. One limit of zenoh's rules, where an explicit deny always beats an allow: an
-agent could still invent a writer name that no agent has.
+dictionary of users and an allow-list (``default_permission: deny``) of what each user may send
+it: a put on ``pmk/<world>/delta/<b>`` only from user ``b``; users that are not agents (query
+clients, recorders) no delta at all; queryables and replies only on the user's own
+``snapshot/<user>`` and ``query/<user>/*`` (and ``log/*``, which every holder serves); a
+liveliness token only on ``agents/<user>``. Everything may be received. An allow-list, because
+in zenoh's rules an explicit deny beats any allow: "deny every delta key but mine" cannot be
+written, and with deny rules alone an agent could invent a writer name no agent has.
 
     router = router_options(ZenohOptions(mode="router", listen=(ep,)), world="ioclab",
                             dictionary_file="users.txt", agents=["yumi", "tiago"])
     yumi = client_options(ZenohOptions(mode="client", connect=(ep,)), user="yumi", password="…")
 
->>> rules = access_control("lab", ["a", "b"], users=["a", "b", "rec"])
->>> [p["rules"] for p in rules["policies"]]
-[['deny-delta-b'], ['deny-delta-a'], ['deny-delta-all']]
+>>> acl = access_control("lab", ["a", "b"], users=["a", "b", "rec"])
+>>> acl["default_permission"], [p["rules"][-1] for p in acl["policies"]]
+('deny', ['own-a-token', 'own-b-token', 'own-rec-token'])
+>>> [r["key_exprs"] for r in acl["rules"] if r["id"] in ("own-a-delta", "own-rec-token")]
+[['pmk/lab/delta/a'], ['pmk/lab/agents/rec']]
 """
 
 from __future__ import annotations
@@ -28,23 +33,51 @@ from pmk_net.transport import keys
 from pmk_net.transport.config import ZenohOptions
 from pmk_net.vocab import check_name
 
-__all__ = ["access_control", "router_options", "client_options", "write_dictionary"]
+__all__ = ["access_control", "router_options", "client_options", "write_dictionary", "MESSAGES"]
+
+#: every message kind zenoh 1.x access control filters
+MESSAGES = ("put", "delete", "declare_subscriber", "query", "declare_queryable", "reply", "liveliness_token",
+            "declare_liveliness_subscriber", "liveliness_query")
+_READ = ("declare_subscriber", "query", "declare_liveliness_subscriber", "liveliness_query")
 
 
-def access_control(world: str, agents: Iterable[str], users: Iterable[str] | None = None) -> dict[str, Any]:
-    """The ``access_control`` section of a zenoh config for ``world``."""
+def _rule(rule_id: str, flows: list[str], messages: Iterable[str], key_exprs: list[str]) -> dict[str, Any]:
+    return {"id": rule_id, "permission": "allow", "flows": flows, "messages": list(messages), "key_exprs": key_exprs}
+
+
+def _own_rules(world: str, user: str, agent: bool) -> list[dict[str, Any]]:
+    """What ``user`` alone may send: its delta key (agents only), its queryables, its token."""
+    rules = []
+    if agent:
+        rules.append(_rule(f"own-{user}-delta", ["ingress"], ("put", "delete"), [keys.delta(world, user)]))
+    serve = [keys.snapshot(world, user), keys.query(world, user, "*")] if agent else []
+    if serve:
+        rules.append(_rule(f"own-{user}-serve", ["ingress"], ("declare_queryable", "reply"),
+                           [*serve, keys.log(world, "*")]))
+    rules.append(_rule(f"own-{user}-token", ["ingress"], ("liveliness_token",), [keys.agent_token(world, user)]))
+    return rules
+
+
+def access_control(world: str, agents: Iterable[str], users: Iterable[str] | None = None,
+                   open_keys: Iterable[str] = ()) -> dict[str, Any]:
+    """The ``access_control`` section of a zenoh config for ``world``; ``open_keys`` are key
+    expressions outside the knowledge keys that every user may use freely (the sim link's)."""
     agents = sorted({check_name("agent", a) for a in agents})
     users = sorted(set(users) if users is not None else set(agents))
-    deny = [{"id": f"deny-delta-{b}", "permission": "deny", "flows": ["ingress"], "messages": ["put", "delete"],
-             "key_exprs": [keys.delta(world, b)]} for b in agents]
-    deny.append({"id": "deny-delta-all", "permission": "deny", "flows": ["ingress"], "messages": ["put", "delete"],
-                 "key_exprs": [keys.delta_all(world)]})
-    subjects, policies = [], []
+    everything = [keys.world_all(world)]
+    common = [_rule("receive", ["egress"], MESSAGES, everything),
+              _rule("read", ["ingress"], _READ, everything),
+              _rule("shared-puts", ["ingress"], ("put",), [keys.digest_all(world), keys.answers_all(world)])]
+    if open_keys:
+        common.append(_rule("open", ["ingress", "egress"], MESSAGES, list(open_keys)))
+    rules, subjects, policies = list(common), [], []
     for user in users:
+        own = _own_rules(world, user, user in agents)
+        rules += own
         subjects.append({"id": f"user-{user}", "usernames": [user]})
-        rules = [f"deny-delta-{b}" for b in agents if b != user] if user in agents else ["deny-delta-all"]
-        policies.append({"id": f"policy-{user}", "rules": rules, "subjects": [f"user-{user}"]})
-    return {"enabled": True, "default_permission": "allow", "rules": deny, "subjects": subjects,
+        policies.append({"id": f"policy-{user}", "subjects": [f"user-{user}"],
+                         "rules": [r["id"] for r in common] + [r["id"] for r in own]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
             "policies": policies}
 
 
@@ -62,11 +95,12 @@ def write_dictionary(path: str | Path, credentials: dict[str, str]) -> Path:
 def router_options(opts: ZenohOptions, *, world: str, dictionary_file: str | Path, agents: Iterable[str],
                    users: Iterable[str] | None = None) -> ZenohOptions:
     """``opts`` as the world's router: it accepts only the dictionary's users and holds the
-    access control of :func:`access_control` (users default to the dictionary's)."""
+    access control of :func:`access_control` (users default to the dictionary's; the simulated
+    world's keys stay open to them)."""
     if users is None:
         users = [line.split(":", 1)[0] for line in Path(dictionary_file).read_text().splitlines() if ":" in line]
     extra = (("transport/auth/usrpwd", {"dictionary_file": str(dictionary_file)}),
-             ("access_control", access_control(world, agents, users)),
+             ("access_control", access_control(world, agents, users, open_keys=(keys.sim_all(world),))),
              ("scouting/gossip/enabled", False))
     return replace(opts, mode="router", extra=tuple(opts.extra) + extra)
 
