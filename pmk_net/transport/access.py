@@ -19,8 +19,9 @@ written, and with deny rules alone an agent could invent a writer name no agent 
 >>> acl = access_control("lab", ["a", "b"], users=["a", "b", "rec"])
 >>> acl["default_permission"], [p["rules"][-1] for p in acl["policies"]]
 ('deny', ['own-a-token', 'own-b-token', 'own-rec-token'])
->>> [r["key_exprs"] for r in acl["rules"] if r["id"] in ("own-a-delta", "own-rec-token")]
-[['pmk/lab/delta/a'], ['pmk/lab/agents/rec']]
+>>> own = {r["id"]: r["key_exprs"] for r in acl["rules"]}
+>>> own["own-a-delta"] == [keys.delta("lab", "a")], "own-rec-delta" in own
+(True, False)
 """
 
 from __future__ import annotations
