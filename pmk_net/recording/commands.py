@@ -197,8 +197,28 @@ def _inspect(file, request, at, as_json, timeline, diff, turtle, foxglove, diges
     if digests:
         _check_digests(rec, console)
         did = True
-    if not did:
+    if not did and at is not None:
+        _state(rec, t, console, as_json)
+    elif not did:
         _summary(rec, console, as_json)
+
+
+def _state(rec, t: int, console, as_json: bool) -> None:
+    """The state at ``t``: each writer's seq, hash and size, and whose digests agree with it."""
+    from pmk_net.recording.rebuild import state_at
+    state, digests = state_at(rec, t), rec.digests_at(t)
+    hashes, vv = state.hashes(), state.vv()
+    out = {"at_s": (t - rec.start) / 1e9, "vv": vv, "hashes": hashes,
+           "triples": {w: len(g.triples) for w, g in sorted(state.writers.items())},
+           "digests_agree": {a: (g.vv == vv and g.hashes == hashes) for a, g in sorted(digests.items())}}
+    if as_json:
+        click.echo(json.dumps(out, indent=1))
+        return
+    console.print(f"state at {out['at_s']:.3f} s: vv {vv}")
+    for w, n in out["triples"].items():
+        console.print(f"  {w:12s} {n:7d} triples  hash {hashes.get(w, '-')[:16]}…")
+    for a, ok in out["digests_agree"].items():
+        console.print(f"  last digest of {a}: {'agrees' if ok else 'differs (another vv, or behind)'}")
 
 
 def _summary(rec, console, as_json: bool) -> None:

@@ -134,6 +134,8 @@ def _check_inspect_commands(out: Path, rec: Recording, world: str, t1: int, tmp_
     assert [float(next(iter(row.values()))) for row in got["answers"]] == [0.1 * 4]
     got_end = json.loads(inspect(str(out), "--json", "query", "sparql", q).stdout)
     assert [float(next(iter(r.values()))) for r in got_end["answers"]] == [0.9]  # tiago's newer value wins
+    at_t1 = json.loads(inspect(str(out), "--at", at, "--json").stdout)
+    assert at_t1["vv"] == {"yumi": 5, "tiago": 1} and at_t1["digests_agree"] == {"tiago": True, "yumi": True}
     summary = json.loads(inspect(str(out), "--json").stdout)
     assert summary["writers"]["yumi"]["gaps"] == [] and summary["rejected"] == 0 and summary["complete"]
     ok = inspect(str(out), "--digests")
