@@ -95,6 +95,25 @@ def relation_matrices(a, b, tol: Tolerances, same: np.ndarray | None = None) -> 
     return out
 
 
+def _meeting(a: np.ndarray, b: np.ndarray, slack: float, same, block: int = 1 << 22):
+    """Index pairs whose y ranges meet (within ``slack``), a block of rows at a time so that
+    memory stays bounded however many objects there are."""
+    rows = max(1, block // max(1, len(b)))
+    out_i, out_j = [], []
+    for start in range(0, len(a), rows):
+        sl = slice(start, start + rows)
+        meet = ((a[sl, 1][:, None] <= b[:, 4][None, :] + slack)
+                & (b[:, 1][None, :] <= a[sl, 4][:, None] + slack))
+        if same is not None:
+            meet &= ~same[sl]
+        i, j = np.nonzero(meet)
+        out_i.append(i + start)
+        out_j.append(j)
+    if not out_i:
+        return np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp)
+    return np.concatenate(out_i), np.concatenate(out_j)
+
+
 def relation_pairs(a, b, tol: Tolerances, same: np.ndarray | None = None) -> dict:
     """The same relations as :func:`relation_matrices`, as index pairs ``(i, j)`` per relation.
 
@@ -107,11 +126,7 @@ def relation_pairs(a, b, tol: Tolerances, same: np.ndarray | None = None) -> dic
     ([1], [0])
     """
     a, b = _as("boxes a", a, (-1, 6)), _as("boxes b", b, (-1, 6))
-    meet = ((a[:, 1][:, None] <= b[:, 4][None, :] + tol.within)
-            & (b[:, 1][None, :] <= a[:, 4][:, None] + tol.within))
-    if same is not None:
-        meet &= ~same
-    ii, jj = np.nonzero(meet)
+    ii, jj = _meeting(a, b, tol.within, same)
     A, B = a[ii], b[jj]
     within = ((A[:, 0] >= B[:, 0] - tol.within) & (A[:, 3] <= B[:, 3] + tol.within)
               & (A[:, 1] >= B[:, 1] - tol.within) & (A[:, 4] <= B[:, 4] + tol.within))

@@ -184,3 +184,23 @@ def test_right_and_overlap_at_the_tolerances(dx):
     assert rels == expected(objs, T, T, T, exact=True)[0]
     right = (str(URIRef(individual(WORLD, "o0"))), "right", str(URIRef(individual(WORLD, "o1"))))
     assert (right in rels) is (dx - 0.125 >= 0.25 - T)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(*[st.floats(-1, 1)] * 3, *[st.floats(0, 0.5)] * 3), min_size=1,
+                max_size=30), st.integers(1, 50), tols)
+def test_pruned_pair_search_equals_the_full_matrices_in_any_block_size(rows, block, tol):
+    import numpy as np
+    from pmk_net.reasoning import geometry
+
+    lo = np.array([r[:3] for r in rows])
+    boxes = np.hstack([lo, lo + np.array([r[3:] for r in rows])])
+    same = np.eye(len(rows), dtype=bool)
+    t = geometry.Tolerances(tol, tol, tol)
+    full = geometry.relation_matrices(boxes, boxes, t, same)
+    i, j = geometry._meeting(boxes, boxes, t.within, same, block=block)
+    whole_i, whole_j = geometry._meeting(boxes, boxes, t.within, same)
+    assert sorted(zip(i.tolist(), j.tolist())) == sorted(zip(whole_i.tolist(), whole_j.tolist()))
+    pairs = geometry.relation_pairs(boxes, boxes, t, same)
+    for rel, m in full.items():
+        assert set(zip(*(x.tolist() for x in pairs[rel]))) == set(map(tuple, np.argwhere(m).tolist()))
