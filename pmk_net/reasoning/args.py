@@ -16,10 +16,11 @@ from dataclasses import dataclass
 from rdflib import URIRef
 
 from pmk_net.errors import BadArguments, BadName, UnknownIndividual
-from pmk_net.vocab import individual
+from pmk_net.vocab import IOC, PMK, individual
 
 __all__ = ["Arg", "check", "resolve"]
 
+_PREFIXES = {"pmk:": str(PMK), "ioc:": str(IOC)}
 _IRI = re.compile(r"[A-Za-z][A-Za-z0-9+.-]*:[^\s<>\"{}|\\^`]+\Z")
 
 
@@ -35,10 +36,14 @@ class Arg:
 
 
 def resolve(value: object, world: str, kb, name: str = "argument", must_exist: bool = True):
-    """An IRI for ``value`` (an IRI, or a bare id of ``world``), checked to be known."""
+    """An IRI for ``value`` (an IRI, ``pmk:``/``ioc:`` name, or a bare id of ``world``),
+    checked to be known."""
     if not isinstance(value, str) or not value:
         raise BadArguments(f"{name!r} must be an IRI or an id of world {world!r}, got {value!r}")
-    if _IRI.match(value) and ("://" in value or value.startswith("urn:")):
+    prefix = value.split(":", 1)[0] + ":"
+    if prefix in _PREFIXES:  # ioc:YuMi_LeftArm, as a person types it
+        iri = URIRef(_PREFIXES[prefix] + value[len(prefix):])
+    elif _IRI.match(value) and ("://" in value or value.startswith("urn:")):
         iri = URIRef(value)
     else:
         try:

@@ -9,7 +9,7 @@ from rdflib.compare import isomorphic
 from pmk_net.errors import (BadArguments, MissingFact, PmkError, UnknownIndividual,
                             UnknownPredicate)
 from pmk_net.reasoning import PREDICATES, answer
-from pmk_net.vocab import PMK, RDF
+from pmk_net.vocab import IOC, PMK, RDF
 from test_reasoning_scene import CASE1, context, w
 
 ODD = w("thing01")
@@ -131,3 +131,12 @@ def test_a_grasp_part_without_width_on_an_artifact_without_size_is_named():
              (ODD, PMK.hasGraspPart, part), (part, PMK.approach, Literal("top"))]
     _raises(context(CASE1, extra=extra), "feasible", {"artifact": "thing01"}, MissingFact,
             "part01", "pmk:graspWidth")
+
+
+def test_prefixed_names_and_selector_strings_are_accepted():
+    ctx = context()
+    by_prefix = answer(ctx, "robot-reachability-placement", {"arm": "ioc:YuMi_LeftArm"})
+    by_iri = answer(ctx, "robot-reachability-placement", {"arm": str(IOC.YuMi_LeftArm)})
+    assert by_prefix.answers == by_iri.answers and by_iri.answers
+    strings = answer(ctx, "spatial", {"subject": "box01", "tol_contact": "0.01"})
+    assert strings.answers == answer(ctx, "spatial", {"subject": "box01"}).answers
