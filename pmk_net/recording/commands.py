@@ -64,7 +64,10 @@ def record(world: str, zenoh_opts, output: str, flush_every: int, flush_interval
         click.echo(f"recording world {world} to {output}")
         sys.stdout.flush()
 
-    stats = rec.run(stop, ready=ready)
+    try:
+        stats = rec.run(stop, ready=ready)
+    except Exception as exc:  # zenoh's own errors (no listener, bad endpoint) are not PmkErrors
+        raise click.ClickException(f"cannot record world {world}: {type(exc).__name__}: {exc}") from None
     click.echo(f"recorded {stats.written} messages ({', '.join(f'{k} {v}' for k, v in sorted(stats.by_kind.items())) or 'none'}) "
                f"to {output}", err=True)
 
