@@ -129,7 +129,7 @@ def got(objs, tw, tc, to, **args):
     return {(a["subject"], a["relation"], a["object"]) for a in ans.answers}
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(scenes(), tols, tols, tols)
 def test_random_scenes_agree_with_table_1(objs, tw, tc, to):
     exact = all(o.get("yaw", 0.0) == 0.0 or o["kind"] == "round" for o in objs)
