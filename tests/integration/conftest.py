@@ -32,13 +32,16 @@ def free_port() -> int:
 
 
 def query_all(client: Any, agent: str, predicate: str, args: dict | None = None, *, expect: int = 1,
-              timeout: float = 10.0) -> list:
+              timeout: float = 30.0) -> list:
     """Ask until ``expect`` agents answered: a session that just joined may not yet be linked
     to every peer (gossip connects it within milliseconds, but a get sent before that reaches
     only the peers already linked)."""
     deadline = time.monotonic() + timeout
     while True:
-        replies = client.query(agent, predicate, args, timeout=2.0)
+        # a get ends when every known replier answered, so a long timeout costs nothing when
+        # all goes well; it covers a first SPARQL query on a loaded machine (rdflib builds its
+        # parser then)
+        replies = client.query(agent, predicate, args, timeout=15.0)
         if len(replies) >= expect or time.monotonic() > deadline:
             return replies
 

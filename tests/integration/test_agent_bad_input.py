@@ -27,7 +27,7 @@ def _delta(world: str, agent: str, seq: int, **over) -> dict:
 
 
 def _get(session, selector: str, payload: bytes | None = None) -> list:
-    return list(session.get(selector, payload=payload, consolidation=zenoh.ConsolidationMode.NONE, timeout=5))
+    return list(session.get(selector, payload=payload, consolidation=zenoh.ConsolidationMode.NONE, timeout=15))
 
 
 def _error_of(replies: list) -> dict:
@@ -107,7 +107,7 @@ def test_bad_payloads_are_rejected_counted_and_survived(spawn, client, world):
     assert _wait_rejected(client, "victim", {"digest/hash_mismatch": 1})["rejected"]["digest/hash_mismatch"] == 1
 
     # still running: the friend's fact arrived and is answered; the counters say what happened
-    replies = client.query("victim", "sparql", {"query": f"ASK {{ <{individual(world, 'cup2')}> ?p ?o }}"})
+    replies = client.query("victim", "sparql", {"query": f"ASK {{ <{individual(world, 'cup2')}> ?p ?o }}"}, timeout=15)
     assert replies[0].reply.answers == [{"boolean": True}]
     st = _stats(client, "victim")
     assert st["rejected"].get("query/protocol_error", 0) + st["rejected"].get("query/unsupported_version", 0) >= 2

@@ -22,6 +22,7 @@ def test_cli_agent_query_and_world(spawn, world, seed_endpoint):
     writer, keeper = spawn("writer"), spawn("keeper")
     seq = writer.cmd("assert", add=[[individual(world, "plate4"), str(PMK.mass), 0.75]])["seq"]
     flags = ["--world", world, "--connect", seed_endpoint]
+    q_flags = [*flags, "--timeout", "20"]
     proc = subprocess.Popen([sys.executable, "-m", "pmk_net.cli", "agent", "service", *flags],
                             stderr=subprocess.PIPE, text=True)
     try:
@@ -29,14 +30,14 @@ def test_cli_agent_query_and_world(spawn, world, seed_endpoint):
         assert "agent service joined world" in line, line
         writer.cmd("wait_alive", agents=["service"])
         query = f"query=SELECT ?m WHERE {{ <{individual(world, 'plate4')}> <{PMK.mass}> ?m }}"
-        out = _pmk("query", "*", "sparql", query, "--json", *flags)
+        out = _pmk("query", "*", "sparql", query, "--json", *q_flags)
         assert out.returncode == 0, out.stderr
         replies = {r["agent"]: r["reply"] for r in json.loads(out.stdout)}
         assert set(replies) == {"writer", "keeper", "service"}
         assert all(r["answers"] == [{"m": 0.75}] and r["vv"]["writer"] == seq for r in replies.values())
-        table = _pmk("query", "service", "sparql", query, *flags)
+        table = _pmk("query", "service", "sparql", query, *q_flags)
         assert table.returncode == 0 and "0.75" in table.stdout
-        bad = _pmk("query", "service", "no-such", *flags)
+        bad = _pmk("query", "service", "no-such", *q_flags)
         assert bad.returncode == 2 and "unknown_predicate" in bad.stdout
         report = json.loads(_pmk("world", "--stats", "--json", *flags).stdout)
         assert {m["agent"] for m in report["members"] if m["alive"]} == {"writer", "keeper", "service"}

@@ -53,7 +53,7 @@ def _graph_hash(triples) -> str:
     return format(total % (1 << 256), "064x")
 
 
-def _ask(session, key: str, args: dict, timeout: float = 5.0) -> list:
+def _ask(session, key: str, args: dict, timeout: float = 15.0) -> list:
     payload = msgpack.packb({"v": 1, "args": args}, use_bin_type=True)
     return list(session.get(key, payload=payload, consolidation=zenoh.ConsolidationMode.NONE, timeout=timeout))
 
@@ -74,8 +74,8 @@ def test_plain_client_writes_asks_and_checks_the_digest(spawn, world, seed_endpo
         z.declare_subscriber(f"pmk/{world}/digest/keeper", lambda smp: digests.put(smp.payload.to_bytes()))
         z.declare_subscriber(f"pmk/{world}/answers/keeper/sparql", lambda smp: records.put(smp.payload.to_bytes()))
         # a route to the agent exists once it answers; then publish the delta (reliable, BLOCK)
-        deadline = time.monotonic() + 10
-        while not _ask(z, f"pmk/{world}/query/keeper/sparql", {"query": "ASK { ?s ?p ?o }"}, 1.0):
+        deadline = time.monotonic() + 30
+        while not _ask(z, f"pmk/{world}/query/keeper/sparql", {"query": "ASK { ?s ?p ?o }"}):
             assert time.monotonic() < deadline, "the agent never answered"
         delta = {"v": 1, "agent": me, "seq": 1, "time_ns": time.time_ns(), "graph": f"{base}graph/{me}",
                  "add": triples, "remove": [], "source": {"note": "written by hand"}}
