@@ -423,23 +423,20 @@ def _drive(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     if robot.cls != "TIAGo":
         raise BadArguments(f"action 'drive': robot {robot.id} has no mobile base")
     gx, gy, gyaw = _vec(a, "pose")
-    c = robot.client
-    pos, orn = robot.base_pose()
+    pos, yaw = robot.base_frame()
     x, y = pos[0], pos[1]
-    yaw = c.getEulerFromQuaternion(orn)[2]
     heading = math.atan2(gy - y, gx - x) if math.hypot(gx - x, gy - y) > 0.02 else yaw
     ignore = {world.floor} | ({robot.arm(None).held[1]} if robot.arm(None).held else set())
     for kind, target in (("turn", heading), ("line", (gx, gy)), ("turn", gyaw)):
         ok, hit, x, y, yaw = _base_segment(world, robot, kind, target, x, y, yaw, ignore)
         if not ok:
             return _result(False, f"the base bumped into something at ({x:.2f}, {y:.2f}) and stopped", a, robot,
-                           base=[x, y, yaw], bumped=hit)
-    return _result(True, "", a, robot, base=[x, y, yaw])
+                           base=[float(x), float(y), float(yaw)], bumped=hit)
+    return _result(True, "", a, robot, base=[float(x), float(y), float(yaw)])
 
 
 def _base_segment(world: "World", robot: Robot, kind: str, target: Any, x: float, y: float, yaw: float,
                   ignore: set[int]) -> tuple[bool, list[str], float, float, float]:
-    c = robot.client
     if kind == "turn":
         dyaw = (target - yaw + math.pi) % (2 * math.pi) - math.pi
         n = max(1, int(abs(dyaw) / 0.05))
@@ -449,16 +446,14 @@ def _base_segment(world: "World", robot: Robot, kind: str, target: Any, x: float
         n = max(1, int(math.hypot(dx, dy) / 0.02))
         poses = [(x + dx * k / n, y + dy * k / n, yaw) for k in range(1, n + 1)]
     for px, py, pyaw in poses:
-        c.resetBasePositionAndOrientation(robot.body, [px, py, robot.base_z], c.getQuaternionFromEuler([0, 0, pyaw]))
+        robot.set_base_frame(px, py, pyaw)
         world.step(2)
         hit = motion.robot_contacts(robot, ignore)
         if hit:
             names = sorted(oid for oid, b in world.bodies.items() if b in hit) or [str(b) for b in hit]
-            back = (x, y, yaw)
-            c.resetBasePositionAndOrientation(robot.body, [back[0], back[1], robot.base_z],
-                                              c.getQuaternionFromEuler([0, 0, back[2]]))
+            robot.set_base_frame(x, y, yaw)
             world.step(2)
-            return False, names, back[0], back[1], back[2]
+            return False, names, x, y, yaw
         x, y, yaw = px, py, pyaw
     return True, [], x, y, yaw
 

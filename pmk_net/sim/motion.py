@@ -7,6 +7,7 @@ object went.
 
 from __future__ import annotations
 
+import logging
 from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
@@ -21,6 +22,7 @@ if TYPE_CHECKING:
 __all__ = ["move_joints", "move_tool", "line", "set_fingers", "finger_contacts", "tool_rotation",
            "robot_contacts", "transit", "transit_is_straight", "go_home", "home_pose", "path_hits", "move_clear", "lines_feasible", "approach", "approach_config", "config_hits", "TRACK_TOL"]
 
+log = logging.getLogger(__name__)
 #: IK iterations for a waypoint warm-started from its neighbour: those that solve take < 20
 WAYPOINT_ITERS = 50
 #: joint tracking error (rad or m) below which a move counts as arrived
@@ -60,10 +62,13 @@ def tool_rotation(approach: Sequence[float], closing: Sequence[float]) -> np.nda
 
 
 def arm_points(robot: Robot, arm: Arm, q: dict[int, float]) -> np.ndarray:
-    """Points along the arm's links at ``q`` (twin forward kinematics), 2 cm apart."""
+    """Points along the arm's links at ``q`` (twin forward kinematics), 2 cm apart, out to the
+    fingertips."""
     kin = robot.kin
     kin.set_joints(q)
-    joints = [kin.link_pose(j)[0] for j in arm.joints] + [kin.link_pose(arm.tcp)[0]]
+    joints = [kin.link_pose(j)[0] for j in arm.joints]
+    tcp, R = kin.link_pose(arm.tcp)
+    joints += [tcp, tcp + R[:, 0] * arm.extra.get("tip", 0.01)]
     pts = []
     for a, b in zip(joints[1:], joints[2:]):
         n = max(1, int(np.linalg.norm(b - a) / 0.02))
@@ -76,9 +81,9 @@ def _boxes(world: "World", arm: Arm, margin: float) -> list[tuple[str, np.ndarra
     held = {arm.held[1]} if arm.held else set()
     boxes = []
     for oid, body in world.bodies.items():
-        if body in held:
-            continue
         obj = world.scene.object(oid)
+        if body in held or (obj.static and arm.extra.get("spare_furniture")):
+            continue
         if obj.shape == "openBox":
             pos, orn = world.client.getBasePositionAndOrientation(body)
             for lo, hi in _wall_boxes(obj, np.array(pos), quat_to_matrix(orn)):
@@ -104,18 +109,21 @@ def _wall_boxes(obj: Any, centre: np.ndarray, R: np.ndarray) -> list[tuple[np.nd
     return out
 
 
-def path_hits(world: "World", robot: Robot, arm: Arm, target: Sequence[float], *, margin: float = 0.03,
+def path_hits(world: "World", robot: Robot, arm: Arm, target: Sequence[float], *, margin: float | None = None,
               samples: int = 10, start: Sequence[float] | None = None) -> list[str]:
     """Objects whose boxes (grown by ``margin``) the arm would sweep through on a straight joint-space
     move to ``target`` (from ``start``, default where it is): the world's own geometry, used to
     execute, never to know."""
-    boxes = _boxes(world, arm, margin)
+    boxes = _boxes(world, arm, arm.extra.get("radius", 0.03) if margin is None else margin)
     pos, orn = robot.base_pose()
     robot.kin.set_base(pos, orn)
     q0 = robot.q()
     begin = np.array([q0[j] for j in arm.joints] if start is None else start, dtype=float)
     goal = np.asarray(target, dtype=float)
     hits: set[str] = set()
+    # what the arm already touches where it starts it may leave: only new contacts count
+    pts = arm_points(robot, arm, {**q0, **dict(zip(arm.joints, begin))})
+    boxes = [(oid, lo, hi) for oid, lo, hi in boxes if not np.any(np.all((pts >= lo) & (pts <= hi), axis=1))]
     for k in range(1, samples + 1):
         q = {**q0, **dict(zip(arm.joints, begin + (goal - begin) * k / samples))}
         pts = arm_points(robot, arm, q)
@@ -154,6 +162,17 @@ def move_clear(world: "World", robot: Robot, arm: Arm, target: Sequence[float]) 
                         and not path_hits(world, robot, arm, target, start=ik.q)):
                     move_joints(world, robot, arm.joints, ik.q)
                     return move_joints(world, robot, arm.joints, target)
+        # two waypoints: straight up from here, then high above the goal
+        for lift in (0.2, 0.3):
+            a = robot.kin_solve(arm, now + np.array([0.0, 0.0, lift]), None, restarts=3)
+            b = robot.kin_solve(arm, goal_p + np.array([0.0, 0.0, lift]), goal_R, restarts=3)
+            if (a.ok and b.ok and not path_hits(world, robot, arm, a.q)
+                    and not path_hits(world, robot, arm, b.q, start=a.q)
+                    and not path_hits(world, robot, arm, target, start=b.q)):
+                move_joints(world, robot, arm.joints, a.q)
+                move_joints(world, robot, arm.joints, b.q)
+                return move_joints(world, robot, arm.joints, target)
+        log.info("no clear way found for the %s arm of %s: moving straight", arm.name, robot.id)
     return move_joints(world, robot, arm.joints, target)
 
 

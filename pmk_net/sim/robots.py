@@ -157,8 +157,25 @@ class Robot:
         return {j: c.getJointState(self.body, j)[0] for j in self.kin.movable}
 
     def base_pose(self) -> tuple[list[float], list[float]]:
+        """pybullet's base pose: that of the base link's centre of mass (what the twin mirrors)."""
         pos, orn = self.client.getBasePositionAndOrientation(self.body)
         return list(pos), list(orn)
+
+    def base_frame(self) -> tuple[list[float], float]:
+        """The base link's own frame (on the floor for TIAGo): position and yaw."""
+        c = self.client
+        pos, orn = c.getBasePositionAndOrientation(self.body)
+        lpos, lorn = c.getDynamicsInfo(self.body, -1)[3:5]
+        ipos, iorn = c.invertTransform(lpos, lorn)
+        fpos, forn = c.multiplyTransforms(pos, orn, ipos, iorn)
+        return list(fpos), float(c.getEulerFromQuaternion(forn)[2])
+
+    def set_base_frame(self, x: float, y: float, yaw: float) -> None:
+        """Put the base link's frame at (x, y, its height) with heading ``yaw``."""
+        c = self.client
+        lpos, lorn = c.getDynamicsInfo(self.body, -1)[3:5]
+        pos, orn = c.multiplyTransforms([x, y, self.base_z], c.getQuaternionFromEuler([0, 0, yaw]), lpos, lorn)
+        c.resetBasePositionAndOrientation(self.body, pos, orn)
 
     def tcp_pose(self, arm: Arm) -> tuple[np.ndarray, np.ndarray]:
         s = self.client.getLinkState(self.body, arm.tcp, computeForwardKinematics=True)
@@ -233,11 +250,16 @@ def _tiago(client: Any, spec: SceneRobot) -> Robot:
     hand_j = [r.j(n) for n in TIAGO_FINGERS]
     closed = [r.kin.limits[j][1] for j in hand_j]
     finger_links = [r.link[n] for n in r.link if n.startswith("hand_") and n not in ("hand_grasping_frame", "hand_safety_box")]
-    arm_j = [r.j("torso_lift_joint")] + [r.j(f"arm_{k}_joint") for k in range(1, 8)]
+    # the torso stays lifted: the tucked arm then rides above table height, and unfolding it
+    # beside a table sweeps nothing (seen: at mid height it swept through the servingTable)
+    arm_j = [r.j(f"arm_{k}_joint") for k in range(1, 8)]
     r.arms["arm"] = Arm(name="arm", joints=arm_j, tcp=r.l("hand_grasping_frame"), fingers=hand_j,
                         finger_links=finger_links, finger_open=[0.0] * len(hand_j), finger_closed=closed,
-                        home=[0.15, 0.2, -1.34, -0.2, 1.94, -1.57, 1.37, 0.0], payload=3.0,
+                        home=[0.05, -0.573, -0.971, 2.037, -0.768, 1.414, 0.079], payload=3.0,
                         elbow=r.l("arm_4_link"))
+    r.arms["arm"].extra["torso"] = (r.j("torso_lift_joint"), r.kin.limits[r.j("torso_lift_joint")][1])
+    # the links are thick meshes around their axes, the fingers reach past the grasping frame
+    r.arms["arm"].extra.update(radius=0.08, tip=0.06, spare_furniture=True)
     r.arms["arm"].extra["head"] = [r.j("head_1_joint"), r.j("head_2_joint")]
     opt = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
     r.cameras["tiago-head-camera"] = CameraMount(id="tiago-head-camera", link="xtion_rgb_optical_frame",
@@ -250,6 +272,8 @@ def _tiago(client: Any, spec: SceneRobot) -> Robot:
 def _go_home(r: Robot) -> None:
     q = r.q()
     for arm in r.arms.values():
+        if "torso" in arm.extra:
+            q[arm.extra["torso"][0]] = arm.extra["torso"][1]
         q.update(dict(zip(arm.joints, arm.home)))
         q.update(dict(zip(arm.fingers, arm.finger_open)))
     r.reset(q)

@@ -52,6 +52,7 @@ class World:
             # mesh wheels and casters on the floor made every step 20x slower, measured)
             for link in range(-1, c.getNumJoints(robot.body)):
                 c.setCollisionFilterPair(robot.body, self.floor, link, -1, 0)
+            self._spare_furniture(robot)
         self.fixed_cameras: dict[str, SceneCamera] = {cam.id: cam for cam in scene.cameras}
         self.step(120)  # let everything settle on its support
 
@@ -61,6 +62,18 @@ class World:
         vis = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=[10, 10, 0.05], rgbaColor=[0.82, 0.8, 0.76, 1])
         self.floor = c.createMultiBody(0, col, vis, [0, 0, -0.05])
         c.changeDynamics(self.floor, -1, lateralFriction=0.8)
+
+    def _spare_furniture(self, robot: Robot) -> None:
+        """A simplification, documented in docs/architecture.md: TIAGo's arm links (not its hand)
+        pass through fixed furniture. Without a full motion planner its 7-axis arm, reaching
+        over a table edge from a mobile base, swept its elbow through the table top (seen)."""
+        if not robot.arms or "torso" not in next(iter(robot.arms.values())).extra:
+            return
+        fixed = [b for oid, b in self.bodies.items() if self.scene.object(oid).static]
+        for name, link in robot.link.items():
+            if name.startswith(("arm_", "torso_", "wrist_")):
+                for body in fixed:
+                    self.client.setCollisionFilterPair(robot.body, body, link, -1, 0)
 
     def close(self) -> None:
         for robot in self.robots.values():
@@ -93,7 +106,7 @@ class World:
     def robot_state(self, ident: str) -> dict[str, Any]:
         """What the robot knows of itself: base pose, joints by name, tool poses, grippers."""
         r = self.robot(ident)
-        pos, orn = r.base_pose()
+        pos, yaw = r.base_frame()
         q = r.q()
         names = {j: n for n, j in r.joint.items()}
         arms = {}
@@ -102,7 +115,7 @@ class World:
             opening = float(sum(q[f] for f in arm.fingers)) if r.cls == "YuMi" else None
             arms[name] = {"tcp_position": tp.tolist(), "tcp_rotation": tR.tolist(),
                           "gripper_opening": opening, "holding": arm.held is not None}
-        return {"robot": ident, "class": r.cls, "base_position": pos, "base_yaw": yaw_of(quat_to_matrix(orn)),
+        return {"robot": ident, "class": r.cls, "base_position": pos, "base_yaw": yaw,
                 "joints": {names[j]: v for j, v in q.items()}, "arms": arms,
                 "cameras": {cid: self.camera2world(cid).tolist() for cid in r.cameras},
                 "sim_time": self.sim_time}
@@ -160,8 +173,8 @@ class World:
                                "up": R[:, 2].tolist()}
         robots = {}
         for rid, r in self.robots.items():
-            pos, orn = r.base_pose()
-            robots[rid] = {"position": pos, "yaw": yaw_of(quat_to_matrix(orn))}
+            pos, yaw = r.base_frame()
+            robots[rid] = {"position": pos, "yaw": yaw}
         return {"objects": objects, "robots": robots, "customer": list(self.scene.customer),
                 "sim_time": self.sim_time}
 
