@@ -88,8 +88,7 @@ def run(ctx, kb: Kb, args: dict) -> Answer:
     loc = locate(kb)
     a_idx = rows_of(loc, kb, args["subject"], "subject")
     b_idx = rows_of(loc, kb, args["object"], "object")
-    same = a_idx[:, None] == b_idx[None, :]
-    found = relation_pairs(loc.boxes[a_idx], loc.boxes[b_idx], tol, same)
+    found = relation_pairs(loc.boxes[a_idx], loc.boxes[b_idx], tol)
     rels = [args["relation"]] if args["relation"] else list(RELATIONS)
     names = [str(i) for i in loc.iris]
     a_rows, b_rows = a_idx.tolist(), b_idx.tolist()
@@ -98,7 +97,8 @@ def run(ctx, kb: Kb, args: dict) -> Answer:
     answers: list[dict] = []
     for rel in rels:
         ii, jj = found[rel]
-        pairs = [(a_rows[i], b_rows[j]) for i, j in zip(ii.tolist(), jj.tolist())]
+        pairs = [(a_rows[i], b_rows[j]) for i, j in zip(ii.tolist(), jj.tolist())
+                 if a_rows[i] != b_rows[j]]  # nothing is related to itself
         for a, b in pairs[:max(0, EXPLAIN_LIMIT - len(answers))]:
             lines.append(f"{kb.name(loc.iris[a])} {rel} {kb.name(loc.iris[b])}: "
                          + _why(rel, loc.boxes[a], loc.boxes[b]))
