@@ -25,7 +25,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "replay": ("pmk_net.recording.commands", "replay", "Re-publish a recording onto a world."),
     "inspect": ("pmk_net.recording.commands", "inspect", "Summarise, picture, diff, export or query a recording offline."),
     "ontology": ("pmk_net.knowledge.commands", "ontology", "Check the PMK ontology with HermiT, or export it."),
-    "scene": ("pmk_net.sim.commands", "scene", "Validate a scene file, or draw its camera frames and top view."),
+    "scene": ("pmk_net.agent.scene_commands", "scene", "Validate a scene file, or draw its camera frames and top view."),
 }
 
 
