@@ -85,7 +85,7 @@ def push_plans(obj: Pose, surface: Pose, *, region_centre: Sequence[float], regi
         if not (surface.lo[0] + r <= end[0] <= surface.hi[0] - r
                 and surface.lo[1] + r <= end[1] <= surface.hi[1] - r):
             continue
-        if any(_overlaps(end, r, o) for o in others):
+        if any(_crosses(obj.position, end, r, o) for o in others):  # the whole sweep, not the end
             continue
         pref = 0.0 if toward is None else -(dx * (toward[0] - obj.position[0])
                                             + dy * (toward[1] - obj.position[1]))
