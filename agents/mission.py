@@ -189,6 +189,7 @@ class Mission:
                     return self.fail(f"gave up after {replans} replans: {exc.why}", replans, done)
                 replans += 1
                 self.say(f"  replanning ({replans}/{self.max_replans}) from what perception shows now")
+                self.perceive()  # look everywhere again: the failure may have moved things
                 continue
             except PmkError as exc:
                 return self.fail(f"{type(exc).__name__}: {exc}", replans, done)
