@@ -42,6 +42,11 @@ log = logging.getLogger("pmk_net.agent")
 T = TypeVar("T")
 
 
+#: deltas kept per writer for log/ replies: gaps over Sync's log_limit (2000) are repaired by
+#: snapshot anyway, and an unbounded log grows RSS by ~1.5 KB a delta (bench/load.py)
+LOG_KEEP = 10_000
+
+
 class AgentTimeout(PmkError, TimeoutError):
     code = "timeout"
 
@@ -73,12 +78,13 @@ class Agent:
 
     def __init__(self, world: str, name: str, opts: ZenohOptions | None = None, *,
                  ontology: Graph | None = None, ontology_hash: str | None = None,
-                 digest_period: float = 1.0, join_timeout: float = 10.0, join_wait: float = 1.0) -> None:
+                 digest_period: float = 1.0, join_timeout: float = 10.0, join_wait: float = 1.0,
+                 max_log: int | None = None) -> None:
         self.world, self.name = check_name("world", world), check_name("agent", name)
         self.opts = opts or ZenohOptions()
         onto, self.ontology_hash, functional = load_knowledge_base(ontology, ontology_hash)
         self.stats = Stats()
-        self.replica = Replica(world, name, functional=functional)
+        self.replica = Replica(world, name, functional=functional, max_log=max_log or LOG_KEEP)
         self.membership = Membership(name, time.time_ns())
         self.peers: dict[str, Digest] = {}
         self.answerer = Answerer(world, name, self.replica, onto, self.membership, self.stats, self.peers)

@@ -40,6 +40,8 @@ class Sync:
         self.behind: dict[str, tuple[int, float, str]] = {}
         #: set once this agent wrote a delta: from then on its own seq cannot be adopted
         self.committed = False
+        #: writer -> its seq here at the last tick while behind (progress postpones a repair)
+        self._moving: dict[str, int] = {}
 
     def _claim(self, key: str) -> bool:
         if self.inflight.get(key, 0.0) > self.now():
@@ -104,6 +106,12 @@ class Sync:
             mine = self.replica.seq(writer)
             if mine >= target:
                 del self.behind[writer]
+                self._moving.pop(writer, None)
+            elif mine > self._moving.setdefault(writer, mine):
+                # still advancing: the deltas are queued here, not lost; a fetch now would only
+                # add duplicates to an agent that is already behind (bench/load.py)
+                self._moving[writer] = mine
+                self.behind[writer] = (target, now, who)
             elif now - since >= self.grace_s:
                 self.stats.count("sync.repairs")
                 self.on_gap(writer, (mine + 1, target), who)
