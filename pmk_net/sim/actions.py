@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any, Callable
 import numpy as np
 
 from pmk_net.errors import BadArguments
-from pmk_net.geometry import look_at
+from pmk_net.geometry import look_at, quat_to_matrix
 from pmk_net.sim import motion
 from pmk_net.sim.robots import Arm, Robot
 
@@ -178,6 +178,7 @@ def _release(robot: Robot, arm: Arm) -> None:
     if arm.held is not None:
         robot.client.removeConstraint(arm.held[0])
         arm.held = None
+    arm.extra.pop("aim", None)
 
 
 def _attach(robot: Robot, arm: Arm, body: int) -> None:
@@ -194,7 +195,8 @@ def _attach(robot: Robot, arm: Arm, body: int) -> None:
 
 def _grasped_body(world: "World", robot: Robot, arm: Arm) -> int | None:
     """The movable body the fingers really touch: both YuMi fingers, or two TIAGo hand links."""
-    need = 2 if robot.cls == "YuMi" else 2
+    # the YuMi's two parallel fingers must both touch; TIAGo's hand holds with its palm and fingers
+    need = 2 if robot.cls == "YuMi" else 1
     touching = motion.finger_contacts(robot, arm)
     static = {world.floor} | {b for oid, b in world.bodies.items() if world.scene.object(oid).static}
     for body, links in sorted(touching.items(), key=lambda kv: -len(kv[1])):
@@ -210,6 +212,8 @@ def _grasp_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> l
     if mode == "top":
         closing = _vec(a, "closing", default=_horizontal_from(robot, arm, g).tolist())
         return [motion.tool_rotation((0, 0, -1), closing), motion.tool_rotation((0, 0, -1), -closing)]
+    if robot.cls == "TIAGo":
+        return _palm_frames(robot, arm, a, g)
     if "approach" in a:
         apps = [_unit(_vec(a, "approach"), "approach")]
     else:  # from the arm's shoulder first, then turned either way (clear of box walls, say)
@@ -226,19 +230,69 @@ def _grasp_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> l
     return frames
 
 
+#: which way along the tool's y TIAGo's palm faces (+1 or -1)
+PALM = 1
+
+
+#: where the grasped object's axis sits in TIAGo's grasping frame: among the fingers, in front
+#: of the wall they form (measured from the hand's link boxes: fingers at y = -0.014, x <= 0.06)
+HAND_POCKET = (0.015, 0.045)
+#: the thumb's reach below the grasping frame when it points down
+THUMB_DROP = 0.11
+
+
+def _palm_point(world: "World", R: np.ndarray, g: np.ndarray, width: float) -> np.ndarray:
+    """The grasping frame's position that puts the object's axis through ``g`` in the hand's
+    pocket; with the thumb down, high enough that the thumb clears the object's support."""
+    local = np.array([HAND_POCKET[0], PALM * (HAND_POCKET[1] + width / 2), 0.0])
+    tcp = g - R @ local
+    if R[2, 2] < 0:
+        bottom = min((world.client.getAABB(b, -1)[0][2] for b in world.bodies.values()
+                      if _holds_point(world, b, g)), default=g[2] - THUMB_DROP)
+        tcp[2] = max(tcp[2], bottom + THUMB_DROP)
+    return tcp
+
+
+def _holds_point(world: "World", body: int, p: np.ndarray) -> bool:
+    lo, hi = world.client.getAABB(body, -1)
+    return bool(np.all(p >= np.array(lo) - 1e-3) and np.all(p <= np.array(hi) + 1e-3))
+
+
+def _palm_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> list[np.ndarray]:
+    """TIAGo's Hey5 hand: the palm (normal along the tool's y) faces the object, fingers level
+    and across it (tool x), so that curling them wraps it."""
+    base = _unit(_vec(a, "approach"), "approach") if "approach" in a else _horizontal_from(robot, arm, g)
+    frames = []
+    for t in (0.0, 0.4, -0.4):
+        d = _rot_z(np.array([base[0], base[1], 0.0]), t)
+        d = _unit(d, "approach")
+        for side in (-1, 1):  # the thumb (the tool's z) up, then down
+            x = side * PALM * np.cross([0.0, 0.0, 1.0], d)
+            frames.append(np.column_stack([x, PALM * d, np.cross(x, PALM * d)]))
+    return frames
+
+
+def _rot_z_matrix(t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 def _rot_z(v: np.ndarray, t: float) -> np.ndarray:
     c, s = math.cos(t), math.sin(t)
     return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]])
 
 
 def _choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray], g: np.ndarray, top: bool,
-                  lift: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]] | None:
+                  lift: float, width: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]] | None:
     """The first grasp frame reachable through its whole approach (above, pre-grasp, grasp,
     lift) whose arm sweeps through no other object's box."""
     for R in frames:
-        pre = g - R[:, 0] * 0.05
+        tcp, approach = g, R[:, 0]
+        if robot.cls == "TIAGo":
+            tcp, approach = _palm_point(world, R, g, width), PALM * R[:, 1]
+        pre = tcp - approach * 0.08
         above = pre + np.array([0, 0, 0.0 if top else 0.18])
-        then = [pre, g, g + np.array([0.0, 0.0, lift])]
+        then = [pre, tcp, tcp + np.array([0.0, 0.0, lift])]
         q = motion.approach_config(robot, arm, above, R, then, tries=1, world=world)
         if q is None:
             continue
@@ -246,6 +300,7 @@ def _choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarra
             continue
         return R, pre, above, then
     return None
+
 
 
 def _chain(robot: Robot, arm: Arm, q: tuple[float, ...], R: np.ndarray,
@@ -271,6 +326,27 @@ def _approach_hits(world: "World", robot: Robot, arm: Arm, configs: list[tuple[f
     return any(motion.config_hits(world, robot, arm, q, margin=0.01, spare=g) for q in configs)
 
 
+def _rim_point(world: "World", robot: Robot, arm: Arm, g: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """A top grasp aimed at a cup's axis closes on its wall: the point of the rim nearest the arm
+    clear of the handle, and the radial direction the fingers close along (the world's "how",
+    from the cup's own geometry)."""
+    for oid, body in world.bodies.items():
+        obj = world.scene.object(oid)
+        if obj.shape != "cup":
+            continue
+        pos, orn = world.client.getBasePositionAndOrientation(body)
+        centre = np.array(pos)
+        if np.linalg.norm(centre[:2] - g[:2]) < obj.size[0] / 4:
+            toward = -_horizontal_from(robot, arm, centre)
+            handle = quat_to_matrix(orn) @ np.array([0.0, -1.0, 0.0])  # pmk_net.sim.bodies puts it at -y
+            r = obj.size[0] / 2 - min(obj.wall, 0.006) / 2
+            for t in (0.0, 0.6, -0.6, 1.2, -1.2, 1.8, -1.8):
+                d = _rot_z(toward, t)
+                if d[:2] @ handle[:2] < math.cos(0.9):  # the fingers stay clear of the handle
+                    return np.array([centre[0] + d[0] * r, centre[1] + d[1] * r, g[2]]), d
+    return g, None
+
+
 def _grasp(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     arm = robot.arm(a.get("arm"))
     g = _vec(a, "position")
@@ -278,17 +354,22 @@ def _grasp(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     slip = a.get("slip", False) or arm.slip
     if arm.held is not None:
         return _result(False, "the gripper already holds something", a, robot, arm)
-    frames = _grasp_frames(robot, arm, a, g)
     top = a.get("mode", "lateral") == "top"
-    plan = _choose_grasp(world, robot, arm, frames, g, top, lift)
+    aimed = g
+    if top:
+        g, radial = _rim_point(world, robot, arm, g)
+        if radial is not None and "closing" not in a:
+            a = {**a, "closing": radial.tolist()}
+    frames = _grasp_frames(robot, arm, a, g)
+    width = _num(a, "width", 0.0, 0.0, 0.2)
+    plan = _choose_grasp(world, robot, arm, frames, g, top, lift, width)
     if plan is None:
         return _result(False, f"no grasp pose at {g.round(3).tolist()} is within the {arm.name} arm's reach",
                        a, robot, arm)
     R, pre, above, then = plan
-    width = _num(a, "width", 0.0, 0.0, 0.2)
     motion.set_fingers(world, robot, arm, _opening(arm, width + 0.02), steps=24)
     ok, why = motion.approach(world, robot, arm, above, R, then)
-    for p in ((pre, g) if ok else ()):
+    for p in ((pre, then[1]) if ok else ()):
         ok, why = motion.line(world, robot, arm, p, R)
         if not ok:
             break
@@ -318,6 +399,8 @@ def _grasp(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
         _release(robot, arm)
         motion.set_fingers(world, robot, arm, arm.finger_open, steps=24)
         return _result(False, "the object slipped from the fingers while lifting", a, robot, arm)
+    # where the agent aimed, in the tool's frame: a place puts that point where it is asked
+    arm.extra["aim"] = (R.T @ (aimed - g)).tolist()
     return _result(True, "" if ok else why, a, robot, arm)
 
 
@@ -339,10 +422,19 @@ def _place(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     retreat = _num(a, "retreat", 0.08, 0.0, 0.3)
     if arm.held is None:
         return _result(False, "nothing is held to place", a, robot, arm)
-    _, R = robot.tcp_pose(arm)
+    _, R_held = robot.tcp_pose(arm)
     above = p + np.array([0, 0, 0.10])
-    if motion.approach_config(robot, arm, above, R, [p]) is None:
-        return _result(False, f"the place pose {p.round(3).tolist()} is out of the {arm.name} arm's reach",
+    # the held object may turn about the vertical on the way: it still stands as it was held
+    aim = np.array(arm.extra.get("aim", (0.0, 0.0, 0.0)))
+    target = p
+    for t in (0.0, 0.4, -0.4, 0.8, -0.8, 1.2, -1.2):
+        R = _rot_z_matrix(t) @ R_held
+        p = target - R @ aim
+        above = p + np.array([0, 0, 0.10])
+        if motion.approach_config(robot, arm, above, R, [p], tries=1, world=world) is not None:
+            break
+    else:
+        return _result(False, f"the place pose {target.round(3).tolist()} is out of the {arm.name} arm's reach",
                        a, robot, arm)
     ok, why = motion.approach(world, robot, arm, above, R, [p])
     if ok:

@@ -180,3 +180,20 @@ def test_bad_actions_are_refused_before_anything_moves(lab: World) -> None:
         lab.frame("no-such-camera")
     after = lab.robot("yumi").q()
     assert all(abs(before[j] - after[j]) < 1e-6 for j in before)
+
+
+def test_top_grasp_takes_the_cup_by_its_rim_and_place_stands_it_where_asked() -> None:
+    with _fresh("ioclab-coffee.toml") as world:
+        cup = world.scene.object("cup01")
+        start = np.array(world.ground_truth()["objects"]["cup01"]["position"])
+        # aimed at the cup's axis, 2 cm below the rim, as a planner reads the ontology's rim grasp
+        res = world.act("yumi", {"type": "grasp", "arm": "right", "mode": "top", "width": 0.005, "lift": 0.15,
+                                 "position": (start + [0, 0, cup.size[2] - 0.02]).tolist()})
+        assert res["ok"] and res["holding"], res
+        table = world.scene.object("smallTable")
+        spot = np.array(table.position) + [0.0, -0.10, table.size[2]]
+        res = world.act("yumi", {"type": "place", "arm": "right",
+                                 "position": (spot + [0, 0, cup.size[2] - 0.02 + 0.006]).tolist()})
+        assert res["ok"], res
+        end = world.ground_truth()["objects"]["cup01"]
+        assert np.allclose(end["position"][:2], spot[:2], atol=0.01) and end["up"][2] > 0.99
