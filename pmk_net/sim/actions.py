@@ -230,45 +230,47 @@ def _grasp_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> l
     return frames
 
 
-#: which way along the tool's y TIAGo's palm faces (+1 or -1)
-PALM = 1
+#: TIAGo's Hey5 hand, measured in its grasping frame from its links' boxes: the fingers form a
+#: wall at y = -0.014 (8 mm thick) from x = 0 to 0.06, spread over z = -0.07..0.064, thumb at
+#: z = +0.1; the first knuckles curl the tips 37 mm towards +y.
+HAND_WALL_Y, HAND_POCKET_X, THUMB_REACH = -0.006, 0.03, 0.11
 
 
-#: where the grasped object's axis sits in TIAGo's grasping frame: among the fingers, in front
-#: of the wall they form (measured from the hand's link boxes: fingers at y = -0.014, x <= 0.06)
-HAND_POCKET = (0.015, 0.045)
-#: the thumb's reach below the grasping frame when it points down
-THUMB_DROP = 0.11
+def _target_box(world: "World", g: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The box of the movable object whose box holds ``g`` (the world's geometry, for "how")."""
+    for oid, body in world.bodies.items():
+        if world.scene.object(oid).static:
+            continue
+        lo, hi = (np.array(v) for v in world.client.getAABB(body, -1))
+        if np.all(g >= lo - 1e-3) and np.all(g <= hi + 1e-3):
+            return lo, hi
+    return None
 
 
 def _palm_point(world: "World", R: np.ndarray, g: np.ndarray, width: float) -> np.ndarray:
-    """The grasping frame's position that puts the object's axis through ``g`` in the hand's
-    pocket; with the thumb down, high enough that the thumb clears the object's support."""
-    local = np.array([HAND_POCKET[0], PALM * (HAND_POCKET[1] + width / 2), 0.0])
-    tcp = g - R @ local
-    if R[2, 2] < 0:
-        bottom = min((world.client.getAABB(b, -1)[0][2] for b in world.bodies.values()
-                      if _holds_point(world, b, g)), default=g[2] - THUMB_DROP)
-        tcp[2] = max(tcp[2], bottom + THUMB_DROP)
-    return tcp
-
-
-def _holds_point(world: "World", body: int, p: np.ndarray) -> bool:
-    lo, hi = world.client.getAABB(body, -1)
-    return bool(np.all(p >= np.array(lo) - 1e-3) and np.all(p <= np.array(hi) + 1e-3))
+    """The grasping frame's position for TIAGo: the object's axis in front of the finger wall,
+    halfway along the fingers, at a height the fingers cover and the thumb clears."""
+    box = _target_box(world, g)
+    r = (box[1][0] - box[0][0]) / 2 if box is not None else width / 2
+    axis = g.copy()
+    if box is not None:
+        axis[:2] = (box[0][:2] + box[1][:2]) / 2
+        bottom, height = box[0][2], box[1][2] - box[0][2]
+        axis[2] = bottom + max(0.6 * height, THUMB_REACH if R[2, 2] < 0 else 0.075)
+    local = np.array([HAND_POCKET_X, HAND_WALL_Y + r + 0.004, 0.0])
+    return axis - R @ local
 
 
 def _palm_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> list[np.ndarray]:
-    """TIAGo's Hey5 hand: the palm (normal along the tool's y) faces the object, fingers level
-    and across it (tool x), so that curling them wraps it."""
+    """TIAGo: the fingers' wall (normal along the tool's y) faces the object, level and across
+    it, so that curling them wraps it; the thumb up, then down."""
     base = _unit(_vec(a, "approach"), "approach") if "approach" in a else _horizontal_from(robot, arm, g)
     frames = []
-    for t in (0.0, 0.4, -0.4):
-        d = _rot_z(np.array([base[0], base[1], 0.0]), t)
-        d = _unit(d, "approach")
-        for side in (-1, 1):  # the thumb (the tool's z) up, then down
-            x = side * PALM * np.cross([0.0, 0.0, 1.0], d)
-            frames.append(np.column_stack([x, PALM * d, np.cross(x, PALM * d)]))
+    for t in (0.0, 0.4, -0.4, 0.8, -0.8):
+        d = _unit(_rot_z(np.array([base[0], base[1], 0.0]), t), "approach")
+        for up in (1.0, -1.0):
+            z = np.array([0.0, 0.0, up])
+            frames.append(np.column_stack([np.cross(d, z), d, z]))
     return frames
 
 
@@ -289,7 +291,7 @@ def _choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarra
     for R in frames:
         tcp, approach = g, R[:, 0]
         if robot.cls == "TIAGo":
-            tcp, approach = _palm_point(world, R, g, width), PALM * R[:, 1]
+            tcp, approach = _palm_point(world, R, g, width), R[:, 1]
         pre = tcp - approach * 0.08
         above = pre + np.array([0, 0, 0.0 if top else 0.18])
         then = [pre, tcp, tcp + np.array([0.0, 0.0, lift])]

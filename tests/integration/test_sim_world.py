@@ -197,3 +197,30 @@ def test_top_grasp_takes_the_cup_by_its_rim_and_place_stands_it_where_asked() ->
         assert res["ok"], res
         end = world.ground_truth()["objects"]["cup01"]
         assert np.allclose(end["position"][:2], spot[:2], atol=0.01) and end["up"][2] > 0.99
+
+
+@pytest.mark.slow
+def test_case_one_push_grasp_and_hand_over_through_the_small_table() -> None:
+    """The wine case's physical steps, driven with poses computed here from the scene (standing in
+    for perception): the can pushed off the drinks region, the glass from the box to the left arm."""
+    with _fresh() as world:
+        truth = lambda oid: np.array(world.ground_truth()["objects"][oid]["position"])  # noqa: E731
+        can, table = world.scene.object("can01"), world.scene.object("smallTable")
+        region = np.array(table.position) + [0.0, 0.10, table.size[2]]  # ST1 of ontology/ioclab.ttl
+        start = truth("can01")
+        res = world.act("yumi", {"type": "push", "arm": "right", "direction": [-1, 0], "distance": 0.09,
+                                 "contact": (start + [can.size[0] / 2, 0, 0.05]).tolist()})
+        assert res["ok"], res
+        assert abs(truth("can01")[0] - region[0]) > 0.05 + can.size[0] / 2 - 0.01
+        glass = truth("wineglass01")
+        res = world.act("yumi", {"type": "grasp", "arm": "right", "mode": "lateral", "width": 0.008,
+                                 "position": (glass + [0, 0, 0.08]).tolist()})
+        assert res["ok"], res
+        res = world.act("yumi", {"type": "handover", "position": (region + [0, 0, 0.086]).tolist(),
+                                 "grasp": {"mode": "lateral", "position": (region + [0, 0, 0.08]).tolist(),
+                                           "width": 0.008, "lift": 0.1}})
+        assert res["ok"] and res["arm"] == "left" and res["holding"], res
+        state = world.robot_state("yumi")["arms"]
+        assert state["left"]["holding"] and not state["right"]["holding"]
+        held = truth("wineglass01")
+        assert np.allclose(held[:2], region[:2], atol=0.02) and held[2] > region[2] + 0.05
