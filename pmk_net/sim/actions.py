@@ -257,7 +257,7 @@ def _palm_point(world: "World", R: np.ndarray, g: np.ndarray, width: float) -> n
         axis[:2] = (box[0][:2] + box[1][:2]) / 2
         bottom, height = box[0][2], box[1][2] - box[0][2]
         axis[2] = bottom + max(0.6 * height, THUMB_REACH if R[2, 2] < 0 else 0.075)
-    local = np.array([HAND_POCKET_X, HAND_WALL_Y + r + 0.004, 0.0])
+    local = np.array([HAND_POCKET_X, HAND_WALL_Y + r - 0.002, 0.0])  # pressed 2 mm into it
     return axis - R @ local
 
 
@@ -377,7 +377,12 @@ def _grasp(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
             break
     if not ok:
         return _result(False, why, a, robot, arm)
-    motion.set_fingers(world, robot, arm, arm.finger_closed, steps=60)
+    if robot.cls == "TIAGo":
+        # the Hey5's knuckles, driven into an object, throw it (seen at any force): TIAGo holds
+        # by pressing its finger wall against the object, and holds only what that touches
+        world.step(12)
+    else:
+        motion.set_fingers(world, robot, arm, arm.finger_closed, steps=60)
     body = _grasped_body(world, robot, arm)
     if body is None:
         motion.set_fingers(world, robot, arm, arm.finger_open, steps=24)

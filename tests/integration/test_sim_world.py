@@ -224,3 +224,25 @@ def test_case_one_push_grasp_and_hand_over_through_the_small_table() -> None:
         assert state["left"]["holding"] and not state["right"]["holding"]
         held = truth("wineglass01")
         assert np.allclose(held[:2], region[:2], atol=0.02) and held[2] > region[2] + 0.05
+
+
+@pytest.mark.slow
+def test_tiago_picks_the_glass_from_the_serving_table_and_carries_it() -> None:
+    import dataclasses
+
+    scene = load_scene(SCENES / "ioclab.toml")
+    table = scene.object("servingTable")
+    spot = (table.position[0] + 0.15, table.position[1], table.size[2])  # SV1 of ontology/ioclab.ttl
+    objects = tuple(dataclasses.replace(o, position=spot) if o.id == "wineglass01" else o for o in scene.objects)
+    with World(dataclasses.replace(scene, objects=objects)) as world:
+        edge = table.position[0] - table.size[0] / 2
+        assert world.act("tiago", {"type": "drive", "pose": [edge - 0.32, spot[1] + 0.03, 0.0]})["ok"]
+        res = world.act("tiago", {"type": "grasp", "mode": "lateral", "width": 0.008, "lift": 0.1,
+                                  "position": [spot[0], spot[1], spot[2] + 0.08]})
+        assert res["ok"] and res["holding"], res
+        glass = world.ground_truth()["objects"]["wineglass01"]
+        assert glass["position"][2] > spot[2] + 0.05 and glass["up"][2] > 0.95
+        cx, cy, _ = scene.customer
+        assert world.act("tiago", {"type": "drive", "pose": [cx, cy - 0.9, math.pi / 2]})["ok"]
+        carried = np.array(world.ground_truth()["objects"]["wineglass01"]["position"])
+        assert np.linalg.norm(carried[:2] - [cx, cy]) < 0.9 and world.robot_state("tiago")["arms"]["arm"]["holding"]
