@@ -101,7 +101,9 @@ def child_agent(ns: argparse.Namespace) -> None:
         t0 = time.monotonic()
         n = _paced(ns.rate, ns.seconds, step)
         _emit(wrote=n, seconds=time.monotonic() - t0)
-        want = {w: n for w in names}
+        # wait from the moment the slowest writer is done (the parent says when), not from our
+        # own end: a starved writer may still be writing long after this one finished
+        want = json.loads(sys.stdin.readline())
         t1 = time.monotonic()
         try:
             agent.wait_for(lambda r: all(r.seq(w) >= s for w, s in want.items()), ns.settle_timeout)
@@ -159,6 +161,7 @@ def child_raw(ns: argparse.Namespace) -> None:
         t0 = time.monotonic()
         _paced(ns.rate, ns.seconds, lambda i: pub.put(time.time_ns().to_bytes(8, "big") + pad))
         _emit(wrote=n, seconds=time.monotonic() - t0)
+        sys.stdin.readline()  # every writer is done
         t1 = time.monotonic()
         done.wait(120)
         _emit(done=True, vv={**got, ns.name: n}, hashes={}, settle_s=time.monotonic() - t1, counters={},
@@ -204,6 +207,9 @@ def run_phase(kind: str, ns: argparse.Namespace, endpoint: str, seconds: float) 
         pr.say()
     sampler.start()
     wrote = [pr.read() for pr in procs]
+    finals = json.dumps({f"a{i}": w["wrote"] for i, w in enumerate(wrote)})
+    for pr in procs:
+        pr.say(finals)
     done = [pr.read() for pr in procs]
     stop.set()
     sampler.join()
