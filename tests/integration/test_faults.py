@@ -182,3 +182,34 @@ def test_killed_agents_restart_to_equal_digests_within_two_seconds(spawn, world)
         figures.append((round(took, 3), round(time.monotonic() - ready, 3), adopted))
         assert took < 2.0, f"digests equal only {took:.2f} s after the restarted agent joined"
     print(f"\nkill -9 cycles (equal after join s, total s, adopted seq of c): {figures}")
+
+
+# --- hostile replies to a joiner -------------------------------------------------------------------
+def test_a_joiner_rejects_hostile_snapshot_replies_and_joins_from_the_honest_one(spawn, client, world):
+    a = spawn("a")
+    seq = a.cmd("bulk", n=30, prefix="http://example.org/a/")["seq"]
+    bad = {
+        "mallory": b"\xc1 not msgpack",
+        "eve": _pack({"v": 2, "agent": "eve", "vv": {}, "graphs": {}}),
+        "zed": _pack({"v": 1, "agent": "zed", "vv": {"a": seq + 5},
+                      "graphs": {graph_iri(world, "a"): [["_:b0", str(PMK.mass), 1.0]]}}),
+        "yan": _pack({"v": 1, "agent": "yan", "vv": {"a": seq + 5}, "graphs": {individual(world, "x"): []}}),
+    }
+
+    def replier(payload: bytes):
+        def on_query(q) -> None:
+            with q:
+                q.reply(q.key_expr, payload)
+        return on_query
+
+    z = client.session
+    fakes = [z.declare_queryable(keys.snapshot(world, name), replier(p)) for name, p in bad.items()]
+    try:
+        joiner = spawn("j")  # joins by snapshot/*: one honest reply and four hostile ones
+        st = joiner.cmd("wait", vv={"a": seq})
+    finally:
+        for f in fakes:
+            f.undeclare()
+    rejected = {k: n for k, n in st["stats"]["rejected"].items() if k.startswith("snapshot_reply/")}
+    assert sum(rejected.values()) == len(bad), rejected
+    assert st["vv"] == {"a": seq} and st["hashes"] == a.cmd("state")["hashes"]
