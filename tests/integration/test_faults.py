@@ -156,7 +156,8 @@ def test_an_agent_stopped_for_five_seconds_catches_up_with_nothing_lost(spawn, w
 
 # --- 4. kill -9 and restart --------------------------------------------------------------------
 def test_killed_agents_restart_to_equal_digests_within_two_seconds(spawn, world):
-    rng = random.Random(int(os.environ.get("PMK_FAULT_SEED", time.time_ns() % 10_000)))
+    seed = int(os.environ.get("PMK_FAULT_SEED", time.time_ns() % 10_000))
+    rng = random.Random(seed)  # the kill points; PMK_FAULT_SEED=<seed> repeats a run
     a, b = spawn("a"), spawn("b")
     victim = spawn("c")
     figures = []
@@ -180,8 +181,8 @@ def test_killed_agents_restart_to_equal_digests_within_two_seconds(spawn, world)
         assert nxt == adopted + 1
         _converged([a, b], {"c": nxt})
         figures.append((round(took, 3), round(time.monotonic() - ready, 3), adopted))
-        assert took < 2.0, f"digests equal only {took:.2f} s after the restarted agent joined"
-    print(f"\nkill -9 cycles (equal after join s, total s, adopted seq of c): {figures}")
+        assert took < 2.0, f"digests equal only {took:.2f} s after the restarted agent joined (seed {seed})"
+    print(f"\nkill -9 cycles, seed {seed} (equal after join s, total s, adopted seq of c): {figures}")
 
 
 # --- hostile replies to a joiner -------------------------------------------------------------------
