@@ -263,12 +263,12 @@ def _palm_point(world: "World", R: np.ndarray, g: np.ndarray, width: float) -> n
 
 def _palm_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> list[np.ndarray]:
     """TIAGo: the fingers' wall (normal along the tool's y) faces the object, level and across
-    it, so that curling them wraps it; the thumb up, then down."""
+    it, so that curling them wraps it; the thumb down first (the frames that held in tests)."""
     base = _unit(_vec(a, "approach"), "approach") if "approach" in a else _horizontal_from(robot, arm, g)
     frames = []
-    for t in (0.0, 0.4, -0.4, 0.8, -0.8):
-        d = _unit(_rot_z(np.array([base[0], base[1], 0.0]), t), "approach")
-        for up in (1.0, -1.0):
+    for up in (-1.0, 1.0):
+        for t in (0.0, 0.4, -0.4, 0.8, -0.8):
+            d = _unit(_rot_z(np.array([base[0], base[1], 0.0]), t), "approach")
             z = np.array([0.0, 0.0, up])
             frames.append(np.column_stack([np.cross(d, z), d, z]))
     return frames
@@ -295,30 +295,32 @@ def _choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarra
         pre = tcp - approach * 0.08
         above = pre + np.array([0, 0, 0.0 if top else 0.18])
         then = [pre, tcp, tcp + np.array([0.0, 0.0, lift])]
-        q = motion.approach_config(robot, arm, above, R, then, tries=1, world=world)
+        q = motion.approach_config(robot, arm, above, R, then, tries=3, world=world)
         if q is None:
             continue
-        if _approach_hits(world, robot, arm, _chain(robot, arm, q, R, then), g):
+        if _approach_hits(world, robot, arm, _chain(robot, arm, q, R, above, then), g):
             continue
         return R, pre, above, then
     return None
 
 
 
-def _chain(robot: Robot, arm: Arm, q: tuple[float, ...], R: np.ndarray,
+def _chain(robot: Robot, arm: Arm, q: tuple[float, ...], R: np.ndarray, start: np.ndarray,
            points: list[np.ndarray]) -> list[tuple[float, ...]]:
-    """The joints at each of ``points``, solved in order from ``q`` (as the lines will go)."""
+    """The joints along straight lines from ``start`` (where ``q`` puts the tool) through
+    ``points``, solved in order as the lines will go: each end and midpoint."""
     out, cur = [q], robot.q()
     cur.update(zip(arm.joints, q))
     pos, orn = robot.base_pose()
     robot.kin.set_base(pos, orn)
+    prev = np.asarray(start, dtype=float)
     for p in points:
-        for k in (0.5, 1.0):
-            target = p if k == 1.0 else (np.asarray(robot.kin.link_pose(arm.tcp)[0]) + p) / 2
+        for target in ((prev + p) / 2, p):
             ik = robot.kin.solve(arm.tcp, arm.joints, target, R, cur, restarts=0, elbow=arm.elbow,
                                  iters=motion.WAYPOINT_ITERS)
             cur.update(zip(arm.joints, ik.q))
             out.append(ik.q)
+        prev = np.asarray(p, dtype=float)
     return out
 
 
@@ -365,6 +367,10 @@ def _grasp(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     frames = _grasp_frames(robot, arm, a, g)
     width = _num(a, "width", 0.0, 0.0, 0.2)
     plan = _choose_grasp(world, robot, arm, frames, g, top, lift, width)
+    if plan is None and robot.tracking_error(arm.joints, arm.home) > 0.05:
+        # the solutions found depend on where the arm starts: try again from home
+        motion.go_home(world, robot, arm)
+        plan = _choose_grasp(world, robot, arm, frames, g, top, lift, width)
     if plan is None:
         return _result(False, f"no grasp pose at {g.round(3).tolist()} is within the {arm.name} arm's reach",
                        a, robot, arm)

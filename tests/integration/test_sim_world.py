@@ -39,8 +39,10 @@ def test_world_builds_every_scene_at_rest_where_the_scene_says(name: str) -> Non
             assert np.allclose(got["position"], obj.position, atol=0.003), obj.id
             assert got["up"][2] > 0.999, obj.id
             lo, hi = np.array(got["aabb"])
+            want_lo, want_hi = np.array(obj.aabb())  # the scene's box: class sizes turned by its yaw
             assert hi[2] - lo[2] == pytest.approx(obj.size[2], abs=0.002), obj.id
-            assert hi[0] - lo[0] == pytest.approx(obj.size[0], abs=0.01), obj.id
+            axes = 1 if obj.shape == "cup" else 2  # a cup's handle sticks out along its y
+            assert hi[:axes] - lo[:axes] == pytest.approx(want_hi[:axes] - want_lo[:axes], abs=0.01), obj.id
         assert set(world.robots) == {r.id for r in scene.robots}
 
 
