@@ -159,6 +159,14 @@ class Mission:
                     obstacles=furniture)
 
     def run(self) -> Outcome:
+        """Carry out this robot's sub-tasks; any error of the world or of PMK ends in a
+        failed outcome that is also knowledge (pmk:taskStatus "failed")."""
+        try:
+            return self._run()
+        except PmkError as exc:
+            return self.fail(f"{type(exc).__name__}: {exc}", 0, 0)
+
+    def _run(self) -> Outcome:
         self.set_status(self.task.iri, "running")
         for st in self.scope.subtasks:
             self.set_status(st.iri, "pending")

@@ -96,11 +96,16 @@ class Supervisor:
             if who == name and test(line):
                 return line
 
-    def relay_until_exit(self, names: set[str], timeout: float) -> bool:
-        """Relay every line until all of ``names`` have exited; False on timeout."""
+    def relay_until_exit(self, names: set[str], timeout: float, grace: float = 60.0) -> bool:
+        """Relay every line until all of ``names`` have exited; False on timeout. Once one of
+        them has failed, the others get ``grace`` seconds (to notice from the knowledge)."""
         open_ = set(names)
         deadline = time.monotonic() + timeout
         while open_:
+            failed = [c for c in self.children if c.name in names and c.name not in open_
+                      and c.proc.poll() not in (None, 0)]
+            if failed:
+                deadline = min(deadline, time.monotonic() + grace)
             left = deadline - time.monotonic()
             if left <= 0:
                 return False
