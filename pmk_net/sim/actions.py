@@ -177,8 +177,16 @@ def _look_head(world: "World", robot: Robot, a: dict[str, Any], camera: str, tar
 def _release(robot: Robot, arm: Arm) -> None:
     if arm.held is not None:
         robot.client.removeConstraint(arm.held[0])
+        _body_collisions(robot, arm, arm.held[1], enable=True)
         arm.held = None
     arm.extra.pop("aim", None)
+
+
+def _body_collisions(robot: Robot, arm: Arm, body: int, enable: bool) -> None:
+    """A held object must not jam against the robot's own arm and body (the fingers still touch)."""
+    for link in range(-1, robot.client.getNumJoints(robot.body)):
+        if link not in arm.finger_links:
+            robot.client.setCollisionFilterPair(robot.body, body, link, -1, int(enable))
 
 
 def _attach(robot: Robot, arm: Arm, body: int) -> None:
@@ -191,6 +199,7 @@ def _attach(robot: Robot, arm: Arm, body: int) -> None:
                              parentFrameOrientation=rel_orn)
     c.changeConstraint(cid, maxForce=200)
     arm.held = (cid, body)
+    _body_collisions(robot, arm, body, enable=False)
 
 
 def _grasped_body(world: "World", robot: Robot, arm: Arm) -> int | None:
