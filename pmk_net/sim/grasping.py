@@ -1,0 +1,203 @@
+"""Where a grasp goes: tool frames for lateral and top grasps, the YuMi's cup-rim point, TIAGo's
+palm pocket, and the checks that the whole approach is reachable and sweeps through nothing.
+
+The world's own geometry is used here only to execute (the "how" of an action), never to know.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from pmk_net.errors import BadArguments
+from pmk_net.geometry import quat_to_matrix
+from pmk_net.sim import motion
+from pmk_net.sim.robots import Arm, Robot
+
+if TYPE_CHECKING:
+    from pmk_net.sim.world import World
+
+def _vec(action: dict[str, Any], key: str, n: int = 3, default: Any = None) -> np.ndarray:
+    v = action.get(key, default)
+    if v is None:
+        raise BadArguments(f"action {action.get('type')!r}: missing {key!r} ([{', '.join('xyz'[:n])}])")
+    try:
+        arr = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise BadArguments(f"action {action.get('type')!r}: {key!r} must be {n} numbers, got {v!r}") from None
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise BadArguments(f"action {action.get('type')!r}: {key!r} must be {n} finite numbers, got {v!r}")
+    return arr
+
+
+def _num(action: dict[str, Any], key: str, default: float, lo: float, hi: float) -> float:
+    v = action.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
+        raise BadArguments(f"action {action.get('type')!r}: {key!r} must be a number in [{lo}, {hi}], got {v!r}")
+    return float(v)
+
+
+def _unit(v: np.ndarray, what: str) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    if n < 1e-9:
+        raise BadArguments(f"{what} must be a non-zero direction")
+    return v / n
+
+
+def _shoulder(robot: Robot, arm: Arm) -> np.ndarray:
+    s = robot.client.getLinkState(robot.body, arm.joints[1], computeForwardKinematics=True)
+    return np.array(s[4])
+
+
+def _horizontal_from(robot: Robot, arm: Arm, point: np.ndarray) -> np.ndarray:
+    d = point - _shoulder(robot, arm)
+    d[2] = 0.0
+    return _unit(d, "the direction from the arm to the point")
+
+
+def _grasp_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> list[np.ndarray]:
+    mode = a.get("mode", "lateral")
+    if mode not in ("lateral", "top"):
+        raise BadArguments(f"action 'grasp': mode must be 'lateral' or 'top', got {mode!r}")
+    if mode == "top":
+        closing = _vec(a, "closing", default=_horizontal_from(robot, arm, g).tolist())
+        return [motion.tool_rotation((0, 0, -1), closing), motion.tool_rotation((0, 0, -1), -closing)]
+    if robot.cls == "TIAGo":
+        return _palm_frames(robot, arm, a, g)
+    if "approach" in a:
+        apps = [_unit(_vec(a, "approach"), "approach")]
+    else:  # from the arm's shoulder first, then turned either way (clear of box walls, say)
+        base = _horizontal_from(robot, arm, g)
+        apps = [_rot_z(base, t) for t in (0.0, 0.5, -0.5)]
+    frames = []
+    for app in apps:
+        for pitch in (0.0, 0.35):  # tilt the approach down when the level one is out of reach
+            d = app.copy()
+            d[2] = 0.0
+            d = _unit(d, "approach") * math.cos(pitch) + np.array([0, 0, -math.sin(pitch)])
+            for up in (1, -1):
+                frames.append(motion.tool_rotation(d, np.cross([0, 0, up], d)))
+    return frames
+
+
+#: TIAGo's Hey5 hand, measured in its grasping frame from its links' boxes: the fingers form a
+#: wall at y = -0.014 (8 mm thick) from x = 0 to 0.06, spread over z = -0.07..0.064, thumb at
+#: z = +0.1; the first knuckles curl the tips 37 mm towards +y.
+HAND_WALL_Y, HAND_POCKET_X, THUMB_REACH = -0.006, 0.03, 0.11
+
+
+def _target_box(world: "World", g: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The box of the movable object whose box holds ``g`` (the world's geometry, for "how")."""
+    for oid, body in world.bodies.items():
+        if world.scene.object(oid).static:
+            continue
+        lo, hi = (np.array(v) for v in world.client.getAABB(body, -1))
+        if np.all(g >= lo - 1e-3) and np.all(g <= hi + 1e-3):
+            return lo, hi
+    return None
+
+
+def _palm_point(world: "World", R: np.ndarray, g: np.ndarray, width: float) -> np.ndarray:
+    """The grasping frame's position for TIAGo: the object's axis in front of the finger wall,
+    halfway along the fingers, at a height the fingers cover and the thumb clears."""
+    box = _target_box(world, g)
+    r = (box[1][0] - box[0][0]) / 2 if box is not None else width / 2
+    axis = g.copy()
+    if box is not None:
+        axis[:2] = (box[0][:2] + box[1][:2]) / 2
+        bottom, height = box[0][2], box[1][2] - box[0][2]
+        axis[2] = bottom + max(0.6 * height, THUMB_REACH if R[2, 2] < 0 else 0.075)
+    local = np.array([HAND_POCKET_X, HAND_WALL_Y + r - 0.002, 0.0])  # pressed 2 mm into it
+    return axis - R @ local
+
+
+def _palm_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> list[np.ndarray]:
+    """TIAGo: the fingers' wall (normal along the tool's y) faces the object, level and across
+    it, so that curling them wraps it; the thumb down first (the frames that held in tests)."""
+    base = _unit(_vec(a, "approach"), "approach") if "approach" in a else _horizontal_from(robot, arm, g)
+    frames = []
+    for up in (-1.0, 1.0):
+        for t in (0.0, 0.4, -0.4, 0.8, -0.8):
+            d = _unit(_rot_z(np.array([base[0], base[1], 0.0]), t), "approach")
+            z = np.array([0.0, 0.0, up])
+            frames.append(np.column_stack([np.cross(d, z), d, z]))
+    return frames
+
+
+def _rot_z_matrix(t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _rot_z(v: np.ndarray, t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]])
+
+
+def _choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray], g: np.ndarray, top: bool,
+                  lift: float, width: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]] | None:
+    """The first grasp frame reachable through its whole approach (above, pre-grasp, grasp,
+    lift) whose arm sweeps through no other object's box."""
+    for R in frames:
+        tcp, approach = g, R[:, 0]
+        if robot.cls == "TIAGo":
+            tcp, approach = _palm_point(world, R, g, width), R[:, 1]
+        pre = tcp - approach * 0.08
+        above = pre + np.array([0, 0, 0.0 if top else 0.18])
+        then = [pre, tcp, tcp + np.array([0.0, 0.0, lift])]
+        q = motion.approach_config(robot, arm, above, R, then, tries=3, world=world)
+        if q is None:
+            continue
+        if _approach_hits(world, robot, arm, _chain(robot, arm, q, R, above, then), g):
+            continue
+        return R, pre, above, then
+    return None
+
+
+
+def _chain(robot: Robot, arm: Arm, q: tuple[float, ...], R: np.ndarray, start: np.ndarray,
+           points: list[np.ndarray]) -> list[tuple[float, ...]]:
+    """The joints along straight lines from ``start`` (where ``q`` puts the tool) through
+    ``points``, solved in order as the lines will go: each end and midpoint."""
+    out, cur = [q], robot.q()
+    cur.update(zip(arm.joints, q))
+    pos, orn = robot.base_pose()
+    robot.kin.set_base(pos, orn)
+    prev = np.asarray(start, dtype=float)
+    for p in points:
+        for target in ((prev + p) / 2, p):
+            ik = robot.kin.solve(arm.tcp, arm.joints, target, R, cur, restarts=0, elbow=arm.elbow,
+                                 iters=motion.WAYPOINT_ITERS)
+            cur.update(zip(arm.joints, ik.q))
+            out.append(ik.q)
+        prev = np.asarray(p, dtype=float)
+    return out
+
+
+def _approach_hits(world: "World", robot: Robot, arm: Arm, configs: list[tuple[float, ...]], g: np.ndarray) -> bool:
+    """Whether the arm, at the approach's configurations, is inside any object's box but the one
+    being grasped (the box containing ``g``; an open box counts by its walls)."""
+    return any(motion.config_hits(world, robot, arm, q, margin=0.01, spare=g) for q in configs)
+
+
+def _rim_point(world: "World", robot: Robot, arm: Arm, g: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """A top grasp aimed at a cup's axis closes on its wall: the point of the rim nearest the arm
+    clear of the handle, and the radial direction the fingers close along (the world's "how",
+    from the cup's own geometry)."""
+    for oid, body in world.bodies.items():
+        obj = world.scene.object(oid)
+        if obj.shape != "cup":
+            continue
+        pos, orn = world.client.getBasePositionAndOrientation(body)
+        centre = np.array(pos)
+        if np.linalg.norm(centre[:2] - g[:2]) < obj.size[0] / 4:
+            toward = -_horizontal_from(robot, arm, centre)
+            handle = quat_to_matrix(orn) @ np.array([0.0, -1.0, 0.0])  # pmk_net.sim.bodies puts it at -y
+            r = obj.size[0] / 2 - min(obj.wall, 0.006) / 2
+            for t in (0.0, 0.6, -0.6, 1.2, -1.2, 1.8, -1.8):
+                d = _rot_z(toward, t)
+                if d[:2] @ handle[:2] < math.cos(0.9):  # the fingers stay clear of the handle
+                    return np.array([centre[0] + d[0] * r, centre[1] + d[1] * r, g[2]]), d
+    return g, None
