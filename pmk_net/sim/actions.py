@@ -11,13 +11,16 @@ look        ``camera``, ``target``, ``eye`` (optional; YuMi wrist camera or TIAG
 push        ``arm``, ``contact`` (point on the object's near side), ``direction``, ``distance``
 grasp       ``arm``, ``mode`` ("lateral" | "top"), ``position`` (grasp point), ``approach``,
             ``closing`` (finger axis), ``width`` (what the fingers close on), ``lift``, ``slip``
-place       ``arm``, ``position`` (tool point at release), ``retreat``
+place       ``arm``, ``position`` (the grasp point's place at release: for a cup taken by its rim,
+            where its axis was aimed), ``retreat``
 handover    ``position`` (tool point of the right arm's place), ``grasp`` (the left arm's grasp)
 drive       ``pose`` ([x, y, yaw], TIAGo)
 ==========  =====================================================================================
 
-Every call returns ``{"ok": bool, "reason": str, "action": type, ...}``; malformed input raises
-:class:`BadArguments` before anything moves.
+Every call returns ``{"ok": bool, "reason": str, "action": type, "robot", "arm", "tcp_position",
+"holding", "sim_seconds", ...}`` (``drive`` adds ``base`` and, when it stops, ``bumped``);
+malformed input raises :class:`BadArguments` before anything moves. TIAGo's ``grasp`` presses its
+finger wall to the object (``pmk_net.sim.grasping``) instead of closing its fingers.
 """
 
 from __future__ import annotations
