@@ -228,7 +228,7 @@ def _assemble(inq: Inquiry, sv: Survey, *, robot: str, target: str, arms: dict[s
             _locate(o, sv, locations, at)
     for region, who in sv.occupied.items():
         for o in who:
-            if o not in held:
+            if o not in held and region in locations:
                 at.setdefault(o, region)
     home = place or base_place(robot)
     reach = _reach(at, arms, grasp_arms, target, sv, place_reach, home, mobile, locations)
