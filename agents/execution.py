@@ -263,6 +263,7 @@ class Executor:
         pose = self.stations.get(to)
         if pose is None:
             raise StepFailed(step, f"no station known for {short(to)}")
+        self.tuck()
         res = self._act(step, {"type": "drive", "pose": list(pose)})
         if not res.get("ok"):
             raise StepFailed(step, f"the base did not get there: {res.get('reason')}")
@@ -270,18 +271,38 @@ class Executor:
         self._moved_base()
         return f"at {short(to)}: base ({self.body.base[0]:.2f}, {self.body.base[1]:.2f})"
 
+    def tuck(self) -> None:
+        """Draw a held object in, close above the base, before driving: turning with the arm
+        out over a table would sweep it."""
+        for arm, name in self.body.arm_names.items():
+            if arm not in self.held:
+                continue
+            state = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
+            tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
+            if not tcp or not rot:
+                continue
+            x, y, yaw = self.body.base
+            keep = {"approach": [r[0] for r in rot], "closing": [r[1] for r in rot]}
+            for reach in (0.35, 0.45):
+                p = [x + reach * math.cos(yaw), y + reach * math.sin(yaw), tcp[2] + 0.08]
+                if self.world.act(self.body.robot, {"type": "move", "arm": name, "position": p,
+                                                    **keep}).get("ok"):
+                    break
+
     def _serve(self, step: Step, sv: Survey) -> str:
+        """Hold the drink out to the customer where the base now stands, and see it there."""
         o = step.artifact or ""
-        x, y, yaw = self.body.base
-        offer = [x + 0.45 * math.cos(yaw), y + 0.45 * math.sin(yaw), 0.95]
-        res = self._act(step, {"type": "move", "position": offer})
-        seen = self.see(tuple(res.get("tcp_position") or offer))
-        obs = seen.get(o)
+        name = self._arm(step)
+        state = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
+        tcp = state.get("tcp_position")
+        if not tcp or not state.get("holding"):
+            raise StepFailed(step, f"the gripper no longer holds {short(o)}")
+        obs = self.see(tuple(tcp), want=o).get(o)
         if obs is None:
             raise StepFailed(step, f"the head camera does not see {short(o)} in the gripper")
         if obs.position[2] < 0.3:
             raise StepFailed(step, f"{short(o)} is on the floor")
-        return f"{short(o)} offered at ({obs.position[0]:.2f}, {obs.position[1]:.2f}, {obs.position[2]:.2f})"
+        return f"{short(o)} held out at ({obs.position[0]:.2f}, {obs.position[1]:.2f}, {obs.position[2]:.2f})"
 
     def _moved_base(self) -> None:
         """Replace the robot's own pose facts by where its base now stands (odometry)."""
