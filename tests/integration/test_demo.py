@@ -18,13 +18,13 @@ from pmk_net.agent.demo import shipped_scene
 
 pytestmark = pytest.mark.slow
 
-#: measured 2026-12-14: the YuMi's part completes in some runs (push, pick, place on the
-#: smallTable, pick with the other arm, place on the servingTable) and fails in others where a
-#: free move of the simulated arm sweeps an object away; the TIAGo's grasp at the servingTable
-#: has not succeeded in the simulator in any trial ("the arm was blocked on its way"). The
-#: agents then report the failure, which is what these tests must never hide.
-SIM_LIMITS = pytest.mark.xfail(reason="simulated TIAGo grasp at the servingTable blocked; YuMi "
-                                      "free moves sometimes sweep objects (see docs/planning.md)",
+#: measured 2026-12-14 01:41 UTC: the YuMi's five steps and the TIAGo's drive, pick and drive
+#: to the customer succeed, but the TIAGo's head camera cannot then see the drink in its
+#: gripper, so the agent (rightly) does not report success; earlier runs failed when a free
+#: move of a simulated arm swept an object away. These tests must never be made to pass by
+#: hiding such failures.
+SIM_LIMITS = pytest.mark.xfail(reason="TIAGo's head camera cannot see the drink it holds at the "
+                                      "customer; free arm moves sometimes sweep objects (docs/planning.md)",
                                strict=False)
 
 ORDER = ["perception(", "spatial(", "robot-reachability-grasping(", "placement-region(",
