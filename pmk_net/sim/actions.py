@@ -40,7 +40,7 @@ from pmk_net.sim.grasping import (  # noqa: F401 - the helpers the actions share
     _shoulder,
     _horizontal_from,
     _grasp_frames,
-    _target_box,
+    _target,
     _palm_point,
     _palm_frames,
     _rot_z_matrix,

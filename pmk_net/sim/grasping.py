@@ -88,27 +88,29 @@ def _grasp_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> l
 HAND_WALL_Y, HAND_POCKET_X, THUMB_REACH = -0.006, 0.03, 0.11
 
 
-def _target_box(world: "World", g: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """The box of the movable object whose box holds ``g`` (the world's geometry, for "how")."""
+def _target(world: "World", g: np.ndarray) -> tuple[Any, np.ndarray] | None:
+    """The movable object whose box holds ``g`` and its body's centre (the world's geometry, for
+    "how")."""
     for oid, body in world.bodies.items():
-        if world.scene.object(oid).static:
+        obj = world.scene.object(oid)
+        if obj.static:
             continue
         lo, hi = (np.array(v) for v in world.client.getAABB(body, -1))
         if np.all(g >= lo - 1e-3) and np.all(g <= hi + 1e-3):
-            return lo, hi
+            return obj, np.array(world.client.getBasePositionAndOrientation(body)[0])
     return None
 
 
 def _palm_point(world: "World", R: np.ndarray, g: np.ndarray, width: float) -> np.ndarray:
     """The grasping frame's position for TIAGo: the object's axis in front of the finger wall,
     halfway along the fingers, at a height the fingers cover and the thumb clears."""
-    box = _target_box(world, g)
-    r = (box[1][0] - box[0][0]) / 2 if box is not None else width / 2
-    axis = g.copy()
-    if box is not None:
-        axis[:2] = (box[0][:2] + box[1][:2]) / 2
-        bottom, height = box[0][2], box[1][2] - box[0][2]
-        axis[2] = bottom + max(0.6 * height, THUMB_REACH if R[2, 2] < 0 else 0.075)
+    found = _target(world, g)
+    axis, r = g.copy(), width / 2
+    if found is not None:
+        obj, centre = found
+        r = max(obj.size[0], obj.size[1]) / 2 if obj.shape != "cup" else obj.size[0] / 2
+        bottom, height = centre[2] - obj.size[2] / 2, obj.size[2]
+        axis = np.array([centre[0], centre[1], bottom + max(0.6 * height, THUMB_REACH if R[2, 2] < 0 else 0.075)])
     local = np.array([HAND_POCKET_X, HAND_WALL_Y + r - 0.002, 0.0])  # pressed 2 mm into it
     return axis - R @ local
 
