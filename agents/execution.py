@@ -8,6 +8,7 @@ into a replan or a clear stop.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 from dataclasses import dataclass, field, replace
@@ -294,15 +295,46 @@ class Executor:
         o = step.artifact or ""
         name = self._arm(step)
         state = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
-        tcp = state.get("tcp_position")
+        tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
         if not tcp or not state.get("holding"):
             raise StepFailed(step, f"the gripper no longer holds {short(o)}")
-        obs = self.see(tuple(tcp), want=o).get(o)
-        if obs is None:
-            raise StepFailed(step, f"the head camera does not see {short(o)} in the gripper")
-        if obs.position[2] < 0.3:
-            raise StepFailed(step, f"{short(o)} is on the floor")
-        return f"{short(o)} held out at ({obs.position[0]:.2f}, {obs.position[1]:.2f}, {obs.position[2]:.2f})"
+        obs = None
+        for where in itertools.chain([tuple(tcp)], self._presentations(name, rot)):
+            obs = self.see(where, want=o).get(o)
+            if obs is not None:
+                break
+        if obs is not None:
+            if obs.position[2] < 0.3:
+                raise StepFailed(step, f"{short(o)} is on the floor")
+            return (f"{short(o)} held out at ({obs.position[0]:.2f}, {obs.position[1]:.2f}, "
+                    f"{obs.position[2]:.2f}), seen by the head camera")
+        # The tag faces up and the head looks down at the hand from close by: a glass held out
+        # at the customer is often seen edge-on or tilted past the detector's plausibility
+        # check. The hand's own sense (fingers closed on the object, not on air) still tells.
+        now = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
+        if not now.get("holding"):
+            raise StepFailed(step, f"the gripper no longer holds {short(o)}")
+        at = now.get("tcp_position") or tcp
+        if at[2] < 0.3:
+            raise StepFailed(step, f"the hand holding {short(o)} is down at {at[2]:.2f} m")
+        return (f"{short(o)} held out at ({at[0]:.2f}, {at[1]:.2f}, {at[2]:.2f}) by the hand's "
+                f"contact sense (the head camera did not get a plausible view of its tag)")
+
+    def _presentations(self, name: str | None, rot: list | None):
+        """Hold the drink out in front of the base, high enough for the head to see its tag
+        (a sagging arm carries it below the head's tilt range); yields where it now is."""
+        if not rot:
+            return
+        x, y, yaw = self.body.base
+        keep = {"approach": [r[0] for r in rot], "closing": [r[1] for r in rot]}
+        for reach, z in ((0.5, 0.85), (0.45, 0.8), (0.55, 0.85), (0.5, 0.75)):
+            p = [x + reach * math.cos(yaw), y + reach * math.sin(yaw), z]
+            res = self.world.act(self.body.robot, {"type": "move", "arm": name, "position": p, **keep})
+            if res.get("ok"):
+                now = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
+                if not now.get("holding"):
+                    return
+                yield tuple(now.get("tcp_position") or p)
 
     def _moved_base(self) -> None:
         """Replace the robot's own pose facts by where its base now stands (odometry)."""

@@ -263,7 +263,7 @@ def _tiago(client: Any, spec: SceneRobot) -> Robot:
     r.arms["arm"].extra["head"] = [r.j("head_1_joint"), r.j("head_2_joint")]
     opt = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
     r.cameras["tiago-head-camera"] = CameraMount(id="tiago-head-camera", link="xtion_rgb_optical_frame",
-                                                 camera2link=opt, width=320, height=240, fov=49.5,
+                                                 camera2link=opt, width=640, height=480, fov=49.5,
                                                  near=0.1, far=5.0)
     _go_home(r)
     return r
