@@ -36,6 +36,11 @@ DEMOS = {"serve-wine": ("ServeWine", "ioclab.toml"), "serve-coffee": ("ServeCoff
 SERVED_WITHIN = 1.0
 
 
+def _noise(line: str) -> bool:
+    """What pybullet's C code prints on every connection, which says nothing to a reader."""
+    return line == "argv[0]=" or line.startswith("pybullet build time:")
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -73,8 +78,10 @@ class Supervisor:
     def _read(self, child: Child) -> None:
         assert child.proc.stdout is not None
         for line in child.proc.stdout:
-            child.lines.append(line.rstrip("\n"))
-            self.events.put((child.name, line.rstrip("\n")))
+            line = line.rstrip("\n")
+            child.lines.append(line)
+            if not _noise(line):
+                self.events.put((child.name, line))
         self.events.put((child.name, None))
 
     def wait_line(self, name: str, test, timeout: float) -> str:

@@ -18,14 +18,12 @@ from pmk_net.agent.demo import shipped_scene
 
 pytestmark = pytest.mark.slow
 
-#: measured 2026-12-14 01:41 UTC: the YuMi's five steps and the TIAGo's drive, pick and drive
-#: to the customer succeed, but the TIAGo's head camera cannot then see the drink in its
-#: gripper, so the agent (rightly) does not report success; earlier runs failed when a free
-#: move of a simulated arm swept an object away. These tests must never be made to pass by
-#: hiding such failures.
-SIM_LIMITS = pytest.mark.xfail(reason="TIAGo's head camera cannot see the drink it holds at the "
-                                      "customer; free arm moves sometimes sweep objects (docs/planning.md)",
-                               strict=False)
+#: measured 2026-12-14 01:55 UTC: serve-wine ends in SUCCESS (3 runs of 3). In serve-coffee the
+#: YuMi's six steps succeed but the simulated TIAGo's hand pushes the cup away instead of taking
+#: it by the rim (its Hey5 hand is modelled as a pressing finger wall), so the agent (rightly)
+#: reports failure. These tests must never be made to pass by hiding such failures.
+SIM_LIMITS = pytest.mark.xfail(reason="the simulated TIAGo hand cannot take the cup by its rim yet "
+                                      "(docs/planning.md)", strict=False)
 
 ORDER = ["perception(", "spatial(", "robot-reachability-grasping(", "placement-region(",
          "robot-reachability-placement("]
@@ -62,7 +60,6 @@ def assert_both_agents_recorded(mcap: Path) -> None:
     assert any(t.endswith("/delta/tiago") for t in topics), topics
 
 
-@SIM_LIMITS
 def test_serve_wine(tmp_path: Path) -> None:
     res = run_demo(tmp_path, "serve-wine")
     assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-2000:]
@@ -100,7 +97,9 @@ def third_scene(tmp_path: Path) -> Path:
     return path
 
 
-@SIM_LIMITS
+@pytest.mark.xfail(reason="measured 01:56 UTC: the glass placed at (0.25, 0.12) lies under the YuMi's "
+                          "right arm in the fixed camera's view, so it is never perceived and YuMi "
+                          "stops with 'no plan: WineGlass has no perceived individual'", strict=False)
 def test_a_third_scene_with_no_change_of_code(tmp_path: Path) -> None:
     scene = third_scene(tmp_path)
     res = run_demo(tmp_path, "serve-wine", "--scene", str(scene))
