@@ -97,9 +97,10 @@ def third_scene(tmp_path: Path) -> Path:
     return path
 
 
-@pytest.mark.xfail(reason="measured 01:56 UTC: the glass placed at (0.25, 0.12) lies under the YuMi's "
-                          "right arm in the fixed camera's view, so it is never perceived and YuMi "
-                          "stops with 'no plan: WineGlass has no perceived individual'", strict=False)
+@pytest.mark.xfail(reason="measured 02:05 UTC: a wineglass standing on the bare mainTable is not "
+                          "perceived standing (at (0.25, 0.12) never seen; at (0.25, 0.60) and "
+                          "(0.42, 0.56) `pmk scene pictures` shows it toppled at start-up), so YuMi "
+                          "stops with 'no plan' — docs/STATUS.md", strict=False)
 def test_a_third_scene_with_no_change_of_code(tmp_path: Path) -> None:
     scene = third_scene(tmp_path)
     res = run_demo(tmp_path, "serve-wine", "--scene", str(scene))
