@@ -79,33 +79,33 @@ def test_serve_coffee(tmp_path: Path) -> None:
 
 
 def third_scene(tmp_path: Path) -> Path:
-    """The wine scene with the glass on the mainTable (no box) and a cup in the way instead."""
-    text = shipped_scene("ioclab.toml").read_text()
-    lines, out, obj = text.splitlines(), [], None
-    for line in lines:
-        if line.startswith("id = "):
-            obj = line.split('"')[1]
-        if obj == "wineglass01" and line.startswith("position"):
-            line = "position = [0.25, 0.12, 0.765]          # on the mainTable, right region"
-        if obj == "can01" and line.startswith("class"):
-            line = 'class = "Cup"'
-        if obj == "can01" and line.startswith("tag"):
-            line = "tag = 9"
-        out.append(line)
+    """The wine scene with no box, the glass standing on the mainTable's right region, and a
+    cup on the smallTable's drinks region in the can's stead: other objects in other places,
+    another obstacle (one the gripper can take, so PMK says pick it, not push it)."""
+    blocks = shipped_scene("ioclab.toml").read_text().split("[[object]]")
+    out = [blocks[0]]
+    for block in blocks[1:]:
+        if 'id = "box01"' in block:
+            continue
+        if 'id = "wineglass01"' in block:
+            block = "\n".join("position = [0.32, 0.45, 0.765]" if l.startswith("position") else l
+                              for l in block.splitlines()) + "\n"
+        if 'id = "can01"' in block:
+            block = block.replace('class = "Can"', 'class = "Cup"').replace("tag = 5", "tag = 9")
+        out.append(block)
     path = tmp_path / "third.toml"
-    path.write_text("\n".join(out) + "\n")
+    path.write_text("[[object]]".join(out))
+    assert 'id = "box01"' not in path.read_text() and 'class = "Cup"' in path.read_text()
     return path
 
 
-@pytest.mark.xfail(reason="measured 02:05 UTC: a wineglass standing on the bare mainTable is not "
-                          "perceived standing (at (0.25, 0.12) never seen; at (0.25, 0.60) and "
-                          "(0.42, 0.56) `pmk scene pictures` shows it toppled at start-up), so YuMi "
-                          "stops with 'no plan' — docs/STATUS.md", strict=False)
 def test_a_third_scene_with_no_change_of_code(tmp_path: Path) -> None:
     scene = third_scene(tmp_path)
     res = run_demo(tmp_path, "serve-wine", "--scene", str(scene))
     assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-2000:]
-    assert "pick can01" in res.stdout  # the cup in the way is within the gripper: picked, not pushed
+    assert "pick can01" in res.stdout and "push can01" not in res.stdout  # a cup: picked, not pushed
+    assert "pick wineglass01 from wineglass01-spot on mainTable" in res.stdout  # no box this time
+    assert "RESULT: SUCCESS" in res.stdout
 
 
 def test_a_grasp_that_slips_is_never_reported_as_success(tmp_path: Path) -> None:
