@@ -14,21 +14,16 @@ import argparse
 import json
 import os
 import platform
-import socket
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+from pmk_net.transport.config import free_port
 
 PMK = [sys.executable, "-m", "pmk_net.cli"]
 
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 # --- child processes -----------------------------------------------------------------------

@@ -23,21 +23,18 @@ import json
 import os
 import platform
 import queue
-import socket
 import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import zenoh
 from rdflib import Literal, URIRef
 
 from pmk_net.agent.runtime import Agent
 from pmk_net.knowledge.replica import Replica
-from pmk_net.transport import keys
 from pmk_net.transport.client import Client
-from pmk_net.transport.config import ZenohOptions, zenoh_config
+from pmk_net.transport.config import ZenohOptions, free_port as _free_port, zenoh_config
 from pmk_net.transport.link import settle
 from pmk_net.vocab import PMK, individual
 from pmk_net.wire import Snapshot
@@ -47,11 +44,6 @@ RAW_KEY = "bench/raw/latency"
 RAW_Q = "bench/raw/query"
 BENCH_T = URIRef("https://w3id.org/pmk-net/pmk#benchSentNs")
 
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _pct(xs: list[float], q: float) -> float:

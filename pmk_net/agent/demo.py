@@ -15,7 +15,6 @@ import math
 import os
 import queue
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -27,6 +26,7 @@ from typing import Any
 import click
 
 from pmk_net.cliopts import world_options
+from pmk_net.transport.config import free_port
 
 __all__ = ["demo", "Supervisor", "DEMOS", "check_served"]
 
@@ -40,11 +40,6 @@ def _noise(line: str) -> bool:
     """What pybullet's C code prints on every connection, which says nothing to a reader."""
     return line == "argv[0]=" or line.startswith("pybullet build time:")
 
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def shipped_scene(name: str) -> Path:
@@ -169,6 +164,21 @@ def check_served(truth: dict[str, Any], target_class: str) -> tuple[bool, str]:
                 f"({'served' if ok else 'NOT served'}; needs ≤ {SERVED_WITHIN} m and off the floor)")
 
 
+ROBOTS = ("yumi", "tiago")
+
+
+def start_lab(sup: "Supervisor", *, scene: Path, world: str, seed: str, peer: list[str], mcap: Path,
+              robot_args: list[str]) -> None:
+    """The world process on ``seed``, then the recorder, then each robot's agent, every one
+    waited for before the next (the recorder must hear the agents' first deltas)."""
+    sup.start("world", ["-m", "pmk_net.sim.server", "--scene", str(scene), "--world", world, "--listen", seed])
+    sup.wait_line("world", lambda l: l.startswith("{") and json.loads(l).get("ready"), 120)
+    sup.start("record", ["-m", "pmk_net.cli", "record", *peer, "-o", str(mcap)])
+    sup.wait_line("record", lambda l: l.startswith("recording world"), 60)
+    for robot in ROBOTS:
+        sup.start(robot, ["-m", f"agents.{robot}", *peer, "--scene", str(scene), *robot_args])
+
+
 def run_demo(name: str, scene: Path, world: str, zenoh_opts: Any, log_dir: Path, timeout: float,
              fault: str | None = None, echo=click.echo) -> int:
     from pmk_net.knowledge.ontology import load_ontology
@@ -188,16 +198,11 @@ def run_demo(name: str, scene: Path, world: str, zenoh_opts: Any, log_dir: Path,
     finished, ok, why = False, False, "not checked"
     echo(f"pmk demo {name}: task {task}, scene {scene}, world {world}, seed {seed}")
     try:
-        sup.start("world", ["-m", "pmk_net.sim.server", "--scene", str(scene), "--world", world,
-                            "--listen", seed])
-        sup.wait_line("world", lambda l: l.startswith("{") and json.loads(l).get("ready"), 120)
-        sup.start("record", ["-m", "pmk_net.cli", "record", *peer, "-o", str(mcap)])
-        sup.wait_line("record", lambda l: l.startswith("recording world"), 60)
         extra = ["--fault", fault] if fault else []
-        for robot in ("yumi", "tiago"):
-            sup.start(robot, ["-m", f"agents.{robot}", *peer, "--scene", str(scene), "--task", task, *extra])
-        finished = sup.relay_until_exit({"yumi", "tiago"}, timeout)
-        codes = {r: sup.code(r) for r in ("yumi", "tiago")}
+        start_lab(sup, scene=scene, world=world, seed=seed, peer=peer, mcap=mcap,
+                  robot_args=["--task", task, *extra])
+        finished = sup.relay_until_exit(set(ROBOTS), timeout)
+        codes = {r: sup.code(r) for r in ROBOTS}
         with SimClient(world, ZenohOptions(connect=(seed,))) as sim:
             ok, why = check_served(sim.ground_truth(), target_class)
     finally:

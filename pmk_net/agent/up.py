@@ -6,7 +6,6 @@ scene and answer queries: ask them with ``pmk query --connect <seed> '*' spatial
 
 from __future__ import annotations
 
-import json
 import signal
 import sys
 import threading
@@ -16,7 +15,8 @@ from typing import Any
 
 import click
 
-from pmk_net.agent.demo import Supervisor, free_port, shipped_scene
+from pmk_net.agent.demo import Supervisor, shipped_scene, start_lab
+from pmk_net.transport.config import free_port
 from pmk_net.cliopts import world_options
 
 __all__ = ["up"]
@@ -32,7 +32,7 @@ def up(scene_file: str | None, log_dir: str, port: int, world: str, zenoh_opts: 
     """Start the world, the agents and the recorder; perceive and answer until Ctrl-C."""
     scene = Path(scene_file) if scene_file else shipped_scene("ioclab.toml")
     seed = f"tcp/127.0.0.1:{port or free_port()}"
-    peer = ["--world", world, "--listen", "tcp/127.0.0.1:0", "--connect", seed]
+    peer = ["--world", world, "--mode", zenoh_opts.mode, "--listen", "tcp/127.0.0.1:0", "--connect", seed]
     Path(log_dir).mkdir(parents=True, exist_ok=True)
     mcap = Path(log_dir) / f"up-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
     stop = threading.Event()
@@ -40,13 +40,7 @@ def up(scene_file: str | None, log_dir: str, port: int, world: str, zenoh_opts: 
         signal.signal(sig, lambda *_: stop.set())
     sup = Supervisor()
     try:
-        sup.start("world", ["-m", "pmk_net.sim.server", "--scene", str(scene), "--world", world,
-                            "--listen", seed])
-        sup.wait_line("world", lambda l: l.startswith("{") and json.loads(l).get("ready"), 120)
-        sup.start("record", ["-m", "pmk_net.cli", "record", *peer, "-o", str(mcap)])
-        sup.wait_line("record", lambda l: l.startswith("recording world"), 60)
-        for robot in ("yumi", "tiago"):
-            sup.start(robot, ["-m", f"agents.{robot}", *peer, "--scene", str(scene), "--idle"])
+        start_lab(sup, scene=scene, world=world, seed=seed, peer=peer, mcap=mcap, robot_args=["--idle"])
         click.echo(f"world {world} is up; seed {seed}; recording to {mcap}. Try:\n"
                    f"  pmk query --world {world} --connect {seed} '*' spatial\nCtrl-C stops.")
         while not stop.is_set():

@@ -8,12 +8,13 @@ first; the flags then override it.
 from __future__ import annotations
 
 import json
+import socket
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import zenoh
 
-__all__ = ["ZenohOptions", "zenoh_config", "DEFAULT_LEASE_MS"]
+__all__ = ["ZenohOptions", "zenoh_config", "DEFAULT_LEASE_MS", "free_port", "loopback_endpoint"]
 
 DEFAULT_LEASE_MS = 1000
 MODES = ("peer", "client", "router")
@@ -71,3 +72,15 @@ def zenoh_config(opts: ZenohOptions) -> zenoh.Config:
     for key, value in opts.extra:
         cfg.insert_json5(key, json.dumps(value))
     return cfg
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on now (for a seed peer or a test)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def loopback_endpoint(port: int | None = None) -> str:
+    """``tcp/127.0.0.1:PORT``, on a free port unless one is given."""
+    return f"tcp/127.0.0.1:{port or free_port()}"

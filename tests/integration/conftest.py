@@ -11,7 +11,6 @@ import itertools
 import json
 import os
 import queue
-import socket
 import subprocess
 import sys
 import threading
@@ -20,15 +19,11 @@ from pathlib import Path
 from typing import Any, Iterator
 
 import pytest
+from pmk_net.transport.config import free_port
 
 DRIVER = Path(__file__).with_name("agent_driver.py")
 _worlds = itertools.count()
 
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def query_all(client: Any, agent: str, predicate: str, args: dict | None = None, *, expect: int = 1,

@@ -4,7 +4,6 @@ and bad requests that are refused while the process keeps serving."""
 from __future__ import annotations
 
 import json
-import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -19,16 +18,12 @@ from pmk_net.sim.scene import load_scene
 from pmk_net.transport import keys
 from pmk_net.transport.config import ZenohOptions, zenoh_config
 from pmk_net.transport.simlink import SimClient
+from pmk_net.transport.config import free_port as _free_port
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE = ROOT / "scenes" / "ioclab.toml"
 WORLD = "simtest"
 
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
