@@ -13,38 +13,21 @@ import math
 from pathlib import Path
 
 import pytest
-from rdflib import Graph, Literal, URIRef
+from rdflib import Graph
 
 from pmk_net.errors import NoPlan
 from pmk_net.knowledge.ontology import load_ontology
 from pmk_net.planning.session import prepare
 from pmk_net.planning.tasks import load_task
 from pmk_net.reasoning import Context, answer
+from tests.scene_facts import truth_facts
 from pmk_net.sim.scene import load_scene, parse_scene
-from pmk_net.vocab import IOC, PMK, RDF, individual
+from pmk_net.vocab import IOC, individual
 
 SCENES = Path(str(importlib.resources.files("pmk_net.scenes")))
 
 
-def facts_of(scene) -> Graph:
-    g = Graph()
-    for o in scene.objects:
-        s = URIRef(individual(scene.world, o.id))
-        lo, hi = o.aabb()
-        g.add((s, RDF.type, URIRef(o.class_iri)))
-        for p, v in zip((PMK.positionX, PMK.positionY, PMK.positionZ), o.position):
-            g.add((s, p, Literal(float(v))))
-        g.add((s, PMK.yaw, Literal(float(o.yaw))))
-        for p, v in zip((PMK.aabbMinX, PMK.aabbMinY, PMK.aabbMinZ,
-                         PMK.aabbMaxX, PMK.aabbMaxY, PMK.aabbMaxZ), (*lo, *hi)):
-            g.add((s, p, Literal(float(v))))
-    for r in scene.robots:
-        s = URIRef(individual(scene.world, r.id))
-        g.add((s, RDF.type, IOC[r.cls]))
-        for p, v in zip((PMK.positionX, PMK.positionY, PMK.positionZ, PMK.yaw),
-                        (*r.position, r.yaw)):
-            g.add((s, p, Literal(float(v))))
-    return g
+facts_of = truth_facts
 
 
 @pytest.fixture(scope="module")

@@ -11,35 +11,18 @@ import itertools
 from pathlib import Path
 
 import pytest
-from rdflib import Graph, Literal, URIRef
 
 from pmk_net.reasoning import Context, answer
+from tests.scene_facts import truth_facts
 from pmk_net.sim.scene import load_scene
-from pmk_net.vocab import IOC, PMK, RDF, individual
+from pmk_net.vocab import IOC, PMK, individual
 from test_reasoning_scene import ONTO
 
 SCENES = Path(str(importlib.resources.files("pmk_net.scenes")))
 AABB = (PMK.aabbMinX, PMK.aabbMinY, PMK.aabbMinZ, PMK.aabbMaxX, PMK.aabbMaxY, PMK.aabbMaxZ)
 
 
-def facts(scene) -> Graph:
-    g = Graph()
-    for o in scene.objects:
-        s = URIRef(individual(scene.world, o.id))
-        g.add((s, RDF.type, URIRef(o.class_iri)))
-        for p, v in zip((PMK.positionX, PMK.positionY, PMK.positionZ, PMK.yaw),
-                        (*o.position, o.yaw)):
-            g.add((s, p, Literal(float(v))))
-        lo, hi = o.aabb()
-        for p, v in zip(AABB, (*lo, *hi)):
-            g.add((s, p, Literal(float(v))))
-    for r in scene.robots:
-        s = URIRef(individual(scene.world, r.id))
-        g.add((s, RDF.type, IOC[r.cls]))
-        for p, v in zip((PMK.positionX, PMK.positionY, PMK.positionZ, PMK.yaw),
-                        (*r.position, r.yaw)):
-            g.add((s, p, Literal(float(v))))
-    return g
+facts = truth_facts
 
 
 def table1(scene, t=0.01):
