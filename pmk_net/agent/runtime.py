@@ -28,6 +28,7 @@ from pmk_net.agent.serving import Server
 from pmk_net.agent.stats import Stats
 from pmk_net.agent.sync import Sync
 from pmk_net.errors import PmkError, WrongWriter
+from pmk_net.knowledge.history import FactHistory
 from pmk_net.knowledge.replica import Impersonation, Replica
 from pmk_net.transport.config import ZenohOptions
 from pmk_net.transport.events import Fetched, Presence, Request, Sample
@@ -79,12 +80,13 @@ class Agent:
     def __init__(self, world: str, name: str, opts: ZenohOptions | None = None, *,
                  ontology: Graph | None = None, ontology_hash: str | None = None,
                  digest_period: float = 1.0, join_timeout: float = 10.0, join_wait: float = 1.0,
-                 max_log: int | None = None) -> None:
+                 max_log: int | None = None, max_history: int | None = None) -> None:
         self.world, self.name = check_name("world", world), check_name("agent", name)
         self.opts = opts or ZenohOptions()
         onto, self.ontology_hash, functional = load_knowledge_base(ontology, ontology_hash)
         self.stats = Stats()
-        self.replica = Replica(world, name, functional=functional, max_log=max_log or LOG_KEEP)
+        history = FactHistory(max_history) if max_history else None  # None: FactHistory's default
+        self.replica = Replica(world, name, functional=functional, max_log=max_log or LOG_KEEP, history=history)
         self.membership = Membership(name, time.time_ns())
         self.peers: dict[str, Digest] = {}
         self.answerer = Answerer(world, name, self.replica, onto, self.membership, self.stats, self.peers)
