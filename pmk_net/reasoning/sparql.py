@@ -79,14 +79,44 @@ class _UnionStore(Store):
         raise BadArguments("sparql: the merged view is read-only")
 
 
+#: the last union graphs built: (facts, ontology, graph); a replica's facts and ontology live
+#: as long as its agent, and a new Graph costs ~0.5 ms of namespace binding
+_UNIONS: list[tuple[Graph, Graph, Graph]] = []
+#: (text, world) -> (prepared query, kind): parsing is ~80 % of a small query's cost
+_PREPARED: dict[tuple[str, str], tuple[object, str]] = {}
+_PREPARED_MAX = 256
+
+
 def union(ctx) -> Graph:
-    """Facts ∪ ontology as one read-only rdflib Graph."""
-    return Graph(store=_UnionStore((ctx.facts, ctx.ontology)))
+    """Facts ∪ ontology as one read-only rdflib Graph (a live view: reused while both live)."""
+    for facts, onto, g in _UNIONS:
+        if facts is ctx.facts and onto is ctx.ontology:
+            return g
+    g = Graph(store=_UnionStore((ctx.facts, ctx.ontology)))
+    _UNIONS.insert(0, (ctx.facts, ctx.ontology, g))
+    del _UNIONS[2:]
+    return g
+
+
+def _namespaces(world: str) -> dict:
+    return {"pmk": PMK, "ioc": IOC, "rdf": RDF, "rdfs": RDFS, "owl": OWL, "xsd": XSD,
+            "w": world_ns(world)}
 
 
 def _prepare(text: str, world: str):
-    ns = {"pmk": PMK, "ioc": IOC, "rdf": RDF, "rdfs": RDFS, "owl": OWL, "xsd": XSD,
-          "w": world_ns(world)}
+    """The parsed, checked query; a bad query raises every time (only good ones are kept)."""
+    key = (text, world)
+    hit = _PREPARED.get(key)
+    if hit is None:
+        hit = _parse(text, world)
+        if len(_PREPARED) >= _PREPARED_MAX:
+            del _PREPARED[next(iter(_PREPARED))]
+        _PREPARED[key] = hit
+    return hit
+
+
+def _parse(text: str, world: str):
+    ns = _namespaces(world)
     try:
         q = prepareQuery(text, initNs=ns)
     except Exception as err:  # the parser raises many types; any of them is a bad query
@@ -108,7 +138,8 @@ def run_query(ctx, text: str, limit: int = 10000) -> Answer:
         raise BadArguments(f"sparql: query of {len(text)} characters exceeds "
                            f"{MAX_QUERY_CHARS}")
     q, kind = _prepare(text, ctx.world)
-    result = union(ctx).query(q)
+    # initNs given: rdflib would otherwise build the graph's namespace map (unused: q is parsed)
+    result = union(ctx).query(q, initNs=_namespaces(ctx.world))
     if kind == "AskQuery":
         return Answer([{"boolean": bool(result.askAnswer)}],
                       [f"ASK over {len(ctx.facts)} facts and {len(ctx.ontology)} ontology "
