@@ -1,7 +1,11 @@
 """The spatial situation (paper Table 1): on, inside, left, right between located artifacts.
 
 "right" means greater world x: an observer facing +y has +x on the right (the authors'
-Prolog orders by x and compares the y and z ranges).
+Prolog orders by x and compares the y and z ranges). "on" is Table 1's rule for the nearest
+support only: a on b is dropped when a third artifact stands between them (its footprint
+holds a's, its bottom lies between b's top and a's bottom), e.g. a glass in a box whose 1 cm
+floor is within the contact tolerance of the table is on nothing but inside the box
+(docs/reasoning.md, "Which support a thing is on").
 
 >>> from rdflib import Graph, Literal, URIRef
 >>> from pmk_net.vocab import PMK
@@ -27,7 +31,7 @@ from pmk_net.reasoning.geometry import RELATIONS, Tolerances, relation_pairs
 from pmk_net.reasoning.kb import Kb
 from pmk_net.reasoning.scene import Located, locate
 
-__all__ = ["SPEC", "run", "EXPLAIN_LIMIT", "rows_of"]
+__all__ = ["SPEC", "run", "EXPLAIN_LIMIT", "rows_of", "between"]
 
 _T = Tolerances()
 SPEC = {
@@ -42,7 +46,9 @@ EXPLAIN_LIMIT = 100
 
 RULES = {
     "on": "x and y ranges of the subject within the object's (±{w}), "
-          "subject's bottom within {c} of the object's top",
+          "subject's bottom within {c} of the object's top, and no third artifact between "
+          "(its x and y ranges holding the subject's, its bottom from the object's top − {c} "
+          "up to the subject's bottom + {c})",
     "inside": "x and y ranges of the subject within the object's (±{w}), "
               "z ranges overlapping by more than {o}",
     "right": "subject's min x ≥ object's max x − {c}, y and z ranges overlapping by more than {o}",
@@ -63,6 +69,34 @@ def _why(rel: str, a: np.ndarray, b: np.ndarray) -> str:
     return f"{xs}, {ys}, {zs}"
 
 
+def between(boxes: np.ndarray, ii: np.ndarray, jj: np.ndarray, tol: Tolerances,
+            block: int = 1 << 22) -> np.ndarray:
+    """For each pair (``ii[k]`` on ``jj[k]``), the row of a third box standing between, or -1.
+
+    c stands between a and b when a's x and y ranges lie within c's (± ``tol.within``) and
+    b.max_z − ``tol.contact`` ≤ c.min_z ≤ a.min_z + ``tol.contact``: c rests on b (or higher)
+    and a rests in or on c, so c, not b, is what a stands on. Pairs × boxes, a block at a time.
+
+    >>> table, box, glass = [0, 0, 0, 1, 1, .765], [.2, .2, .765, .5, .5, .915], [.3, .3, .775, .35, .35, .975]
+    >>> between(np.array([table, box, glass]), np.array([2, 1]), np.array([0, 0]), Tolerances()).tolist()
+    [1, -1]
+    """
+    out = np.full(len(ii), -1, dtype=np.intp)
+    rows = max(1, block // max(1, len(boxes)))
+    C, tw, tc = boxes, tol.within, tol.contact
+    for start in range(0, len(ii), rows):
+        i, j = ii[start:start + rows], jj[start:start + rows]
+        A, B = boxes[i], boxes[j]
+        holds = ((A[:, 0, None] >= C[None, :, 0] - tw) & (A[:, 3, None] <= C[None, :, 3] + tw)
+                 & (A[:, 1, None] >= C[None, :, 1] - tw) & (A[:, 4, None] <= C[None, :, 4] + tw)
+                 & (C[None, :, 2] >= B[:, 5, None] - tc) & (C[None, :, 2] <= A[:, 2, None] + tc))
+        k = np.arange(len(i))
+        holds[k, i] = False
+        holds[k, j] = False
+        out[start:start + rows] = np.where(holds.any(axis=1), holds.argmax(axis=1), -1)
+    return out
+
+
 def rows_of(loc: Located, kb: Kb, iri, role: str) -> np.ndarray:
     """The row of one named individual, or MissingFact saying what it lacks."""
     if iri is None:
@@ -72,6 +106,21 @@ def rows_of(loc: Located, kb: Kb, iri, role: str) -> np.ndarray:
         what = loc.skipped.get(iri) or _missing_pose(kb, iri)
         raise MissingFact(kb.name(iri), f"box for {role}: {what}")
     return np.array([idx])
+
+
+def _nearest_supports(kb: Kb, loc: Located, pairs: list, tol: Tolerances, lines: list) -> list:
+    """The on pairs with nothing between; each dropped one explained (up to a limit)."""
+    if not pairs:
+        return pairs
+    ii, jj = (np.array(x, dtype=np.intp) for x in zip(*pairs))
+    mid = between(loc.boxes, ii, jj, tol)
+    dropped = [(a, b, c) for (a, b), c in zip(pairs, mid.tolist()) if c >= 0]
+    for a, b, c in dropped[:EXPLAIN_LIMIT // 4]:
+        lines.append(f"{kb.name(loc.iris[a])} not on {kb.name(loc.iris[b])}: "
+                     f"{kb.name(loc.iris[c])} stands between (bottom {loc.boxes[c][2]:.3f}, "
+                     f"top of {kb.name(loc.iris[b])} {loc.boxes[b][5]:.3f}, "
+                     f"bottom of {kb.name(loc.iris[a])} {loc.boxes[a][2]:.3f})")
+    return [p for p, c in zip(pairs, mid.tolist()) if c < 0]
 
 
 def _missing_pose(kb: Kb, iri) -> str:
@@ -99,6 +148,8 @@ def run(ctx, kb: Kb, args: dict) -> Answer:
         ii, jj = found[rel]
         pairs = [(a_rows[i], b_rows[j]) for i, j in zip(ii.tolist(), jj.tolist())
                  if a_rows[i] != b_rows[j]]  # nothing is related to itself
+        if rel == "on":
+            pairs = _nearest_supports(kb, loc, pairs, tol, lines)
         for a, b in pairs[:max(0, EXPLAIN_LIMIT - len(answers))]:
             lines.append(f"{kb.name(loc.iris[a])} {rel} {kb.name(loc.iris[b])}: "
                          + _why(rel, loc.boxes[a], loc.boxes[b]))

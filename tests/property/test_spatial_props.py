@@ -1,5 +1,10 @@
 """Random scenes: the spatial predicate agrees with Table 1 computed independently here,
-including the boundary cases at the tolerances."""
+including the boundary cases at the tolerances.
+
+"on" is Table 1's rule for the nearest support (docs/reasoning.md): on(a, b) does not hold
+when a third box c stands between, i.e. holds a's footprint and has its bottom between b's top
+and a's bottom (each within the contact tolerance): a glass in a box with a 1 cm floor is not
+also on the table under the box."""
 
 from __future__ import annotations
 
@@ -110,11 +115,24 @@ def table1(A, B, tw, tc, to):
     return {"on": on, "inside": inside, "right": right, "left": left}, min(margins)
 
 
+def stands_between(C, A, B, tw, tc):
+    """Whether C holds A's footprint with its bottom from B's top down to A's bottom, and the
+    distance of the closest condition to its threshold."""
+    conds = [(A[k], C[k] - tw) for k in (0, 1)] + [(C[k + 3] + tw, A[k + 3]) for k in (0, 1)]
+    conds += [(C[2], B[5] - tc), (A[2] + tc, C[2])]
+    return all(x >= y for x, y in conds), min(abs(x - y) for x, y in conds)
+
+
 def expected(objs, tw, tc, to, exact: bool):
     out, unsure = set(), set()
     boxes = [box(o) for o in objs]
     for i, j in itertools.permutations(range(len(objs)), 2):
         truth, margin = table1(boxes[i], boxes[j], tw, tc, to)
+        if truth["on"]:
+            for k in set(range(len(objs))) - {i, j}:
+                held, m = stands_between(boxes[k], boxes[i], boxes[j], tw, tc)
+                margin = min(margin, m)
+                truth["on"] = truth["on"] and not held
         pair = (str(URIRef(individual(WORLD, f"o{i}"))), str(URIRef(individual(WORLD, f"o{j}"))))
         if not exact and margin < 1e-9:
             unsure.add(pair)  # a rounding ulp away from a threshold: either answer is right
@@ -204,3 +222,28 @@ def test_pruned_pair_search_equals_the_full_matrices_in_any_block_size(rows, blo
     pairs = geometry.relation_pairs(boxes, boxes, t, same)
     for rel, m in full.items():
         assert set(zip(*(x.tolist() for x in pairs[rel]))) == set(map(tuple, np.argwhere(m).tolist()))
+
+
+def _stack(c_bottom_dz=0.0, a_bottom_dz=T, c_height=0.125, c_wide=0.375):
+    """A table (top 0.25), a box c over it and a glass a standing within c's footprint."""
+    table = {"kind": "box", "pos": (0.0, 0.0, 0.0), "yaw": 0.0, "size": (0.5, 0.5, 0.25)}
+    c = {"kind": "box", "pos": (0.0, 0.0, 0.25 + c_bottom_dz), "yaw": 0.0,
+         "size": (c_wide, c_wide, c_height)}
+    a = {"kind": "box", "pos": (0.0, 0.0, 0.25 + a_bottom_dz), "yaw": 0.0,
+         "size": (0.0625, 0.0625, 0.25)}
+    return [a, c, table]
+
+
+@given(st.sampled_from([-T - EPS, -T, 0.0, T / 2, T]), st.sampled_from([0.0, T / 2, T]),
+       st.sampled_from([0.125, T / 2]), st.sampled_from([0.375, 0.03125]))
+def test_on_only_the_nearest_support(c_dz, a_dz, c_height, c_wide):
+    objs = _stack(c_dz, a_dz, c_height, c_wide)
+    rels = got(objs, T, T, T)
+    assert rels == expected(objs, T, T, T, exact=True)[0]
+    a, c, table = (str(URIRef(individual(WORLD, f"o{i}"))) for i in range(3))
+    # c stands between when it rests on the table (its bottom no lower than the table's top
+    # less the tolerance, no higher than the glass's bottom plus it) and holds the glass's footprint
+    held = c_wide >= 0.0625 and -T <= c_dz <= a_dz + T
+    assert ((a, "on", table) in rels) is (not held)
+    if held and c_height > 2 * T:  # a deep box: the glass is inside it, and on nothing
+        assert (a, "inside", c) in rels and not any(s == a and r == "on" for s, r, _ in rels)

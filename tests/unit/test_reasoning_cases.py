@@ -19,14 +19,22 @@ def triples(ans):
     return {(a["subject"], a["relation"], a["object"]) for a in ans.answers}
 
 
+def stands_between(C, A, B, tol):
+    """C holds A's footprint and its bottom lies from B's top down to A's bottom (± tol)."""
+    return (all(A[k] >= C[k] - tol and A[k + 3] <= C[k + 3] + tol for k in (0, 1))
+            and B[5] - tol <= C[2] <= A[2] + tol)
+
+
 def expected_relations(objects, tol=0.01):
-    """Table 1 written out plainly, pair by pair."""
+    """Table 1 written out plainly, pair by pair; "on" only for the nearest support (nothing
+    standing between: docs/reasoning.md), so a glass in the box is not on the table too."""
     boxes = {w(i): box_of(c, p, y) for i, c, p, y in objects}
     out = set()
     for (a, A), (b, B) in itertools.permutations(boxes.items(), 2):
         within = all(A[k] >= B[k] - tol and A[k + 3] <= B[k + 3] + tol for k in (0, 1))
         over = [A[k] < B[k + 3] - tol and B[k] < A[k + 3] - tol for k in range(3)]
-        if within and abs(A[2] - B[5]) <= tol:
+        between = any(stands_between(C, A, B, tol) for c, C in boxes.items() if c not in (a, b))
+        if within and abs(A[2] - B[5]) <= tol and not between:
             out.add((str(a), "on", str(b)))
         if within and over[2]:
             out.add((str(a), "inside", str(b)))
@@ -50,6 +58,25 @@ def test_case1_spatial_facts_of_the_paper():
     assert (str(w("box01")), "on", str(w("maintable01"))) in rel
     assert (str(w("can01")), "on", str(w("smalltable01"))) in rel
     assert (str(w("smalltable01")), "left", str(w("box01"))) in rel
+
+
+@pytest.mark.parametrize("floor", [0.0, 0.004, 0.0095])
+def test_a_glass_in_the_box_is_inside_it_and_on_nothing(floor):
+    # perception puts the glass's bottom anywhere near the box's 1 cm floor, so within the
+    # contact tolerance of the table top: Table 1 alone would say it is on the mainTable too
+    objects = [o if o[0] != "wineglass01" else (o[0], o[1], (*o[2][:2], 0.765 + floor), o[3])
+               for o in CASE1]
+    got = answer(context(objects), "spatial", {})
+    rel = triples(got)
+    assert rel == expected_relations(objects)
+    assert (str(w("wineglass01")), "inside", str(w("box01"))) in rel
+    assert not {t for t in rel if t[0] == str(w("wineglass01")) and t[1] == "on"}
+    assert (str(w("box01")), "on", str(w("maintable01"))) in rel
+    assert any("wineglass01 not on maintable01: box01 stands between" in line
+               for line in got.explanation), got.explanation
+    # asked for that one pair, the answer is the same: the box between is found among all boxes
+    one = answer(context(objects), "spatial", {"subject": "wineglass01", "object": "maintable01"})
+    assert not triples(one)
 
 
 def test_spatial_filters_by_subject_relation_and_object():

@@ -26,14 +26,18 @@ facts = truth_facts
 
 
 def table1(scene, t=0.01):
+    """Table 1, with "on" for the nearest support only: no third box C holding a's footprint
+    with its bottom from b's top down to a's bottom (docs/reasoning.md)."""
     boxes = {individual(scene.world, o.id): tuple(o.aabb()[0]) + tuple(o.aabb()[1])
              for o in scene.objects}
     out = set()
     for (a, A), (b, B) in itertools.permutations(boxes.items(), 2):
         within = all(A[k] >= B[k] - t and A[k + 3] <= B[k + 3] + t for k in (0, 1))
         over = [A[k] < B[k + 3] - t and B[k] < A[k + 3] - t for k in range(3)]
+        between = any(all(A[k] >= C[k] - t and A[k + 3] <= C[k + 3] + t for k in (0, 1))
+                      and B[5] - t <= C[2] <= A[2] + t for c, C in boxes.items() if c not in (a, b))
         out |= {(a, r, b) for r, holds in (
-            ("on", within and abs(A[2] - B[5]) <= t), ("inside", within and over[2]),
+            ("on", within and abs(A[2] - B[5]) <= t and not between), ("inside", within and over[2]),
             ("right", over[1] and over[2] and A[0] >= B[3] - t),
             ("left", over[1] and over[2] and A[3] <= B[0] + t)) if holds}
     return out
