@@ -18,14 +18,18 @@ from typing import Any, Sequence
 
 from pmk_net.errors import SceneError
 
-__all__ = ["check_poses", "TOLERANCE"]
+__all__ = ["check_poses", "entry_name", "TOLERANCE"]
 
 #: metres a bottom may sit off its support, or two objects may touch, without an error
 TOLERANCE = 0.005
 
 
-def _entry(i: int, obj: Any) -> str:
+def entry_name(i: int, obj: Any) -> str:
+    """How an error names the ``i``-th ``[[object]]`` entry of a scene file."""
     return f"object[{i}] ({obj.id!r})"
+
+
+_entry = entry_name
 
 
 def _inside_cavity(a: Any, box: Any) -> bool:
@@ -52,16 +56,37 @@ def _overlap(a: Any, b: Any) -> float:
     return min(min(ahi[k], bhi[k]) - max(alo[k], blo[k]) for k in range(3))
 
 
+def _clash(file: str, objects: Sequence[Any], i: int, j: int, depth: float) -> SceneError:
+    """The error for entries ``i`` and ``j`` intersecting: it names the one that can move (a
+    fixed table stays where it is), else the later entry, and says how to stand it clear."""
+    a, b = objects[i], objects[j]
+    fixed_a, fixed_b = getattr(a, "static", False), getattr(b, "static", False)
+    if fixed_a == fixed_b or (fixed_a and not fixed_b):
+        i, j, a, b = j, i, b, a
+    (alo, ahi), (blo, bhi) = a.aabb(), b.aabb()
+    rise = bhi[2] - alo[2]
+    if b.shape == "openBox":
+        how = (f"inside {b.id!r} it must stand within the walls, on the floor at z = "
+               f"{blo[2] + b.wall:.3f}; else {depth:.3f} m or more clear of it")
+    elif blo[2] <= alo[2] < bhi[2]:
+        how = (f"its bottom at z = {alo[2]:.3f} is {rise:.3f} m below the top of {b.id!r} "
+               f"(z = {bhi[2]:.3f}): stand it there, or clear of it in x/y")
+    else:
+        how = f"move it {depth:.3f} m or more clear of {b.id!r}"
+    return SceneError(file, _entry(i, a), f"a pose clear of {b.id!r} ({_entry(j, b)}), but the two "
+                      f"intersect {depth:.3f} m deep: {how}")
+
+
 def check_poses(file: str, objects: Sequence[Any]) -> None:
     """Raise :class:`SceneError` for the first object that floats or intersects another."""
     for i, a in enumerate(objects):
         if a.position[2] < -TOLERANCE:
             raise SceneError(file, _entry(i, a), f"a pose above the floor, got z = {a.position[2]:.3f}")
-        for b in objects[i + 1:]:
+        for j in range(i + 1, len(objects)):
+            b = objects[j]
             depth = _overlap(a, b)
             if depth > TOLERANCE and not (_inside_cavity(a, b) or _inside_cavity(b, a)):
-                raise SceneError(file, _entry(i, a), f"a pose clear of {b.id!r}: the two intersect "
-                                 f"({depth:.3f} m deep; is {a.id!r} inside {b.id!r}?)")
+                raise _clash(file, objects, i, j, depth)
     for i, a in enumerate(objects):
         if abs(a.position[2]) <= TOLERANCE:
             continue

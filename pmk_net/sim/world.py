@@ -8,6 +8,7 @@ own robot's state (:meth:`World.robot_state`) and the outcome of actions (:meth:
 from __future__ import annotations
 
 import logging
+import math
 import time
 from typing import Any
 
@@ -15,19 +16,25 @@ import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
-from pmk_net.errors import SimulationError
+from pmk_net.errors import SceneError, SimulationError
 from pmk_net.geometry import Frame, look_at, quat_to_matrix, yaw_of
 from pmk_net.sim import actions
 from pmk_net.sim.bodies import build_object
 from pmk_net.sim.camera import enable_egl, link_camera2world, render
 from pmk_net.sim.robots import Robot, make_robot
 from pmk_net.sim.scene import Scene, SceneCamera
+from pmk_net.sim.validate import TOLERANCE, entry_name
 from pmk_net.vocab import individual
 
-__all__ = ["World", "TIME_STEP"]
+__all__ = ["World", "TIME_STEP", "SETTLE_STEPS", "REST_TILT", "REST_SHIFT"]
 
 log = logging.getLogger(__name__)
 TIME_STEP = 1.0 / 240.0
+SETTLE_STEPS = 120
+#: after the settle, an object tilted more than this (radians) or further than REST_SHIFT (m)
+#: from its scene pose did not stand where the file says: a scene error, not a silent start
+REST_TILT = math.radians(3.0)
+REST_SHIFT = 2 * TOLERANCE
 
 
 class World:
@@ -54,7 +61,13 @@ class World:
                 c.setCollisionFilterPair(robot.body, self.floor, link, -1, 0)
             self._spare_furniture(robot)
         self.fixed_cameras: dict[str, SceneCamera] = {cam.id: cam for cam in scene.cameras}
-        self.step(120)  # let everything settle on its support
+        try:
+            self._check_clear_of_robots()
+            self.step(SETTLE_STEPS)  # let everything settle on its support
+            self._check_at_rest()
+        except SceneError:
+            self.close()
+            raise
 
     def _floor(self) -> None:
         c = self.client
@@ -62,6 +75,39 @@ class World:
         vis = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=[10, 10, 0.05], rgbaColor=[0.82, 0.8, 0.76, 1])
         self.floor = c.createMultiBody(0, col, vis, [0, 0, -0.05])
         c.changeDynamics(self.floor, -1, lateralFriction=0.8)
+
+    def _check_clear_of_robots(self) -> None:
+        """A movable object a robot's home pose reaches into would be shoved at the first step;
+        the scene check cannot see robots (it is pure), so the world says it, by entry."""
+        c = self.client
+        c.performCollisionDetection()
+        for i, obj in enumerate(self.scene.objects):
+            if obj.static:
+                continue
+            for rid, robot in self.robots.items():
+                hits = [p for p in c.getContactPoints(self.bodies[obj.id], robot.body) if p[8] < -TOLERANCE]
+                if hits:
+                    deepest = min(hits, key=lambda p: p[8])
+                    link = next((n for n, k in robot.link.items() if k == deepest[4]), "base")
+                    raise SceneError(self.scene.file, entry_name(i, obj),
+                                     f"a pose clear of robot {rid!r}, but its link {link!r} at the home "
+                                     f"pose reaches {-deepest[8]:.3f} m into it")
+
+    def _check_at_rest(self) -> None:
+        """Every movable object stands upright where the file says once settled."""
+        for i, obj in enumerate(self.scene.objects):
+            if obj.static:
+                continue
+            pos, orn = self.client.getBasePositionAndOrientation(self.bodies[obj.id])
+            R = quat_to_matrix(orn)
+            bottom = np.array(pos) - R[:, 2] * obj.size[2] / 2
+            tilt = math.acos(max(-1.0, min(1.0, float(R[2, 2]))))
+            shift = float(np.linalg.norm(bottom - np.array(obj.position)))
+            if tilt > REST_TILT or shift > REST_SHIFT:
+                raise SceneError(self.scene.file, entry_name(i, obj),
+                                 f"a pose it rests at, but after {SETTLE_STEPS} settle steps it is tilted "
+                                 f"{math.degrees(tilt):.1f} deg and {shift * 1000:.0f} mm from the file's "
+                                 "pose (does it hang over its support's edge?)")
 
     def _spare_furniture(self, robot: Robot) -> None:
         """A simplification, documented in docs/architecture.md: TIAGo's arm links (not its hand)

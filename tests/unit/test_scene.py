@@ -139,6 +139,28 @@ def test_floating_object() -> None:
     assert err.entry == "object[1] ('can01')" and "floating" in err.expected
 
 
+@pytest.mark.parametrize("z, words", [(0.75, "below the top of 'mainTable'"), (0.5, "below the top")])
+def test_an_overlap_names_the_movable_entry_and_the_other(z: float, words: str) -> None:
+    # the can (entry 1) sinks into the fixed table (entry 0): the can is what must move
+    err = _error(BASE.replace("[0.1, 0.4, 0.765]", f"[0.1, 0.4, {z}]").format(extra=""))
+    assert err.entry == "object[1] ('can01')"
+    assert "'mainTable' (object[0] ('mainTable'))" in err.expected and words in err.expected
+    depth = 0.765 - z
+    assert f"{depth:.3f} m" in err.expected
+
+
+def test_of_two_movable_objects_the_later_entry_is_named() -> None:
+    err = _error(BASE.format(extra="""
+[[object]]
+id = "cup01"
+class = "Cup"
+tag = 9
+position = [0.12, 0.41, 0.765]
+"""))
+    assert err.entry == "object[2] ('cup01')" and "'can01' (object[1] ('can01'))" in err.expected
+    assert "clear of 'can01'" in err.expected
+
+
 def test_objects_intersecting_each_other() -> None:
     err = _error(BASE.format(extra="""
 [[object]]
@@ -168,6 +190,7 @@ position = [{x}, 0.4, 0.775]
     assert scene.object("cup01").position[2] == 0.775
     err = _error(BASE.format(extra=box.format(x=-0.33)))
     assert "intersect" in err.expected
+    assert err.entry == "object[3] ('cup01')" and "within the walls, on the floor at z = 0.775" in err.expected
 
 
 @pytest.mark.parametrize("change, entry, words", [
