@@ -11,6 +11,7 @@ from __future__ import annotations
 import itertools
 import logging
 import math
+import time
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable
 
@@ -19,6 +20,8 @@ from rdflib import Literal, URIRef
 from agents.knowing import pose_of, short
 from agents.perceiving import Eyes, WorldLink
 from pmk_net.errors import PmkError
+from pmk_net.perception import Observation
+from pmk_net.perception.track import carried
 from pmk_net.planning import execute as ex
 from pmk_net.planning.model import Step
 from pmk_net.planning.situation import Survey
@@ -61,6 +64,7 @@ class Executor:
         self.fault = fault or (lambda step, action: action)
         self.grasps: dict[str, tuple[dict, str]] = {}   # artifact -> (part, approach)
         self.held: dict[str, str] = {}                  # arm IRI -> artifact
+        self.in_hand: dict[str, list[float]] = {}       # arm IRI -> held object's point, hand frame
         self.last_tcp: dict[str, list] = {}             # arm IRI -> its tool point, as it last said
         self.pose_facts: list = []                       # the robot's own pose triples
         state = world.robot_state(body.robot)
@@ -87,13 +91,24 @@ class Executor:
         """Take the free arm out of the cameras' view without sweeping the table: up, then
         over to above where it rested at the start, keeping the hand's orientation (the
         world's free moves, and its joint-space "home", avoid no obstacle)."""
-        name = self._arm(step)
-        if name is None or step.arm in self.held:
+        if step.arm in self.held:
+            return
+        self.stow(step.arm or "")
+
+    def stow(self, arm: str) -> None:
+        """:meth:`home` for ``arm`` (an arm IRI); a held object stays where it is."""
+        name = self.body.arm_names.get(arm)
+        if name is None or arm in self.held:
             return
         state = self.world.robot_state(self.body.robot)["arms"].get(name) or {}
         here, rot = state.get("tcp_position"), state.get("tcp_rotation")
         rest = self.rest.get(name)
-        if not here or not rot or not rest:
+        if not here or not rot:
+            return
+        if not rest:
+            self.recover(name)
+            return
+        if math.dist(here, rest) < 0.02:
             return
         keep = {"approach": [r[0] for r in rot], "closing": [r[1] for r in rot]}
         high = max(here[2], rest[2]) + 0.15
@@ -103,13 +118,85 @@ class Executor:
                 log.info("rest waypoint %s: %s", p, res.get("reason"))
                 return
 
+    def recover(self, name: str | None) -> None:
+        """After a restart, where an arm rested at the start is not known: raise the tool
+        (an action the dead agent asked for may have left it low over a table), then the
+        world's joint-space home, and rest there from now on."""
+        state = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
+        here, rot = state.get("tcp_position"), state.get("tcp_rotation")
+        if here and rot:
+            keep = {"approach": [r[0] for r in rot], "closing": [r[1] for r in rot]}
+            self.world.act(self.body.robot, {"type": "move", "arm": name,
+                                             "position": [here[0], here[1], here[2] + 0.15], **keep})
+        res = self.world.act(self.body.robot, {"type": "home", **({"arm": name} if name else {})})
+        log.info("home %s: %s", name, res.get("reason") or "ok")
+        now = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
+        self.rest[name or "arm"] = now.get("tcp_position")
+
+    # --- what the hands hold: proprioception ------------------------------------------------
+    def hand(self, arm: str) -> dict:
+        """The arm's own state: tool point, tool rotation, whether its fingers hold something."""
+        return self.world.robot_state(self.body.robot)["arms"].get(self.body.arm_names.get(arm) or "arm") or {}
+
+    def grip(self, arm: str, at) -> None:
+        """Remember where the held object's reference point ``at`` (world) sits in the hand."""
+        state = self.hand(arm)
+        tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
+        if tcp and rot:
+            d = [float(a) - float(t) for a, t in zip(at, tcp)]
+            self.in_hand[arm] = [sum(rot[r][c] * d[r] for r in range(3)) for c in range(3)]
+
+    def feel(self) -> None:
+        """Assert where each held object is as its hand implies (an observation by
+        proprioception, through the same tracker as the cameras' views): the merged view then
+        no longer shows a held object where a camera last saw it."""
+        seen = []
+        for arm, o in self.held.items():
+            state, off, last = self.hand(arm), self.in_hand.get(arm), self.last_seen(o)
+            tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
+            if off is None or last is None or not tcp or not rot or not state.get("holding"):
+                continue
+            p = tuple(round(tcp[r] + sum(rot[r][c] * off[c] for c in range(3)), 3) for r in range(3))
+            seen.append(carried(last, p, sensor=self.body.grippers.get(arm, arm), time_ns=time.time_ns()))
+        if seen:
+            self.eyes.assert_observations(seen)
+
+    def last_seen(self, o: str) -> Observation | None:
+        """What this agent last asserted of ``o``, or (after a restart) the merged view's pose."""
+        known = self.eyes.tracker.known().get(o)
+        if known is not None:
+            return known
+        entry = next((t for t in self.eyes.objects if t.iri == o), None)
+        try:
+            pose = pose_of(self.k, o)
+        except PmkError:
+            return None
+        if entry is None:
+            return None
+        return Observation(iri=o, class_iri=entry.class_iri, tag=entry.tag, position=pose.position,
+                           yaw=pose.yaw, aabb_min=pose.lo, aabb_max=pose.hi, sensor="", algorithm="",
+                           time_ns=0, distance=0.0, side_px=0.0)
+
+    def sync_base(self) -> None:
+        """Where the base stands now (odometry): after a restart it may not be where it started."""
+        state = self.world.robot_state(self.body.robot)
+        pos, yaw = state.get("base_position"), state.get("base_yaw")
+        if pos is None or yaw is None:
+            return
+        if math.dist(pos[:2], self.body.base[:2]) > 0.01 or abs(float(yaw) - self.body.base[2]) > 0.01:
+            self.body.base = [float(pos[0]), float(pos[1]), float(yaw)]
+            self._moved_base()
+
     def look_at(self, where) -> dict:
         return self.see(where)
 
     # --- one step ---------------------------------------------------------------------------
     def run(self, step: Step, sv: Survey) -> str:
         """Carry out ``step``; the perceived outcome, or :class:`StepFailed`."""
-        return getattr(self, f"_{step.action}")(step, sv)
+        try:
+            return getattr(self, f"_{step.action}")(step, sv)
+        finally:
+            self.feel()
 
     def _act(self, step: Step, action: dict) -> dict:
         action = self.fault(step, action)
@@ -140,6 +227,8 @@ class Executor:
                                    + (f" (the arm reported: {res.get('reason')})" if res.get("reason") else ""))
         self.grasps[o] = (part, step.approach or "lateral")
         self.held[step.arm or ""] = o
+        lifted = (before.position[0], before.position[1], before.position[2] + float(action.get("lift", 0.0)))
+        self.grip(step.arm or "", obs.position if obs is not None else lifted)
         self._holds(step, o)
         return (f"{short(o)} lifted by the {short(step.arm)}" if obs is not None else
                 f"{short(o)} no longer seen where it stood: held by the {short(step.arm)}")

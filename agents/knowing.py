@@ -16,7 +16,8 @@ from pmk_net.planning.inquiry import SPARQL_PREFIXES, term
 from pmk_net.reasoning import Context, answer
 from pmk_net.vocab import IOC, PMK, RDF, individual
 
-__all__ = ["LocalKnowledge", "pose_of", "all_poses", "rows", "robot_facts", "status_facts", "short"]
+__all__ = ["LocalKnowledge", "pose_of", "all_poses", "rows", "robot_facts", "status_facts", "short",
+           "own_values"]
 
 _POSE = ("positionX", "positionY", "positionZ", "yaw", "aabbMinX", "aabbMinY", "aabbMinZ",
          "aabbMaxX", "aabbMaxY", "aabbMaxZ")
@@ -75,6 +76,21 @@ def status_facts(knowledge_status: dict[str, str], iri: str, status: str) -> tup
     knowledge_status[iri] = status
     remove = [(node, PMK.taskStatus, Literal(old))] if old else []
     return remove, [(node, PMK.taskStatus, Literal(status))]
+
+
+def own_values(knowledge: Any, predicate: URIRef) -> dict[str, list]:
+    """Subject -> the objects of ``predicate`` in this agent's own graph: what it wrote itself,
+    also in a life before a restart (a restarted agent adopts its graph from the others)."""
+    replica = getattr(knowledge, "replica", None)
+    if replica is not None:
+        triples = knowledge.call(lambda: list(replica.triples(knowledge.name)))
+    else:
+        triples = list(knowledge.facts)
+    out: dict[str, list] = {}
+    for s, p, o in triples:
+        if p == predicate:
+            out.setdefault(str(s), []).append(o)
+    return out
 
 
 class _Reply:

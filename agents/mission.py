@@ -13,6 +13,7 @@ from typing import Any, Callable
 
 from rdflib import Graph, URIRef
 
+from agents import resume
 from agents.execution import Executor, StepFailed
 from agents.knowing import all_poses, pose_of, rows, short, status_facts
 from agents.report import print_plan, print_transcript, step_line
@@ -65,9 +66,22 @@ class Mission:
         first = subs.index(self.scope.subtasks[0])
         return next((st.goal_surface for st in reversed(subs[:first]) if st.goal_surface), None)
 
+    def previous_subtasks(self) -> list:
+        subs = list(self.task.subtasks)
+        if not self.scope.subtasks:
+            return []
+        return subs[: subs.index(self.scope.subtasks[0])]
+
     def turn_has_come(self) -> bool:
         cls = self.previous_goal()
         if cls is None:
+            return True
+        known = resume.recall(self)
+        # sub-tasks nobody keeps a status of (perceiving the scene) do not count
+        before = [st for st in self.previous_subtasks() if st.iri in known]
+        if before and all(known[st.iri] == "done" for st in before):
+            self.say(f"  PMK: pmk:taskStatus of {', '.join(short(st.iri) for st in before)} is done "
+                     f"in the shared knowledge: {short(self.robot)}'s turn")
             return True
         targets = instances(_Inq(self), self.world, self.task.target_class)
         surfaces = instances(_Inq(self), self.world, cls)
@@ -98,6 +112,9 @@ class Mission:
                     eyes.look(cam)
                 else:
                     self.scan(cam, f.destination or "")
+        if self.x.body.look_arm:
+            # the arm that pointed its camera may now be over a table the next step needs
+            self.x.stow(self.x.body.look_arm)
 
     def scan(self, cam: str, cls: str) -> None:
         """Look around the camera's arm's workspace, outward, until an instance of ``cls`` is seen."""
@@ -167,17 +184,38 @@ class Mission:
             return self.fail(f"{type(exc).__name__}: {exc}", 0, 0)
 
     def _run(self) -> Outcome:
+        restarted = resume.seed_own(self)
+        known = resume.recall(self)
+        if restarted:
+            self.say(f"  resuming: the knowledge says {resume.describe(self, known)}")
+        why = resume.already_done(self, known)
+        if why:
+            self.say(f"  resuming: {why}; nothing left to do")
+            return Outcome(True, f"done already ({why})")
         self.set_status(self.task.iri, "running")
         for st in self.scope.subtasks:
-            self.set_status(st.iri, "pending")
+            if known.get(st.iri) != "done":
+                self.set_status(st.iri, "pending")
+        self.x.sync_base()
+        if restarted:
+            for arm, name in self.x.body.arm_names.items():
+                if not self.x.hand(arm).get("holding"):
+                    self.x.recover(name)
         self.perceive()
+        resume.take_hands(self)
+        why = resume.goal_reached(self)
+        if why:
+            self.say(f"  {'resuming: ' if restarted else ''}{why} in the shared knowledge: "
+                     f"my part is done")
+            return self.reached(why)
         replans, done = 0, 0
         while True:
             try:
                 s = self.plan()
             except (NoPlan, MissingFact) as exc:
                 return self.fail(f"no plan: {exc}", replans, done)
-            owners = attribute(self.scope, list(s.plan.steps), s.target)
+            owners = attribute(self.scope, list(s.plan.steps), s.target,
+                               done={i for i, v in self.status.items() if v == "done"})
             try:
                 for i, (step, owner) in enumerate(zip(s.plan.steps, owners), 1):
                     self.set_status(owner, "running")
@@ -214,6 +252,14 @@ class Mission:
         goal = (f"{short(s.target)} served at {short(place)}" if s.plan.goal.served
                 else f"{short(s.target)} on {short(s.plan.goal.surface)}")
         return Outcome(True, f"done: {goal}", replans, done)
+
+    def reached(self, why: str) -> Outcome:
+        """The goal already holds: the sub-tasks (and, for the last robot, the task) are done."""
+        for st in self.scope.subtasks:
+            self.set_status(st.iri, "done")
+        if self.scope.served:
+            self.set_status(self.task.iri, "done")
+        return Outcome(True, f"done: {why}")
 
     def fail(self, why: str, replans: int, done: int) -> Outcome:
         self.set_status(self.task.iri, "failed")

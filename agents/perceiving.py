@@ -62,12 +62,16 @@ class Eyes:
         frame = dataclasses.replace(self.world.frame(camera), camera=sensor.iri)
         self.frames += 1
         seen = observe(frame, self.detector, self.objects, sensor)
-        update = self.tracker.update(seen.observations)
+        self.assert_observations(seen.observations)
+        log.info("%s saw %s", camera, ", ".join(o.iri.rsplit("/", 1)[-1] for o in seen.observations))
+        return {o.iri: o for o in seen.observations}
+
+    def assert_observations(self, observations: list[Observation]) -> None:
+        """Through the tracker to this agent's facts: a camera's views or a hand's sense."""
+        update = self.tracker.update(observations)
         if not update.empty:
             self.knowledge.assert_facts(add=update.add, remove=update.remove,
                                         source=_source(update.source))
-        log.info("%s saw %s", camera, ", ".join(o.iri.rsplit("/", 1)[-1] for o in seen.observations))
-        return {o.iri: o for o in seen.observations}
 
     def look_all(self, cameras: list[str] | None = None) -> dict[str, Observation]:
         out: dict[str, Observation] = {}

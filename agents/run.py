@@ -60,6 +60,30 @@ def _wait_turn(mission: Any, agent: Any, timeout: float) -> bool:
     return False
 
 
+def _linger(mission: Any, agent: Any, timeout: float) -> None:
+    """Keep this replica in the world until the task is done or failed: the robot whose part
+    comes later may crash and restart, and it takes its own graph back from the live replicas."""
+    from pmk_net.agent.runtime import AgentTimeout
+    from agents.resume import recall
+    deadline = time.monotonic() + timeout
+    said = False
+    while time.monotonic() < deadline:
+        status = recall(mission).get(mission.task.iri)
+        if status in ("done", "failed"):
+            if said:
+                _say(f"[{mission.robot}] the knowledge says the task is {status}")
+            return
+        if not said:
+            _say(f"[{mission.robot}] my part is done; keeping the shared knowledge until the task is done")
+            said = True
+        seen = sum(agent.vv().values())
+        try:
+            agent.wait_for(lambda r, seen=seen: sum(r.vv().values()) > seen,
+                           timeout=min(5.0, max(0.1, deadline - time.monotonic())))
+        except AgentTimeout:
+            pass
+
+
 def _idle(mission: Any) -> None:
     import signal
     import threading
@@ -114,6 +138,8 @@ def command(cfg: RobotConfig) -> click.Command:
             out = mission.run()
             _say(f"RESULT {'ok' if out.ok else 'failed'}: {out.message} "
                  f"({out.steps} steps, {out.replans} replans, {mission.x.eyes.frames} frames)")
+            if out.ok:
+                _linger(mission, agent, turn_timeout)
             agent.call(lambda: None)  # let the last deltas leave before the session closes
             time.sleep(0.5)  # give subscribers a moment for the final deltas (no ack in zenoh put)
         sys.exit(0 if out.ok else 1)

@@ -13,6 +13,16 @@ values removed, new added); a still object only has ``pmk:lastSeenNs`` refreshed
 >>> t = Tracker()
 >>> len(t.update([o]).add), t.update([o]).empty
 (14, True)
+
+An object in a robot's hand is seen by proprioception: :func:`carried` moves its last box to
+where the hand puts it, and the same tracker turns that into the delta (so a later camera view
+replaces it like any other):
+
+>>> held = carried(o, (0.5, 0.0, 0.2), sensor="urn:x:gripper", time_ns=2)
+>>> held.aabb_max, held.sensor, held.distance
+((0.6, 0.1, 0.3), 'urn:x:gripper', 0.0)
+>>> sorted(str(p).rsplit("#", 1)[-1] for _, p, _ in t.update([held]).add)
+['aabbMaxX', 'aabbMaxZ', 'aabbMinX', 'aabbMinZ', 'lastSeenNs', 'perceivedBy', 'positionX', 'positionZ']
 """
 
 from __future__ import annotations
@@ -26,7 +36,7 @@ from rdflib import URIRef
 from pmk_net.errors import PerceptionError
 from pmk_net.perception.observe import Observation, observation_triples, yaw_difference
 
-__all__ = ["Tracker", "TrackUpdate"]
+__all__ = ["Tracker", "TrackUpdate", "carried"]
 
 Triple = tuple[URIRef, URIRef, object]
 
@@ -103,6 +113,20 @@ class Tracker:
         self._facts[obs.iri] = new
         out.sensors.add(obs.sensor)
         out.algorithms.add(obs.algorithm)
+
+
+def carried(last: Observation, position: tuple[float, float, float], *, sensor: str,
+            time_ns: int) -> Observation:
+    """``last`` moved, box and all, so that its reference point is at ``position``: where a
+    gripper (``sensor``) holding it puts it. Held upright: the box keeps its extents and yaw."""
+    if len(position) != 3 or not all(math.isfinite(float(v)) for v in position):
+        raise PerceptionError(f"carried: expected a finite (x, y, z), got {position!r}")
+    d = [float(p) - q for p, q in zip(position, last.position)]
+    return replace(last, position=tuple(float(v) for v in position),
+                   aabb_min=tuple(round(v + e, 6) for v, e in zip(last.aabb_min, d)),
+                   aabb_max=tuple(round(v + e, 6) for v, e in zip(last.aabb_max, d)),
+                   sensor=sensor, algorithm=sensor, time_ns=int(time_ns), distance=0.0,
+                   side_px=0.0)
 
 
 def _nearest_each(observations: Iterable[Observation]) -> dict[str, Observation]:

@@ -187,7 +187,9 @@ def survey(inq: Inquiry, *, robot: str, target: str, mobile: bool = False,
                                             robot=robot) if a.get("arm") in arms}
     inq.step = f"4. where {target} can be placed"
     target_regions = _regions(inq, sv, target)
-    sv.obstacles = sorted({o for r in target_regions for o in sv.occupied.get(r, []) if o != target})
+    # what an arm of this robot holds, other than the target, must be put somewhere too
+    sv.obstacles = sorted({o for r in target_regions for o in sv.occupied.get(r, []) if o != target}
+                          | {o for o in sv.holding.values() if o != target})
     for o in sv.obstacles:
         _ask_obstacle(inq, sv, o, robot)
         under = _support_of(o, sv.spatial)

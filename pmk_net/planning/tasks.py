@@ -190,16 +190,17 @@ def load_task(g: Graph, name: str) -> Task:
 
 
 
-def attribute(scope: Scope, steps: list, target: str) -> list[str]:
+def attribute(scope: Scope, steps: list, target: str, done: set[str] | frozenset[str] = frozenset()) -> list[str]:
     """The sub-task each plan step carries out (by action kind and role, in the task's order).
 
     Obstacle steps belong to the sub-task whose steps act on an obstacle; target steps are
-    matched in order against the kinds of the remaining sub-tasks' target steps.
+    matched in order against the kinds of the remaining sub-tasks' target steps, skipping the
+    sub-tasks already ``done`` (a plan made on resuming a task carries out only the rest).
     """
     subs = list(scope.subtasks)
     obstacle_st = next((st for st in subs if any(f.role == "obstacle" for f in st.steps)), None)
     queue = [(st, [f.kind for f in st.steps if f.role in ("target", None) and f.kind != "perceive"])
-             for st in subs if st is not obstacle_st]
+             for st in subs if st is not obstacle_st and st.iri not in done]
     out: list[str] = []
     for step in steps:
         if step.artifact not in (None, target) and obstacle_st is not None:

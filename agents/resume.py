@@ -1,0 +1,166 @@
+"""Taking a task up again after a restart: what the knowledge says of its progress, what the
+hands hold, and whether this robot's part is already done.
+
+A restarted agent adopts its own graph from the others, so its ``pmk:taskStatus`` and
+``pmk:holds`` facts of its previous life are in the merged view; the world kept running while it
+was dead, so what it asked for last ran to its end. The hands' own sense (``robot_state``:
+holding or not) decides what they hold; the knowledge says what.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from rdflib import URIRef
+
+from agents.knowing import all_poses, own_values, rows, short
+from pmk_net.errors import MissingFact
+from pmk_net.planning.session import goal_of, instances
+from pmk_net.vocab import PMK
+
+if TYPE_CHECKING:
+    from agents.mission import Mission
+
+__all__ = ["recall", "seed_own", "describe", "already_done", "take_hands", "goal_reached"]
+
+#: how near the tool point (m) an unnamed held object's last perceived pose must be
+NEAR_HAND = 0.3
+
+
+def recall(m: "Mission") -> dict[str, str]:
+    """``pmk:taskStatus`` of the task and of each of its sub-tasks, as the merged view has it."""
+    iris = {m.task.iri, *(st.iri for st in m.task.subtasks)}
+    return {r["t"]: str(r["s"]) for r in rows(m.k, "SELECT ?t ?s WHERE { ?t pmk:taskStatus ?s }")
+            if r.get("t") in iris and r.get("s") is not None}
+
+
+def seed_own(m: "Mission") -> bool:
+    """Take over the status facts this agent wrote before a restart (so that setting a status
+    replaces them); True when there were any: this is a restart."""
+    mine = own_values(m.k, PMK.taskStatus)
+    extra = []
+    for iri, values in mine.items():
+        m.status[iri] = str(values[0])
+        extra += [(URIRef(iri), PMK.taskStatus, v) for v in values[1:]]
+    if extra:
+        m.k.assert_facts(remove=extra)
+    return bool(mine)
+
+
+def describe(m: "Mission", known: dict[str, str]) -> str:
+    parts = [f"task {short(m.task.iri)} {known.get(m.task.iri, 'unknown')}"]
+    parts += [f"{short(st.iri)} {known[st.iri]}" for st in m.task.subtasks if st.iri in known]
+    return ", ".join(parts)
+
+
+def already_done(m: "Mission", known: dict[str, str]) -> str | None:
+    """Why this robot's part needs nothing more, from the status facts alone (or None)."""
+    if known.get(m.task.iri) == "done":
+        return f"pmk:taskStatus of {short(m.task.iri)} is done"
+    mine = [st.iri for st in m.scope.subtasks]
+    if mine and all(known.get(i) == "done" for i in mine):
+        return "pmk:taskStatus of each of my sub-tasks is done"
+    subs = list(m.task.subtasks)
+    if mine:
+        last = max(i for i, st in enumerate(subs) if st.iri in mine)
+        later = [st for st in subs[last + 1:] if known.get(st.iri) in ("running", "done")]
+        if later:
+            return (f"the next sub-task, {short(later[0].iri)}, is {known[later[0].iri]}: "
+                    f"my part was done")
+    return None
+
+
+def _held_in_knowledge(m: "Mission") -> dict[str, str]:
+    out = {}
+    for arm, gripper in m.x.body.grippers.items():
+        found = rows(m.k, "SELECT ?o WHERE { <%s> pmk:holds ?o }" % gripper)
+        if found and found[0].get("o"):
+            out[arm] = found[0]["o"]
+    return out
+
+
+def _movable(m: "Mission", iri: str) -> bool:
+    cls = [r["c"] for r in rows(m.k, "SELECT ?c WHERE { <%s> a ?c }" % iri)]
+    return bool(cls) and not any(str(m.onto.value(URIRef(c), PMK.isFixed)).lower() == "true" for c in cls)
+
+
+def _nearest_to(m: "Mission", tcp: list[float], taken: set[str]) -> str | None:
+    best = None
+    for iri, pose in all_poses(m.k).items():
+        if iri in taken or not _movable(m, iri):
+            continue
+        d = math.dist(pose.position, tcp)
+        if d <= NEAR_HAND and (best is None or d < best[0]):
+            best = (d, iri)
+    return best[1] if best else None
+
+
+def _grasp_height(m: "Mission", o: str) -> float:
+    found = m.ask("manipulation-constraints", {"artifact": o}).answers
+    parts = (found[0].get("grasp_parts") if found else None) or []
+    heights = [float(p["height"]) for p in parts if isinstance(p, dict) and p.get("height") is not None]
+    return heights[0] if heights else 0.0
+
+
+def take_hands(m: "Mission") -> None:
+    """Make the knowledge say what each hand holds, as the hand feels it: ``pmk:holds`` kept,
+    added (the object nearest the hand, when a grasp ended after the agent died) or removed
+    (a place ended); then the held objects' poses as the hands imply them."""
+    x = m.x
+    known = _held_in_knowledge(m)
+    for arm, gripper in x.body.grippers.items():
+        state = x.hand(arm)
+        tcp = state.get("tcp_position")
+        o = known.get(arm)
+        if not state.get("holding"):
+            if o:
+                m.say(f"  resuming: the knowledge said {short(gripper)} holds {short(o)}; "
+                      f"the hand is empty")
+                m.k.assert_facts(remove=[(URIRef(gripper), PMK.holds, URIRef(o))])
+            x.held.pop(arm, None)
+            continue
+        if not o and tcp:
+            o = _nearest_to(m, tcp, set(known.values()) | set(x.held.values()))
+            if o is None:
+                raise MissingFact(short(gripper), "what it holds (the hand holds something no "
+                                                  "camera saw near it)")
+            m.k.assert_facts(add=[(URIRef(gripper), PMK.holds, URIRef(o))])
+            m.say(f"  resuming: {short(gripper)} holds something: {short(o)}, the object last "
+                  f"seen nearest the hand")
+        elif o:
+            m.say(f"  resuming: {short(gripper)} holds {short(o)} (pmk:holds, and the hand feels it)")
+        if o and arm not in x.in_hand and tcp:
+            seen = x.eyes.tracker.known().get(o)
+            at = seen.position if seen is not None else (tcp[0], tcp[1], tcp[2] - _grasp_height(m, o))
+            x.grip(arm, at)
+        if o:
+            x.held[arm] = o
+    x.feel()
+
+
+def goal_reached(m: "Mission") -> str | None:
+    """The goal of this robot's part, if it already holds in the shared knowledge."""
+    targets = instances(_Rows(m), m.world, m.task.target_class)
+    if not targets:
+        return None
+    t = targets[0]
+    if m.scope.served:
+        at = [r["p"] for r in rows(m.k, "SELECT ?p WHERE { <%s> pmk:locatedAt ?p }" % t)]
+        places = set(instances(_Rows(m), m.world, m.scope.destination or "")) | {m.scope.destination}
+        hit = next((p for p in at if p in places), None)
+        return f"pmk:locatedAt({short(t)}, {short(hit)}) holds" if hit else None
+    if t in m.x.held.values():
+        return None
+    goal = goal_of(m.scope, lambda c: instances(_Rows(m), m.world, c), t)
+    if m.ask("spatial", {"subject": t, "relation": "on", "object": goal.surface}).answers:
+        return f"spatial(subject={short(t)}, relation=on, object={short(goal.surface)}) holds"
+    return None
+
+
+class _Rows:
+    def __init__(self, m: "Mission") -> None:
+        self.m = m
+
+    def sparql(self, body: str) -> list[dict]:
+        return rows(self.m.k, body)
