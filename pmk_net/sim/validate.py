@@ -2,7 +2,8 @@
 
 An object must rest on the floor (z = 0), on the top of another object under its centre, or on
 the floor of an open box around it; two objects may overlap only when one stands in an open
-box's cavity.
+box's cavity. What this pure check cannot see (a robot's arm at its home pose, an object tipping
+over its support's edge) :class:`pmk_net.sim.world.World` checks when it is built.
 
 >>> from types import SimpleNamespace as O
 >>> table = O(id="t", shape="box", wall=0.01, position=(0, 0, 0), size=(1, 1, 0.7),
