@@ -9,7 +9,8 @@ from typing import Iterable
 from rdflib import Graph, URIRef
 
 from pmk_net.knowledge.history import FactHistory
-from pmk_net.wire.codec import Term, Triple
+from pmk_net.knowledge.store import CountedMemory
+from pmk_net.wire.codec import Term, Triple, intern_iri
 
 __all__ = ["MergedView"]
 
@@ -18,8 +19,13 @@ class MergedView:
     """Kept up to date one triple at a time; ``graph`` is the rdflib graph queries read."""
 
     def __init__(self, functional: Iterable[URIRef] = (), history: FactHistory | None = None) -> None:
-        self.functional = frozenset(functional)
-        self.graph = Graph()
+        # the decoder's own IRI objects: a set lookup then hits by identity, not URIRef.__eq__
+        self.functional = frozenset(intern_iri(str(p)) for p in functional)
+        self.graph = Graph(store=CountedMemory())
+        # the store's own add/remove: the triples are checked terms already, and Graph.add's
+        # per-call checks cost as much as the store's work
+        self._store_add = self.graph.store.add
+        self._store_remove = self.graph.store.remove
         self.history = history if history is not None else FactHistory()
         self._count: dict[Triple, int] = {}
         # (s, p) of a functional p -> {(writer, o): time_ns}
@@ -52,7 +58,7 @@ class MergedView:
         n = self._count.get(triple, 0)
         self._count[triple] = n + 1
         if n == 0:
-            self.graph.add(triple)
+            self._store_add(triple, self.graph)
             self.history.began(triple, time_ns)
 
     def remove(self, writer: str, triple: Triple, time_ns: int, flush: bool = True) -> None:
@@ -70,7 +76,7 @@ class MergedView:
         if n <= 1:
             if n == 1:
                 del self._count[triple]
-                self.graph.remove(triple)
+                self._store_remove(triple, self.graph)
                 self.history.ended(triple, time_ns)
         else:
             self._count[triple] = n - 1
@@ -80,16 +86,19 @@ class MergedView:
         old = self._winner.get((s, p))
         new = None
         if cands:
-            # most recent first; then writer name ascending; then the term, for determinism
-            (_, new), _ = min(cands.items(), key=lambda kv: (-kv[1], kv[0][0], str(kv[0][1])))
+            if len(cands) == 1:
+                (_, new), = cands
+            else:
+                # most recent first; then writer name ascending; then the term, for determinism
+                (_, new), _ = min(cands.items(), key=lambda kv: (-kv[1], kv[0][0], str(kv[0][1])))
         if new == old:
             return
         if old is not None:
-            self.graph.remove((s, p, old))
+            self._store_remove((s, p, old), self.graph)
             self.history.ended((s, p, old), time_ns)
             del self._winner[(s, p)]
         if new is not None:
-            self.graph.add((s, p, new))
+            self._store_add((s, p, new), self.graph)
             self._winner[(s, p)] = new
             self.history.began((s, p, new), time_ns)
 

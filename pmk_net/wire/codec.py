@@ -26,13 +26,14 @@ from pmk_net.vocab import PROTOCOL_VERSION
 __all__ = [
     "Term", "Triple", "encode_term", "decode_term", "encode_triple", "decode_triple",
     "canonical_term", "canonical_line", "triple_hash", "hex256", "MOD", "pack", "unpack",
-    "float_lexical", "MAX_PAYLOAD",
+    "float_lexical", "MAX_PAYLOAD", "intern_iri",
 ]
 
 Term = Union[URIRef, Literal]
 Triple = Tuple[URIRef, URIRef, Term]
 
 MOD = 1 << 256
+_sha256 = hashlib.sha256
 #: default size limit of one payload; snapshots and log replies are allowed more
 MAX_PAYLOAD = 8 * 1024 * 1024
 
@@ -48,7 +49,10 @@ _LEXICAL_CHECKS = {
 }
 _TRUE = Literal("true", datatype=XSD.boolean, normalize=False)
 _FALSE = Literal("false", datatype=XSD.boolean, normalize=False)
-_XSD_DOUBLE, _XSD_INTEGER, _XSD_STRING = XSD.double, XSD.integer, XSD.string
+# namespace attribute access costs ~1.5 µs in rdflib: the datatypes of the hot paths, once
+_XSD_DOUBLE, _XSD_INTEGER, _XSD_STRING, _XSD_BOOLEAN = XSD.double, XSD.integer, XSD.string, XSD.boolean
+_INTEGER_RE = _LEXICAL_CHECKS[_XSD_INTEGER]
+_SPECIAL_FLOATS = {"INF": math.inf, "-INF": -math.inf, "NaN": math.nan}
 _IRI_CACHE: dict[str, URIRef] = {}
 _IRI_CACHE_MAX = 200_000
 
@@ -89,6 +93,12 @@ def _iri(value: str, role: str) -> URIRef:
     return iri
 
 
+def intern_iri(value: str) -> URIRef:
+    """The decoder's own URIRef for an absolute IRI (BadTerm if it is not one): sets and dicts
+    keyed by these find the terms of decoded deltas by identity, skipping ``URIRef.__eq__``."""
+    return _iri(value, "IRI")
+
+
 def decode_term(value: Any, role: str = "object") -> Term:
     """A msgpack value of §3 → an rdflib term; :class:`BadTerm` when it breaks §3."""
     if isinstance(value, str):
@@ -120,6 +130,8 @@ def decode_term(value: Any, role: str = "object") -> Term:
 
 def encode_term(term: Term) -> Any:
     """An rdflib term → its msgpack value; native numbers where the lexical form allows it."""
+    if type(term) is URIRef:
+        return str(term)
     if isinstance(term, URIRef):
         return str(term)
     if isinstance(term, BNode):
@@ -127,20 +139,26 @@ def encode_term(term: Term) -> Any:
     if not isinstance(term, Literal):
         raise BadTerm("not an RDF term", term)
     lex = str(term)
-    if term.language is not None:
-        return [lex, None, term.language]
+    lang = term.language
+    if lang is not None:
+        return [lex, None, lang]
     dt = term.datatype
-    if dt is None or dt == XSD.string:
+    if dt is None or dt == _XSD_STRING:
         return [lex]
-    if dt == XSD.integer and _LEXICAL_CHECKS[XSD.integer].match(lex) and str(int(lex)) == lex \
-            and _INT64[0] <= int(lex) <= _INT64[1]:
-        return int(lex)
-    if dt == XSD.double and _LEXICAL_CHECKS[XSD.double].match(lex):
-        f = {"INF": math.inf, "-INF": -math.inf, "NaN": math.nan}.get(lex)
-        f = float(lex) if f is None else f
+    if dt == _XSD_DOUBLE:
+        # a lexical form that a float's repr (or INF/-INF/NaN) gives back exactly: native
+        f = _SPECIAL_FLOATS.get(lex)
+        if f is None:
+            try:
+                f = float(lex)
+            except ValueError:
+                return [lex, str(dt)]
         if float_lexical(f) == lex:
             return f
-    if dt == XSD.boolean and lex in ("true", "false"):
+    elif dt == _XSD_INTEGER:
+        if _INTEGER_RE.match(lex) and str(int(lex)) == lex and _INT64[0] <= int(lex) <= _INT64[1]:
+            return int(lex)
+    elif dt == _XSD_BOOLEAN and lex in ("true", "false"):
         return lex == "true"
     return [lex, str(dt)]
 
@@ -168,14 +186,16 @@ def _quote(lex: str) -> str:
 
 
 def canonical_term(term: Term) -> str:
-    if isinstance(term, URIRef):
+    if type(term) is URIRef or isinstance(term, URIRef):
         return f"<{term}>"
     if isinstance(term, Literal):
-        if term.language is not None:
-            return f"{_quote(str(term))}@{term.language}"
-        if term.datatype is None or term.datatype == XSD.string:
+        lang = term.language
+        if lang is not None:
+            return f"{_quote(str(term))}@{lang}"
+        dt = term.datatype
+        if dt is None or dt == _XSD_STRING:
             return _quote(str(term))
-        return f"{_quote(str(term))}^^<{term.datatype}>"
+        return f"{_quote(str(term))}^^<{dt}>"
     raise BadTerm("not an RDF term", term)
 
 
@@ -187,7 +207,9 @@ def canonical_line(triple: Triple) -> str:
 
 def triple_hash(triple: Triple) -> int:
     """SHA-256 of the canonical line as an integer: a graph's hash is the sum of these mod 2^256."""
-    return int.from_bytes(hashlib.sha256(canonical_line(triple).encode("utf-8")).digest(), "big")
+    s, p, o = triple
+    line = f"{canonical_term(s)} {canonical_term(p)} {canonical_term(o)} ."
+    return int.from_bytes(_sha256(line.encode("utf-8")).digest(), "big")
 
 
 def hex256(value: int) -> str:
