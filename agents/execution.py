@@ -17,7 +17,7 @@ from typing import Any, Callable
 
 from rdflib import Literal, URIRef
 
-from agents.knowing import pose_of, short
+from agents.knowing import all_poses, pose_of, short
 from agents.perceiving import Eyes, WorldLink
 from pmk_net.errors import PmkError
 from pmk_net.perception import Observation
@@ -132,6 +132,15 @@ class Executor:
         log.info("home %s: %s", name, res.get("reason") or "ok")
         now = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
         self.rest[name or "arm"] = now.get("tcp_position")
+
+    def low_over_a_table(self, arm: str, above: float = 0.15) -> bool:
+        """Whether the arm's tool is less than ``above`` m over a perceived surface under it:
+        left there by an action that ended after its agent died (push, place, look)."""
+        tcp = self.hand(arm).get("tcp_position")
+        if not tcp:
+            return False
+        return any(p.lo[0] <= tcp[0] <= p.hi[0] and p.lo[1] <= tcp[1] <= p.hi[1]
+                   and tcp[2] - p.hi[2] < above for p in all_poses(self.k).values())
 
     # --- what the hands hold: proprioception ------------------------------------------------
     def hand(self, arm: str) -> dict:

@@ -199,7 +199,9 @@ class Mission:
         self.x.sync_base()
         if restarted:
             for arm, name in self.x.body.arm_names.items():
-                if not self.x.hand(arm).get("holding"):
+                if self.x.hand(arm).get("holding"):
+                    self.x.rest.pop(name or "arm", None)  # rest it where the world's home is, later
+                elif self.x.low_over_a_table(arm):
                     self.x.recover(name)
         self.perceive()
         resume.take_hands(self)

@@ -63,7 +63,8 @@ class Eyes:
         self.frames += 1
         seen = observe(frame, self.detector, self.objects, sensor)
         self.assert_observations(seen.observations)
-        log.info("%s saw %s", camera, ", ".join(o.iri.rsplit("/", 1)[-1] for o in seen.observations))
+        log.info("%s saw %s", camera, ", ".join(f"{o.iri.rsplit('/', 1)[-1]} {tuple(round(v, 3) for v in o.position)}"
+                                              for o in seen.observations))
         return {o.iri: o for o in seen.observations}
 
     def assert_observations(self, observations: list[Observation]) -> None:

@@ -24,8 +24,8 @@ if TYPE_CHECKING:
 
 __all__ = ["recall", "seed_own", "describe", "already_done", "take_hands", "goal_reached"]
 
-#: how near the tool point (m) an unnamed held object's last perceived pose must be
-NEAR_HAND = 0.3
+#: how near the tool point, across (m), an unnamed held object's last perceived pose must be
+NEAR_HAND = 0.15
 
 
 def recall(m: "Mission") -> dict[str, str]:
@@ -86,11 +86,13 @@ def _movable(m: "Mission", iri: str) -> bool:
 
 
 def _nearest_to(m: "Mission", tcp: list[float], taken: set[str]) -> str | None:
+    """The movable object last perceived nearest below the hand, measured across (a grasp
+    lifts what it took straight up from where a camera last saw it)."""
     best = None
     for iri, pose in all_poses(m.k).items():
-        if iri in taken or not _movable(m, iri):
+        if iri in taken or not _movable(m, iri) or not -0.1 <= tcp[2] - pose.position[2] <= 0.4:
             continue
-        d = math.dist(pose.position, tcp)
+        d = math.dist(pose.position[:2], tcp[:2])
         if d <= NEAR_HAND and (best is None or d < best[0]):
             best = (d, iri)
     return best[1] if best else None

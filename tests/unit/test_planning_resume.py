@@ -1,0 +1,63 @@
+"""What a restarted robot concludes from the task's ``pmk:taskStatus`` facts (agents/resume.py),
+on the real task ontology and a one-writer knowledge base (no zenoh: one algorithm)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+from rdflib import Graph, Literal, URIRef
+
+from agents import resume
+from agents.knowing import LocalKnowledge
+from pmk_net.knowledge.ontology import load_ontology
+from pmk_net.planning.tasks import load_task
+from pmk_net.vocab import IOC, PMK
+
+
+@pytest.fixture(scope="module")
+def ontology() -> Graph:
+    return load_ontology()
+
+
+def mission(ontology: Graph, robot_class: str, status: dict[str, str]):
+    task = load_task(ontology, "ServeWine")
+    k = LocalKnowledge("w", ontology)
+    k.assert_facts(add=[(URIRef(i), PMK.taskStatus, Literal(s)) for i, s in status.items()])
+    return SimpleNamespace(task=task, scope=task.scope({str(IOC[robot_class])}), k=k, status={})
+
+
+def test_a_robot_with_its_part_half_done_resumes(ontology: Graph) -> None:
+    probe = mission(ontology, "YuMi", {})
+    mine = [st.iri for st in probe.scope.subtasks]
+    m = mission(ontology, "YuMi", {probe.task.iri: "running", mine[0]: "done", mine[1]: "running"})
+    assert resume.already_done(m, resume.recall(m)) is None
+    assert resume.seed_own(m) and m.status[mine[1]] == "running"
+    assert "running" in resume.describe(m, resume.recall(m))
+
+
+def test_a_robot_whose_sub_tasks_are_done_does_nothing(ontology: Graph) -> None:
+    probe = mission(ontology, "YuMi", {})
+    m = mission(ontology, "YuMi", {st.iri: "done" for st in probe.scope.subtasks})
+    assert "each of my sub-tasks" in resume.already_done(m, resume.recall(m))
+
+
+def test_the_next_robot_at_work_means_my_part_was_done(ontology: Graph) -> None:
+    probe = mission(ontology, "TIAGo", {})
+    theirs = [st.iri for st in probe.scope.subtasks]
+    m = mission(ontology, "YuMi", {theirs[0]: "running"})
+    assert "my part was done" in resume.already_done(m, resume.recall(m))
+    m = mission(ontology, "YuMi", {theirs[0]: "pending"})  # pending is not started
+    assert resume.already_done(m, resume.recall(m)) is None
+
+
+def test_a_task_done_is_done_for_everyone(ontology: Graph) -> None:
+    probe = mission(ontology, "TIAGo", {})
+    for cls in ("YuMi", "TIAGo"):
+        m = mission(ontology, cls, {probe.task.iri: "done"})
+        assert resume.already_done(m, resume.recall(m)) is not None
+
+
+def test_a_first_start_is_no_restart(ontology: Graph) -> None:
+    m = mission(ontology, "TIAGo", {})
+    assert resume.seed_own(m) is False and m.status == {}
