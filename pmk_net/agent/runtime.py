@@ -69,9 +69,11 @@ class _Waiter:
 _STOP = object()
 
 
-def _as_sent(triples: Iterable[Triple]) -> tuple[Triple, ...]:
-    """The triples as a receiver decodes them from the wire (BadTerm when §3 forbids one)."""
-    return tuple(decode_triple(encode_triple(t)) for t in triples)
+def _as_sent(triples: Iterable[Triple]) -> tuple[tuple[Triple, ...], list]:
+    """The triples as a receiver decodes them from the wire (BadTerm when §3 forbids one), and
+    their wire form (so that publishing does not encode them again)."""
+    wire = [encode_triple(t) for t in triples]
+    return tuple(decode_triple(w) for w in wire), wire
 
 
 class Agent:
@@ -191,8 +193,8 @@ class Agent:
 
         Raises BadTerm (and changes nothing) for a triple §3 cannot carry. The triples are
         committed as every receiver will decode them, so that all replicas hash alike."""
-        add, remove = _as_sent(add), _as_sent(remove)
-        return self.call(lambda: self._commit(add, remove, source), timeout)
+        (add, add_w), (remove, remove_w) = _as_sent(add), _as_sent(remove)
+        return self.call(lambda: self._commit(add, remove, source, (add_w, remove_w)), timeout)
 
     def ask(self, predicate: str, args: dict[str, Any] | None = None, *, record: bool = True,
             timeout: float = 60.0) -> QueryReply:
@@ -305,10 +307,10 @@ class Agent:
         self.stats.count("digests.sent")
 
     # --- writing ----------------------------------------------------------------------------
-    def _commit(self, add: tuple, remove: tuple, source: Source | None) -> Delta:
+    def _commit(self, add: tuple, remove: tuple, source: Source | None, wire: tuple[list, list] | None = None) -> Delta:
         delta = self.replica.commit(add, remove, source)
         self.sync.committed = True
-        self.link.publish_delta(delta.to_msgpack())
+        self.link.publish_delta(delta.to_msgpack(wire))
         self.stats.count("deltas.published")
         return delta
 

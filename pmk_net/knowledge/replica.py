@@ -67,6 +67,7 @@ class Replica:
         self.max_log = max_log
         self.observers: list[Callable[[Delta], None]] = []
         self._last_time = 0
+        self._graphs: dict[str, str] = {}  # writer -> its graph IRI (checked once per writer)
 
     # --- state ---------------------------------------------------------------------------
     @property
@@ -102,20 +103,28 @@ class Replica:
                       vv=self.vv(), hashes=self.hashes())
 
     # --- writing -------------------------------------------------------------------------
+    def graph(self, writer: str) -> str:
+        g = self._graphs.get(writer)
+        if g is None:
+            g = graph_iri(self.world, writer)
+            if len(self._graphs) < 10_000:
+                self._graphs[writer] = g
+        return g
+
     def commit(self, add: Iterable[Triple] = (), remove: Iterable[Triple] = (),
                source: Source | None = None, time_ns: int | None = None) -> Delta:
         """Make, apply and log this agent's next delta; the caller publishes it."""
         now = time_ns if time_ns is not None else time.time_ns()
         now = self._last_time = max(now, self._last_time + 1)
         ws = self.state(self.agent)
-        delta = Delta(agent=self.agent, seq=ws.seq + 1, time_ns=now, graph=graph_iri(self.world, self.agent),
+        delta = Delta(agent=self.agent, seq=ws.seq + 1, time_ns=now, graph=self.graph(self.agent),
                       add=tuple(add), remove=tuple(remove), source=source)
         self._apply(ws, delta)
         return delta
 
     def check(self, delta: Delta) -> None:
         """Raise :class:`WrongWriter` unless ``delta`` writes its own writer's graph."""
-        expected = graph_iri(self.world, delta.agent)
+        expected = self.graph(delta.agent)
         if delta.graph != expected:
             raise WrongWriter(f"delta of {delta.agent} writes graph {delta.graph} (expected {expected})")
 

@@ -102,16 +102,18 @@ class Delta:
     remove: tuple[Triple, ...] = ()
     source: Source | None = None
 
-    def to_wire(self) -> dict[str, Any]:
+    def to_wire(self, encoded: tuple[list, list] | None = None) -> dict[str, Any]:
+        """The §4 map; ``encoded``: the §3 encodings of ``add`` and ``remove`` when the writer
+        made them already (Agent.assert_facts does, to check them), so they are not made twice."""
+        add, remove = encoded if encoded is not None else (encode_triples(self.add), encode_triples(self.remove))
         msg: dict[str, Any] = {"v": PROTOCOL_VERSION, "agent": self.agent, "seq": self.seq,
-                               "time_ns": self.time_ns, "graph": self.graph,
-                               "add": encode_triples(self.add), "remove": encode_triples(self.remove)}
+                               "time_ns": self.time_ns, "graph": self.graph, "add": add, "remove": remove}
         if self.source is not None:
             msg["source"] = self.source.to_wire()
         return msg
 
-    def to_msgpack(self) -> bytes:
-        return pack(self.to_wire())
+    def to_msgpack(self, encoded: tuple[list, list] | None = None) -> bytes:
+        return pack(self.to_wire(encoded))
 
     @classmethod
     def from_wire(cls, msg: Mapping[str, Any]) -> "Delta":

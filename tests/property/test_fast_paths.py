@@ -73,6 +73,9 @@ def test_encode_term_gives_what_the_regex_checked_version_gave(lex, dt):
     except BadTerm:  # ill-typed for its datatype: a receiver refuses it, and so does assert_facts
         return
     assert triple_hash((URIRef(s), URIRef(p), sent)) == triple_hash((URIRef(s), URIRef(p), term))
+    # assert_facts publishes the encoding of the caller's term, and commits its decoding: the
+    # bytes are those the decoded term would give
+    assert _same(encode_term(sent), new)
 
 
 nodes = st.sampled_from([URIRef(f"http://x/n{i}") for i in range(4)])
