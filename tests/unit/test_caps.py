@@ -4,6 +4,9 @@ entries, and what it drops is the oldest; a gap older than every log is repaired
 
 from __future__ import annotations
 
+import gc
+import sys
+
 import pytest
 from rdflib import Literal, URIRef
 
@@ -142,6 +145,30 @@ def test_a_replica_with_a_capped_history_keeps_the_newest_pose_intervals() -> No
     ends = sorted(b for _, _, b in closed)
     newest_ends = sorted(d.time_ns for d in r.log("w")[-20:] for _ in range(2))
     assert ends == newest_ends
+
+
+# --- the whole replica: bounded by its caps, whatever the values ---------------------------------
+def test_a_replica_under_endless_pose_updates_stops_growing_at_its_caps() -> None:
+    """Every update brings new literals (a robot's perception does): once the log and the history
+    are full, the replica's Python heap must not grow per update (rdflib's stores keep one empty
+    index entry per removed object value, ≈ 30 allocations an update, unless pruned)."""
+    w = Replica(WORLD, "w", functional=FUNCTIONAL, max_log=200, history=FactHistory(max_closed=400))
+    reader = Replica(WORLD, "r", functional=FUNCTIONAL, max_log=200, history=FactHistory(max_closed=400))
+    last: dict = {}
+
+    def run(start: int, n: int) -> None:
+        for d in write_poses(w, n, start, objects=4, last=last):
+            reader.offer(wire(d))
+
+    run(0, 2000)  # past both caps
+    gc.collect()
+    before = sys.getallocatedblocks()
+    run(2000, 6000)
+    gc.collect()
+    per_update = (sys.getallocatedblocks() - before) / 6000
+    assert per_update < 0.5, f"{per_update:.2f} allocated blocks per update past the caps"
+    assert len(reader.merged.graph) == len(w.merged.graph) == 12
+    assert reader.hashes() == w.hashes()
 
 
 def test_the_agent_passes_its_caps_to_the_replica() -> None:
