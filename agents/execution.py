@@ -103,7 +103,7 @@ class Executor:
         state = self.world.robot_state(self.body.robot)["arms"].get(name) or {}
         here, rot = state.get("tcp_position"), state.get("tcp_rotation")
         rest = self.rest.get(name)
-        if not here or not rot:
+        if not here or not rot or state.get("holding"):
             return
         if not rest:
             self.recover(name)

@@ -197,9 +197,10 @@ class Mission:
             if known.get(st.iri) != "done":
                 self.set_status(st.iri, "pending")
         self.x.sync_base()
+        resume.feel_hands(self)
         if restarted:
             for arm, name in self.x.body.arm_names.items():
-                if self.x.hand(arm).get("holding"):
+                if arm in self.x.held:
                     self.x.rest.pop(name or "arm", None)  # rest it where the world's home is, later
                 elif self.x.low_over_a_table(arm):
                     self.x.recover(name)

@@ -22,7 +22,7 @@ from pmk_net.vocab import PMK
 if TYPE_CHECKING:
     from agents.mission import Mission
 
-__all__ = ["recall", "seed_own", "describe", "already_done", "take_hands", "goal_reached"]
+__all__ = ["recall", "seed_own", "describe", "already_done", "feel_hands", "take_hands", "goal_reached"]
 
 #: how near the tool point, across (m), an unnamed held object's last perceived pose must be
 NEAR_HAND = 0.15
@@ -105,39 +105,49 @@ def _grasp_height(m: "Mission", o: str) -> float:
     return heights[0] if heights else 0.0
 
 
-def take_hands(m: "Mission") -> None:
-    """Make the knowledge say what each hand holds, as the hand feels it: ``pmk:holds`` kept,
-    added (the object nearest the hand, when a grasp ended after the agent died) or removed
-    (a place ended); then the held objects' poses as the hands imply them."""
+def feel_hands(m: "Mission") -> None:
+    """Before anything moves: which arms hold something (their own sense), and what, as far as
+    ``pmk:holds`` says (an arm that holds what the knowledge does not name is marked busy, so
+    that no look or rest move swings it); a ``pmk:holds`` of an empty hand is removed."""
     x = m.x
     known = _held_in_knowledge(m)
     for arm, gripper in x.body.grippers.items():
+        o = known.get(arm)
+        if x.hand(arm).get("holding"):
+            x.held[arm] = o or ""
+            if o:
+                m.say(f"  resuming: {short(gripper)} holds {short(o)} (pmk:holds, and the hand feels it)")
+            continue
+        if o:
+            m.say(f"  resuming: the knowledge said {short(gripper)} holds {short(o)}; the hand is empty")
+            m.k.assert_facts(remove=[(URIRef(gripper), PMK.holds, URIRef(o))])
+        x.held.pop(arm, None)
+
+
+def take_hands(m: "Mission") -> None:
+    """After perceiving: name what a busy hand holds (the object last perceived nearest below
+    it, when a grasp ended after the agent died), remember where each held object sits in its
+    hand, and assert its pose as the hand implies it."""
+    x = m.x
+    for arm, o in list(x.held.items()):
         state = x.hand(arm)
         tcp = state.get("tcp_position")
-        o = known.get(arm)
-        if not state.get("holding"):
-            if o:
-                m.say(f"  resuming: the knowledge said {short(gripper)} holds {short(o)}; "
-                      f"the hand is empty")
-                m.k.assert_facts(remove=[(URIRef(gripper), PMK.holds, URIRef(o))])
-            x.held.pop(arm, None)
+        if not tcp:
             continue
-        if not o and tcp:
-            o = _nearest_to(m, tcp, set(known.values()) | set(x.held.values()))
+        if not o:
+            gripper = x.body.grippers.get(arm, arm)
+            o = _nearest_to(m, tcp, {v for v in x.held.values() if v})
             if o is None:
                 raise MissingFact(short(gripper), "what it holds (the hand holds something no "
                                                   "camera saw near it)")
+            x.held[arm] = o
             m.k.assert_facts(add=[(URIRef(gripper), PMK.holds, URIRef(o))])
             m.say(f"  resuming: {short(gripper)} holds something: {short(o)}, the object last "
-                  f"seen nearest the hand")
-        elif o:
-            m.say(f"  resuming: {short(gripper)} holds {short(o)} (pmk:holds, and the hand feels it)")
-        if o and arm not in x.in_hand and tcp:
+                  f"seen nearest below the hand")
+        if arm not in x.in_hand:
             seen = x.eyes.tracker.known().get(o)
-            at = seen.position if seen is not None else (tcp[0], tcp[1], tcp[2] - _grasp_height(m, o))
-            x.grip(arm, at)
-        if o:
-            x.held[arm] = o
+            x.grip(arm, seen.position if seen is not None else
+                   (tcp[0], tcp[1], tcp[2] - _grasp_height(m, o)))
     x.feel()
 
 
