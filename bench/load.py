@@ -32,7 +32,7 @@ import threading
 import time
 from pathlib import Path
 
-from pmk_net.transport.config import free_port as _free_port
+from pmk_net.transport.config import DEFAULT_LEASE_MS, free_port as _free_port
 
 WORLD = "loadbench"
 RAW_KEY = "bench/load/raw/"
@@ -112,17 +112,44 @@ class Reservoir:
         return list(self._a[:min(self.seen, len(self._a))])
 
 
+class GcPauses:
+    """Count and time the cyclic collector's passes (they hold the GIL: zenoh's callbacks wait)."""
+
+    def __init__(self) -> None:
+        import gc
+
+        self.n2, self.max2_ms, self.total_ms, self._t0 = 0, 0.0, 0.0, 0.0
+        gc.callbacks.append(self._on_gc)
+
+    def _on_gc(self, phase: str, info: dict) -> None:
+        if phase == "start":
+            self._t0 = time.perf_counter()
+            return
+        ms = (time.perf_counter() - self._t0) * 1000
+        self.total_ms += ms
+        if info["generation"] == 2:
+            self.n2, self.max2_ms = self.n2 + 1, max(self.max2_ms, ms)
+
+    def to_dict(self) -> dict:
+        return {"gc_full": self.n2, "gc_full_max_ms": round(self.max2_ms, 1), "gc_total_ms": round(self.total_ms)}
+
+
+GC = GcPauses()
+
+
 def _holdings(agent) -> dict:
     """What the agent holds, read from another thread: only len() of containers the loop
     mutates (atomic under the GIL), so that a starved loop does not delay the sample."""
     r = agent.replica
     writers = list(r.writers.values())
-    h = r.history
+    h, c = r.history, agent.stats.counters
     return {"log": sum(len(w.log) for w in writers), "held": sum(len(w.held) for w in writers),
             "triples": sum(len(w.triples) for w in writers), "merged": len(r.merged.graph),
             "history_closed": len(h._order), "history_open": len(h._open),
             "inbox": agent._inbox.qsize(), "py_blocks": sys.getallocatedblocks(),
-            "mismatches": len(agent._mismatches), "members": len(agent.membership.members)}
+            "mismatches": len(agent._mismatches), "members": len(agent.membership.members),
+            "log_fetches": c.get("sync.log_fetches", 0), "log_served": c.get("log.served", 0),
+            "snapshots_served": c.get("snapshot.served", 0), **GC.to_dict()}
 
 
 def _sample_holdings(agent, path: str, period: float, stop: threading.Event) -> None:
@@ -148,7 +175,7 @@ def child_agent(ns: argparse.Namespace) -> None:
         if delta.agent != ns.name and delta.seq % 5 == 0:
             lat.add((time.time_ns() - delta.time_ns) / 1e6)
 
-    with Agent(WORLD, ns.name, ZenohOptions(connect=(ns.connect,)), max_log=ns.max_log,
+    with Agent(WORLD, ns.name, ZenohOptions(connect=(ns.connect,), lease_ms=ns.lease_ms), max_log=ns.max_log,
                max_history=ns.max_history) as agent:
         agent.observe(observe)
         agent.wait_members(lambda m: set(names) <= set(m.alive()), 60)
@@ -261,7 +288,8 @@ class Proc:
 
 def _child_args(kind: str, ns: argparse.Namespace, endpoint: str, seconds: float, name: str, tmp: Path) -> list[str]:
     args = ["child", kind, "--agents", str(ns.agents), "--rate", str(ns.rate), "--seconds", str(seconds),
-            "--connect", endpoint, "--name", name, "--objects", str(ns.objects), "--sample", str(ns.sample)]
+            "--connect", endpoint, "--name", name, "--objects", str(ns.objects), "--sample", str(ns.sample),
+            "--lease-ms", str(ns.lease_ms)]
     if kind == "agent":
         args += ["--holdings", str(tmp / f"holdings-{name}.jsonl")]
         args += ["--max-log", str(ns.max_log)] if ns.max_log else []
@@ -308,7 +336,12 @@ def run_phase(kind: str, ns: argparse.Namespace, endpoint: str, seconds: float, 
     for pr in procs:
         pr.say("quit")
     for pr in procs:
-        pr.p.wait(60)
+        try:
+            pr.p.wait(60)
+        except subprocess.TimeoutExpired:  # a child stuck closing its session: its figures are in
+            print(f"  child {pr.p.pid} did not exit 60 s after quit; killed", flush=True)
+            pr.p.kill()
+            pr.p.wait()
     holdings = [_read_jsonl(tmp / f"holdings-a{i}.jsonl") for i in range(ns.agents)] if kind == "agent" else []
     return {"wrote": wrote, "done": done, "rss": rss, "write_end": write_end, "holdings": holdings}
 
@@ -341,11 +374,11 @@ def memory_verdict(rss: list[list[tuple[float, int]]], write_end: float) -> dict
         k = len(pts) // 3
         first.append(slope_mb_per_min(pts[:k]))
         last.append(slope_mb_per_min(pts[-k:]))
-    flat = [b <= max(FLAT_SHARE * a, FLAT_MB_PER_MIN) for a, b in zip(first, last)]
+    flat = [None if b != b else b <= max(FLAT_SHARE * a, FLAT_MB_PER_MIN) for a, b in zip(first, last)]
     return {"slope_first_third_mb_per_min": [round(x, 2) for x in first],
             "slope_last_third_mb_per_min": [round(x, 2) for x in last],
             "last_over_first": [round(b / a, 3) if a > 0 else None for a, b in zip(first, last)],
-            "bounded": all(flat), "bounded_per_agent": flat}
+            "bounded": None if None in flat else all(flat), "bounded_per_agent": flat}
 
 
 def plot_rss(path: Path, res: dict, ns: argparse.Namespace) -> None:
@@ -416,6 +449,7 @@ def main() -> None:
         p.add_argument("--sample", type=float, default=2.0, help="seconds between memory samples")
         p.add_argument("--max-log", type=int, default=None, help="the agents' log cap (default LOG_KEEP)")
         p.add_argument("--max-history", type=int, default=None, help="the fact-history cap (default 200,000)")
+        p.add_argument("--lease-ms", type=int, default=DEFAULT_LEASE_MS, help="the agents' zenoh lease")
     ap.add_argument("--raw-seconds", type=float, default=10)
     ap.add_argument("--plot", type=Path, default=None, help="write RSS over time per agent here (PNG)")
     ap.add_argument("--json", type=Path, default=None, help="write the samples and reports here")
@@ -437,7 +471,7 @@ def main() -> None:
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
     print(f"load: {ns.agents} processes x {ns.rate:g} deltas/s over {ns.objects} objects each; raw zenoh "
           f"{ns.raw_seconds:g} s, then agents {ns.seconds:g} s (max_log {ns.max_log or 'default'}, max_history "
-          f"{ns.max_history or 'default'}); {os.cpu_count()} CPUs, load avg {os.getloadavg()[0]:.1f}", flush=True)
+          f"{ns.max_history or 'default'}, lease {ns.lease_ms} ms); {os.cpu_count()} CPUs, load avg {os.getloadavg()[0]:.1f}", flush=True)
     with tempfile.TemporaryDirectory() as tmp, zenoh.open(zenoh_config(ZenohOptions(listen=(endpoint,)))):
         raw_res = run_phase("raw", ns, endpoint, ns.raw_seconds, Path(tmp))
         raw = report("raw zenoh", ns, raw_res, ns.raw_seconds)
@@ -450,7 +484,7 @@ def main() -> None:
           f"p99 {agents['lat_p99_ms'] / raw['lat_p99_ms']:.1f}x; RSS end {agents['rss_mb_end'] / raw['rss_mb_end']:.1f}x")
     m = agents["memory"]
     print(f"memory: RSS slope first third {m['slope_first_third_mb_per_min']} MB/min, last third "
-          f"{m['slope_last_third_mb_per_min']} MB/min -> {'BOUNDED' if m['bounded'] else 'STILL GROWING'} "
+          f"{m['slope_last_third_mb_per_min']} MB/min -> { {True: 'BOUNDED', False: 'STILL GROWING', None: 'TOO SHORT TO TELL'}[m['bounded']]} "
           f"(last <= {FLAT_SHARE:.0%} of first, or <= {FLAT_MB_PER_MIN} MB/min)")
     if ns.plot:
         plot_rss(ns.plot, res, ns)
@@ -468,11 +502,11 @@ def print_holdings(holdings: list[list[dict]]) -> None:
     rows = holdings[0] if holdings else []
     if not rows:
         return
-    print("a0 holds:   t  log  history(closed/open)  held  inbox  Python blocks")
+    print("a0 holds:   t  log  history(closed/open)  held  inbox  Python blocks  full GCs (longest ms)")
     step = max(1, len(rows) // 12)
     for x in rows[::step] + ([rows[-1]] if (len(rows) - 1) % step else []):
         print(f"  {x['t']:8.0f} {x['log']:6d} {x['history_closed']:8d}/{x['history_open']:<4d} {x['held']:6d} "
-              f"{x['inbox']:6d} {x['py_blocks']:10d}")
+              f"{x['inbox']:6d} {x['py_blocks']:10d}  {x.get('gc_full', 0):4d} ({x.get('gc_full_max_ms', 0):.0f})")
 
 
 if __name__ == "__main__":
