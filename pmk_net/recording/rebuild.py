@@ -62,13 +62,7 @@ class State:
         return {w: hex256(self._hash(g)) for w, g in sorted(self.writers.items()) if g.seq > 0}
 
     def _hash(self, g: WriterGraph) -> int:
-        memo, hash_of, h = self.hash_memo, self.decoder.hash, 0
-        for key in g.triples:
-            v = memo.get(key)
-            if v is None:
-                v = memo[key] = hash_of(key)
-            h += v
-        return h % MOD
+        return self.decoder.hash_sum(g.triples, self.hash_memo) % MOD
 
     def triples(self, writer: str) -> frozenset[Triple]:
         g = self.writers.get(writer)

@@ -168,6 +168,24 @@ class WireDecoder:
             return triple_hash(self.triple(key))
         return int.from_bytes(hashlib.sha256(f"<{s}> <{p}> {o} .".encode("utf-8")).digest(), "big")
 
+    def hash_sum(self, keys: Any, memo: dict[Key, int]) -> int:
+        """The sum of ``hash(k)`` over ``keys`` (not reduced mod 2^256), each remembered in
+        ``memo``; float objects, the bulk of a run (poses), formatted inline."""
+        sha, from_bytes, hash_of, get, h = hashlib.sha256, int.from_bytes, self.hash, memo.get, 0
+        suffix = f'"^^<{_DOUBLE}> .'
+        for key in keys:
+            v = get(key)
+            if v is None:
+                o = key[3] if key[2] is float else None
+                if type(o) is float and o - o == 0.0:  # finite (zero and NaN are keyed by repr)
+                    line = f'<{key[0]}> <{key[1]}> "{o!r}{suffix}'
+                    v = from_bytes(sha(line.encode("utf-8")).digest(), "big")
+                else:
+                    v = hash_of(key)
+                memo[key] = v
+            h += v
+        return h
+
     def to_delta(self, wd: WireDelta) -> Delta:
         return Delta(agent=wd.agent, seq=wd.seq, time_ns=wd.time_ns, graph=wd.graph,
                      add=tuple(self.triple(k) for k in wd.add),
