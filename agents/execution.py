@@ -114,17 +114,16 @@ class Executor:
         high = max(here[2], rest[2]) + 0.15
         for p in ([here[0], here[1], high], [rest[0], rest[1], high]):
             res = self.world.act(self.body.robot, {"type": "move", "arm": name, "position": p, **keep})
-            if not res.get("ok"):
-                log.info("rest waypoint %s: %s", p, res.get("reason"))
-                return
+            if not res.get("ok"):  # on to the next: an arm left low over what it placed
+                log.info("rest waypoint %s: %s", p, res.get("reason"))  # sweeps it when it looks
 
-    def recover(self, name: str | None) -> None:
+    def recover(self, name: str | None, lift: bool = True) -> None:
         """After a restart, where an arm rested at the start is not known: raise the tool
-        (an action the dead agent asked for may have left it low over a table), then the
-        world's joint-space home, and rest there from now on."""
+        when ``lift`` (an action the dead agent asked for may have left it low over a table),
+        then the world's joint-space home, and rest there from now on, as at a first start."""
         state = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
         here, rot = state.get("tcp_position"), state.get("tcp_rotation")
-        if here and rot:
+        if here and rot and lift:
             keep = {"approach": [r[0] for r in rot], "closing": [r[1] for r in rot]}
             self.world.act(self.body.robot, {"type": "move", "arm": name,
                                              "position": [here[0], here[1], here[2] + 0.15], **keep})

@@ -119,8 +119,9 @@ class Mission:
     def scan(self, cam: str, cls: str) -> None:
         """Look around the camera's arm's workspace, outward, until an instance of ``cls`` is seen."""
         for target in self.scan_targets():
-            self.x.look_at(target)
-            if instances(_Inq(self), self.world, cls):
+            seen = self.x.look_at(target)
+            # seen now, not only known: after a restart the knowledge already has it
+            if set(instances(_Inq(self), self.world, cls)) & set(seen):
                 return
         self.say(f"  ! {short(cls)} not seen by {cam}")
 
@@ -202,8 +203,8 @@ class Mission:
             for arm, name in self.x.body.arm_names.items():
                 if arm in self.x.held:
                     self.x.rest.pop(name or "arm", None)  # rest it where the world's home is, later
-                elif self.x.low_over_a_table(arm):
-                    self.x.recover(name)
+                else:
+                    self.x.recover(name, lift=self.x.low_over_a_table(arm))
         self.perceive()
         resume.take_hands(self)
         why = resume.goal_reached(self)

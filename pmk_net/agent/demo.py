@@ -51,6 +51,7 @@ class Child:
     name: str
     proc: subprocess.Popen
     lines: list[str] = field(default_factory=list)
+    reader: threading.Thread | None = None
 
 
 class Supervisor:
@@ -67,7 +68,8 @@ class Supervisor:
                                 stdin=subprocess.DEVNULL, text=True, bufsize=1, env=env)
         child = Child(name, proc)
         self.children.append(child)
-        threading.Thread(target=self._read, args=(child,), daemon=True).start()
+        child.reader = threading.Thread(target=self._read, args=(child,), daemon=True)
+        child.reader.start()
         return child
 
     def _read(self, child: Child) -> None:
@@ -141,6 +143,15 @@ class Supervisor:
             except subprocess.TimeoutExpired:
                 child.proc.kill()
                 child.proc.wait(5)
+
+
+    def close(self, timeout: float = 10.0) -> None:
+        """After :meth:`stop`: close each child's pipe once its reader has read to the end."""
+        for child in self.children:
+            if child.reader is not None:
+                child.reader.join(timeout)
+            if child.proc.stdout is not None and not (child.reader and child.reader.is_alive()):
+                child.proc.stdout.close()
 
 
 def check_served(truth: dict[str, Any], target_class: str) -> tuple[bool, str]:
