@@ -91,6 +91,49 @@ def bench(n: int) -> list[tuple[str, float, str]]:
     return [(name, secs, extra, secs / base if "µs" in extra else secs / base_load) for name, secs, extra in rows]
 
 
+def pose_updates(n: int, objects: int = 50) -> list[tuple[list, list]]:
+    """(add, remove) of ``n`` pose updates: each moves one of ``objects`` objects (4 functional
+    properties, new values every time) and retracts its previous pose, as a tracker does."""
+    last: dict[int, list] = {}
+    out = []
+    for i in range(n):
+        s = URIRef(f"https://w3id.org/pmk-net/world/bench/obj{i % objects}")
+        add = [(s, PROPS[k], Literal(i * 1e-3 + k)) for k in range(4)]
+        out.append((add, last.get(i % objects, [])))
+        last[i % objects] = add
+    return out
+
+
+def delta_path(n: int) -> list[tuple[str, float, str, float]]:
+    """Both ends of the delta path in one process, no threads or zenoh: the writer's replica
+    commits and encodes, the reader's decodes and applies; against bare rdflib on both ends."""
+    from pmk_net.agent.runtime import _as_sent
+
+    updates = pose_updates(n)
+
+    def bare():
+        gw, gr = Graph(), Graph()
+        for add, remove in updates:
+            for g in (gw, gr):
+                for t in remove:
+                    g.remove(t)
+                for t in add:
+                    g.add(t)
+
+    def pmk():
+        w = Replica("bench", "writer", functional=PROPS[:4])
+        r = Replica("bench", "reader", functional=PROPS[:4])
+        for add, remove in updates:
+            (a, aw), (rm, rw) = _as_sent(add), _as_sent(remove)
+            d = w.commit(a, rm)
+            r.offer(Delta.from_msgpack(d.to_msgpack((aw, rw))))
+
+    base, t = timed(bare), timed(pmk)
+    per = lambda s: f"{s / n * 1e6:8.1f} µs/delta"
+    return [("rdflib remove + add, both ends (baseline)", base, per(base), 1.0),
+            ("check, commit, encode | decode, offer", t, per(t), t / base)]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000])
@@ -102,6 +145,11 @@ def main() -> None:
         print(f"{'work':45} {'seconds':>8}  {'rate':>20}  {'× baseline':>10}")
         for name, secs, extra, ratio in bench(n):
             print(f"{name:45} {secs:8.3f}  {extra:>20}  {ratio:10.2f}")
+    n = 5000
+    print(f"\n## the delta path in one process: {n} pose updates (4 functional triples added, 4 removed)")
+    print(f"{'work':45} {'seconds':>8}  {'rate':>20}  {'× baseline':>10}")
+    for name, secs, extra, ratio in delta_path(n):
+        print(f"{name:45} {secs:8.3f}  {extra:>20}  {ratio:10.2f}")
 
 
 if __name__ == "__main__":
