@@ -25,6 +25,8 @@ finger wall to the object (``pmk_net.sim.grasping``) instead of closing its fing
 
 from __future__ import annotations
 
+import logging
+
 import math
 from typing import TYPE_CHECKING, Any, Callable
 
@@ -408,6 +410,8 @@ def _base_segment(world: "World", robot: Robot, kind: str, target: Any, x: float
     return True, [], x, y, yaw
 
 
+log = logging.getLogger(__name__)
+
 ACTIONS: dict[str, Callable[["World", Robot, dict[str, Any]], Result]] = {
     "move": _move, "home": _home, "gripper": _gripper, "look": _look, "push": _push, "grasp": _grasp,
     "place": _place, "handover": _handover, "drive": _drive,
@@ -422,4 +426,6 @@ def execute(world: "World", robot: Robot, action: dict[str, Any]) -> Result:
     t0 = world.sim_time
     result = ACTIONS[action["type"]](world, robot, action)
     result["sim_seconds"] = round(world.sim_time - t0, 3)
+    log.info("%s %s -> %s%s", robot.id, action, "ok" if result.get("ok") else "failed: ",
+             result.get("reason") if not result.get("ok") else "")
     return result

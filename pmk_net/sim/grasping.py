@@ -61,6 +61,8 @@ def _grasp_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> l
     mode = a.get("mode", "lateral")
     if mode not in ("lateral", "top"):
         raise BadArguments(f"action 'grasp': mode must be 'lateral' or 'top', got {mode!r}")
+    if mode == "top" and robot.cls == "TIAGo":
+        return _claw_frames(robot, arm, a, g)
     if mode == "top":
         closing = _vec(a, "closing", default=_horizontal_from(robot, arm, g).tolist())
         return [motion.tool_rotation((0, 0, -1), closing), motion.tool_rotation((0, 0, -1), -closing)]
@@ -86,6 +88,9 @@ def _grasp_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> l
 #: wall at y = -0.014 (8 mm thick) from x = 0 to 0.06, spread over z = -0.07..0.064, thumb at
 #: z = +0.1; the first knuckles curl the tips 37 mm towards +y.
 HAND_WALL_Y, HAND_POCKET_X, THUMB_REACH = -0.006, 0.03, 0.11
+#: TIAGo's top (claw) grasp of a rim: the fingers hang down outside the wall with the rim this
+#: far along them from the grasping frame, and come in from this far out before they press
+CLAW_RIM_X, CLAW_GAP = 0.02, 0.015
 
 
 def _target(world: "World", g: np.ndarray) -> tuple[Any, np.ndarray] | None:
@@ -128,6 +133,33 @@ def _palm_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> li
     return frames
 
 
+def _claw_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> list[np.ndarray]:
+    """TIAGo's top grasp of a rim: the fingers point down (tool x), the finger wall's normal
+    (tool y) horizontal towards the object's axis, pressed against the outside of its wall near
+    the top. The side first: where the agent aims (``closing`` points from the axis to the rim
+    point), then turned either way."""
+    out = _unit(_vec(a, "closing"), "closing") if "closing" in a else -_horizontal_from(robot, arm, g)
+    frames = []
+    for t in (0.0, 0.5, -0.5, 1.0, -1.0):
+        n = -_rot_z(np.array([out[0], out[1], 0.0]), t)
+        n = _unit(n, "closing")
+        down = np.array([0.0, 0.0, -1.0])
+        frames.append(np.column_stack([down, n, np.cross(down, n)]))
+    return frames
+
+
+def _claw_point(world: "World", R: np.ndarray, g: np.ndarray) -> np.ndarray | None:
+    """The grasping frame's position for :func:`_claw_frames`: the wall pressed 2 mm into the
+    object's side, the rim ``CLAW_RIM_X`` along the fingers."""
+    found = _target(world, g)
+    if found is None:
+        return None
+    obj, centre = found
+    r = obj.size[0] / 2 if obj.shape == "cup" else max(obj.size[0], obj.size[1]) / 2
+    rim = np.array([centre[0], centre[1], centre[2] + obj.size[2] / 2])
+    return rim - R @ np.array([CLAW_RIM_X, HAND_WALL_Y + r - 0.002, 0.0])
+
+
 def _rot_z_matrix(t: float) -> np.ndarray:
     c, s = math.cos(t), math.sin(t)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -143,11 +175,16 @@ def _choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarra
     """The first grasp frame reachable through its whole approach (above, pre-grasp, grasp,
     lift) whose arm sweeps through no other object's box."""
     for R in frames:
-        tcp, approach = g, R[:, 0]
-        if robot.cls == "TIAGo":
+        tcp, approach, back, rise = g, R[:, 0], 0.08, (0.0 if top else 0.18)
+        if robot.cls == "TIAGo" and top:  # down beside the rim, then in against the wall
+            claw = _claw_point(world, R, g)
+            if claw is None:
+                return None
+            tcp, approach, back, rise = claw, R[:, 1], CLAW_GAP, 0.18
+        elif robot.cls == "TIAGo":
             tcp, approach = _palm_point(world, R, g, width), R[:, 1]
-        pre = tcp - approach * 0.08
-        above = pre + np.array([0, 0, 0.0 if top else 0.18])
+        pre = tcp - approach * back
+        above = pre + np.array([0, 0, rise])
         then = [pre, tcp, tcp + np.array([0.0, 0.0, lift])]
         q = motion.approach_config(robot, arm, above, R, then, tries=3, world=world)
         if q is None:

@@ -18,13 +18,6 @@ from pmk_net.agent.demo import shipped_scene
 
 pytestmark = pytest.mark.slow
 
-#: measured 2026-12-14 01:55 UTC: serve-wine ends in SUCCESS (3 runs of 3). In serve-coffee the
-#: YuMi's six steps succeed but the simulated TIAGo's hand pushes the cup away instead of taking
-#: it by the rim (its Hey5 hand is modelled as a pressing finger wall), so the agent (rightly)
-#: reports failure. These tests must never be made to pass by hiding such failures.
-SIM_LIMITS = pytest.mark.xfail(reason="the simulated TIAGo hand cannot take the cup by its rim yet "
-                                      "(docs/planning.md)", strict=False)
-
 ORDER = ["perception(", "spatial(", "robot-reachability-grasping(", "placement-region(",
          "robot-reachability-placement("]
 
@@ -69,12 +62,16 @@ def test_serve_wine(tmp_path: Path) -> None:
     assert_both_agents_recorded(recorded(tmp_path))
 
 
-@SIM_LIMITS
 def test_serve_coffee(tmp_path: Path) -> None:
+    """Case 2 with the same code: the glass in the way is picked and placed, not pushed, and
+    the cup is taken from the top, by the YuMi's fingers and by TIAGo's hand at its rim."""
     res = run_demo(tmp_path, "serve-coffee")
     assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-2000:]
     assert "pick wineglass01" in res.stdout and "push wineglass01" not in res.stdout
-    assert "(top grasp)" in res.stdout
+    assert "✓ 1. pick wineglass01" in res.stdout, res.stdout[-4000:]
+    cup_picks = [l for l in res.stdout.splitlines() if "✓" in l and "pick cup01" in l]
+    assert any("TIAGo_Arm" in l for l in cup_picks) and any("YuMi" in l for l in cup_picks), cup_picks
+    assert all("(top grasp)" in l for l in cup_picks), cup_picks
     assert_both_agents_recorded(recorded(tmp_path))
 
 

@@ -248,3 +248,29 @@ def test_tiago_picks_the_glass_from_the_serving_table_and_carries_it() -> None:
         assert world.act("tiago", {"type": "drive", "pose": [cx, cy - 0.9, math.pi / 2]})["ok"]
         carried = np.array(world.ground_truth()["objects"]["wineglass01"]["position"])
         assert np.linalg.norm(carried[:2] - [cx, cy]) < 0.9 and world.robot_state("tiago")["arms"]["arm"]["holding"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("dx, dy, yaw", [(0.15, 0.0, 0.0), (0.10, 0.08, 1.6), (0.20, -0.06, -2.4)])
+def test_tiago_takes_the_cup_by_its_rim_whichever_way_the_handle_points(dx: float, dy: float, yaw: float) -> None:
+    """The Hey5 hand's top grasp: fingers down outside the wall, pressed against it near the rim;
+    the cup rises with the hand, upright, and is not shoved across the table on the way."""
+    import dataclasses
+
+    scene = load_scene(SCENES / "ioclab-coffee.toml")
+    table = scene.object("servingTable")
+    spot = (table.position[0] + dx, table.position[1] + dy, table.size[2])
+    objects = tuple(dataclasses.replace(o, position=spot, yaw=yaw) if o.id == "cup01" else o
+                    for o in scene.objects)
+    with World(dataclasses.replace(scene, objects=objects)) as world:
+        cup = world.scene.object("cup01")
+        start = np.array(world.ground_truth()["objects"]["cup01"]["position"])
+        edge = table.position[0] - table.size[0] / 2
+        assert world.act("tiago", {"type": "drive", "pose": [edge - 0.32, spot[1] + 0.03, 0.0]})["ok"]
+        res = world.act("tiago", {"type": "grasp", "mode": "top", "width": cup.size[0], "lift": 0.1,
+                                  "position": [spot[0], spot[1], spot[2] + cup.size[2] - 0.02]})
+        assert res["ok"] and res["holding"], res
+        held = world.ground_truth()["objects"]["cup01"]
+        assert held["position"][2] > start[2] + 0.07, held
+        assert np.linalg.norm(np.array(held["position"][:2]) - start[:2]) < 0.015, (held, start)
+        assert held["up"][2] > 0.95, held
