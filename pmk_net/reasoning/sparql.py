@@ -110,7 +110,7 @@ def _prepare(text: str, world: str):
     if hit is None:
         hit = _parse(text, world)
         if len(_PREPARED) >= _PREPARED_MAX:
-            del _PREPARED[next(iter(_PREPARED))]
+            _PREPARED.clear()  # one call: agents of one process share the cache across threads
         _PREPARED[key] = hit
     return hit
 
