@@ -168,6 +168,10 @@ def child_agent(ns: argparse.Namespace) -> None:
     from pmk_net.agent.runtime import Agent, AgentTimeout
     from pmk_net.transport.config import ZenohOptions
 
+    if ns.gc_full_every:
+        import gc
+
+        gc.set_threshold(*gc.get_threshold()[:2], ns.gc_full_every)
     lat = Reservoir()
     names = [f"a{i}" for i in range(ns.agents)]
 
@@ -290,6 +294,7 @@ def _child_args(kind: str, ns: argparse.Namespace, endpoint: str, seconds: float
     args = ["child", kind, "--agents", str(ns.agents), "--rate", str(ns.rate), "--seconds", str(seconds),
             "--connect", endpoint, "--name", name, "--objects", str(ns.objects), "--sample", str(ns.sample),
             "--lease-ms", str(ns.lease_ms)]
+    args += ["--gc-full-every", str(ns.gc_full_every)] if ns.gc_full_every else []
     if kind == "agent":
         args += ["--holdings", str(tmp / f"holdings-{name}.jsonl")]
         args += ["--max-log", str(ns.max_log)] if ns.max_log else []
@@ -398,8 +403,9 @@ def plot_rss(path: Path, res: dict, ns: argparse.Namespace) -> None:
     for a in (ax, bx):
         a.axvline(res["write_end"], color="grey", ls="--", lw=0.8)
         a.grid(alpha=0.3)
-    caps = f"max_log {ns.max_log or 'default'}, max_history {ns.max_history or 'default'}"
-    ax.set_title(f"bench/load.py: {ns.agents} agents x {ns.rate:g} deltas/s, {ns.seconds:g} s ({caps})")
+    caps = f"max_log {ns.max_log or 'default'}, max_history {ns.max_history or 'default'}, lease {ns.lease_ms} ms"
+    caps += f", gc threshold 2 {ns.gc_full_every}" if ns.gc_full_every else ""
+    ax.set_title(f"bench/load.py: {ns.agents} agents x {ns.rate:g} deltas/s, {ns.seconds:g} s\n({caps})", fontsize=10)
     ax.set_ylabel("RSS (MB)")
     ax.legend(loc="lower right", fontsize=8)
     bx.set_xlabel("seconds since writing began (dashed: the slowest writer done)")
@@ -450,6 +456,8 @@ def main() -> None:
         p.add_argument("--max-log", type=int, default=None, help="the agents' log cap (default LOG_KEEP)")
         p.add_argument("--max-history", type=int, default=None, help="the fact-history cap (default 200,000)")
         p.add_argument("--lease-ms", type=int, default=DEFAULT_LEASE_MS, help="the agents' zenoh lease")
+        p.add_argument("--gc-full-every", type=int, default=None,
+                       help="the agents' gc threshold 2 (gen-1 passes per full pass; Python's is 10): an experiment")
     ap.add_argument("--raw-seconds", type=float, default=10)
     ap.add_argument("--plot", type=Path, default=None, help="write RSS over time per agent here (PNG)")
     ap.add_argument("--json", type=Path, default=None, help="write the samples and reports here")
@@ -471,7 +479,7 @@ def main() -> None:
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
     print(f"load: {ns.agents} processes x {ns.rate:g} deltas/s over {ns.objects} objects each; raw zenoh "
           f"{ns.raw_seconds:g} s, then agents {ns.seconds:g} s (max_log {ns.max_log or 'default'}, max_history "
-          f"{ns.max_history or 'default'}, lease {ns.lease_ms} ms); {os.cpu_count()} CPUs, load avg {os.getloadavg()[0]:.1f}", flush=True)
+          f"{ns.max_history or 'default'}, lease {ns.lease_ms} ms, gc threshold 2 {ns.gc_full_every or 'default'}); {os.cpu_count()} CPUs, load avg {os.getloadavg()[0]:.1f}", flush=True)
     with tempfile.TemporaryDirectory() as tmp, zenoh.open(zenoh_config(ZenohOptions(listen=(endpoint,)))):
         raw_res = run_phase("raw", ns, endpoint, ns.raw_seconds, Path(tmp))
         raw = report("raw zenoh", ns, raw_res, ns.raw_seconds)
