@@ -68,7 +68,7 @@ def test_serve_coffee(tmp_path: Path) -> None:
     res = run_demo(tmp_path, "serve-coffee")
     assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-2000:]
     assert "pick wineglass01" in res.stdout and "push wineglass01" not in res.stdout
-    assert "✓ 1. pick wineglass01" in res.stdout, res.stdout[-4000:]
+    assert "✓ 1. pick wineglass01" in res.stdout and "✓ 2. place wineglass01" in res.stdout, res.stdout[-4000:]
     cup_picks = [l for l in res.stdout.splitlines() if "✓" in l and "pick cup01" in l]
     assert any("TIAGo_Arm" in l for l in cup_picks) and any("YuMi" in l for l in cup_picks), cup_picks
     assert all("(top grasp)" in l for l in cup_picks), cup_picks
