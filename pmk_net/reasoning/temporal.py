@@ -23,6 +23,7 @@ from pmk_net.reasoning.context import Answer
 from pmk_net.reasoning.geometry import RELATIONS, Tolerances, boxes_from_pose, relation_matrices
 from pmk_net.reasoning.kb import Kb, to_float
 from pmk_net.reasoning.scene import AABB_PROPS, POSE_PROPS, _size_of
+from pmk_net.reasoning.spatial import between
 from pmk_net.vocab import IOC, OWL, PMK, RDF, RDFS, XSD
 
 __all__ = ["SPEC", "ALLEN", "allen", "run", "fact_intervals", "relation_intervals"]
@@ -84,17 +85,36 @@ def _box_at(kb: Kb, x, state: dict, cache: dict):
                            [size[1]])[0]
 
 
+def _other_box(kb: Kb, x, state: dict, cache: dict):
+    """A third artifact's box, or None when its pose or size is not known (then it is not
+    between anything)."""
+    try:
+        return _box_at(kb, x, state, cache)
+    except MissingFact:
+        return None
+
+
 def relation_intervals(kb: Kb, history, s, rel: str, o, tol: Tolerances) -> list[tuple]:
-    """When ``s rel o`` held, replaying both artifacts' pose facts through time."""
+    """When ``s rel o`` held, replaying the artifacts' pose facts through time (for ``on``,
+    every located artifact's: one standing between them, e.g. a box, makes it not hold, as
+    in the spatial answer)."""
     props = POSE_PROPS + AABB_PROPS + (PMK.yaw,)
-    ivs = {x: [iv for iv in fact_intervals(history, x, None, None) if iv[0][1] in props]
-           for x in (s, o)}
+    posed = [iv for iv in fact_intervals(history, None, None, None) if iv[0][1] in props]
+    ivs: dict = {s: [], o: []}
+    for iv in posed:
+        if rel == "on" or iv[0][0] in (s, o):
+            ivs.setdefault(iv[0][0], []).append(iv)
+    others = [x for x in ivs if x not in (s, o)]
     times = sorted({t for x in ivs for _, a, b in ivs[x] for t in (a, b) if t is not None})
     out, start, cache = [], None, {}
     for t in times:
         bs = [_box_at(kb, x, _state_at(ivs[x], t), cache) for x in (s, o)]
         holds = all(b is not None for b in bs) and bool(
             relation_matrices(bs[0][None, :], bs[1][None, :], tol)[rel][0, 0])
+        if holds and others:
+            rest = [b for b in (_other_box(kb, x, _state_at(ivs[x], t), cache) for x in others) if b is not None]
+            if rest:
+                holds = between(np.array(bs + rest), np.array([0]), np.array([1]), tol)[0] < 0
         if holds and start is None:
             start = t
         elif not holds and start is not None:

@@ -26,8 +26,8 @@ finger wall to the object (``pmk_net.sim.grasping``) instead of closing its fing
 from __future__ import annotations
 
 import logging
-
 import math
+import time
 from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
@@ -423,9 +423,10 @@ def execute(world: "World", robot: Robot, action: dict[str, Any]) -> Result:
         kind = action.get("type") if isinstance(action, dict) else action
         raise BadArguments(f"unknown action {kind!r} (known: {', '.join(ACTIONS)})")
     robot.hold_all()
-    t0 = world.sim_time
+    t0, wall = world.sim_time, time.perf_counter()
     result = ACTIONS[action["type"]](world, robot, action)
     result["sim_seconds"] = round(world.sim_time - t0, 3)
-    log.info("%s %s -> %s%s", robot.id, action, "ok" if result.get("ok") else "failed: ",
-             result.get("reason") if not result.get("ok") else "")
+    log.info("%s %s -> %s%s (%.1f s simulated in %.1f s)", robot.id, action,
+             "ok" if result.get("ok") else "failed: ", result.get("reason") if not result.get("ok") else "",
+             result["sim_seconds"], time.perf_counter() - wall)
     return result

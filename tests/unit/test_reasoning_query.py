@@ -83,3 +83,27 @@ def test_allen_overlaps_over_fact_intervals():
     done = {"subject": "tiago", "predicate": "pmk:taskStatus", "object": ["done"]}
     assert [x["relation"] for x in answer(ctx, "temporal", {"a": a, "b": done}).answers] \
         == ["meets"]
+
+
+def test_a_glass_in_a_box_on_the_table_is_not_on_the_table_through_time_either():
+    """temporal replays ``on`` as spatial answers it: while the glass stands in the box, the box
+    (not the table) is what it stands on; once taken out onto the table, it is on the table."""
+    rep = _replica()
+    glass = w("wineglass01")
+    # the glass in the box, perceived 4 mm low: its bottom within the contact tolerance of the
+    # mainTable's top as well as of the box floor's
+    base = [(s, p, Literal(0.771)) if (s, p) == (glass, PMK.positionZ) else (s, p, o)
+            for s, p, o in facts_of(CASE1, robots=[])]
+    rep.commit(add=base, time_ns=100)
+    xyz = (PMK.positionX, PMK.positionY, PMK.positionZ)
+    ctx = Context(WORLD, ONTO, rep.merged.graph, rep.history)
+    on_table = {"subject": "wineglass01", "relation": "on", "object": "maintable01"}
+    in_box = {"subject": "wineglass01", "relation": "inside", "object": "box01"}
+    assert answer(ctx, "spatial", {"subject": "wineglass01", "relation": "on", "object": "maintable01"}).answers == []
+    old = [t for t in base if t[0] == glass and t[1] in xyz]
+    top = float(ONTO.value(IOC.MainTable, PMK.height))
+    rep.commit(remove=old, add=_pose("wineglass01", -0.30, 0.45, top), time_ns=300)
+    ctx = Context(WORLD, ONTO, rep.merged.graph, rep.history)
+    got = answer(ctx, "temporal", {"a": in_box, "b": on_table})
+    assert [a["relation"] for a in got.answers] == ["meets"], got.explanation
+    assert got.answers[0]["b"] == {"start_ns": 300, "end_ns": None}
