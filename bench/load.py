@@ -118,7 +118,8 @@ class GcPauses:
     def __init__(self) -> None:
         import gc
 
-        self.n2, self.max2_ms, self.total_ms, self._t0 = 0, 0.0, 0.0, 0.0
+        self.n2, self.max2_ms, self.total2_ms, self.total_ms, self._t0 = 0, 0.0, 0.0, 0.0, 0.0
+        self.over_1s = 0
         gc.callbacks.append(self._on_gc)
 
     def _on_gc(self, phase: str, info: dict) -> None:
@@ -128,10 +129,14 @@ class GcPauses:
         ms = (time.perf_counter() - self._t0) * 1000
         self.total_ms += ms
         if info["generation"] == 2:
-            self.n2, self.max2_ms = self.n2 + 1, max(self.max2_ms, ms)
+            self.n2, self.max2_ms, self.total2_ms = self.n2 + 1, max(self.max2_ms, ms), self.total2_ms + ms
+            self.over_1s += ms > 1000
 
     def to_dict(self) -> dict:
-        return {"gc_full": self.n2, "gc_full_max_ms": round(self.max2_ms, 1), "gc_total_ms": round(self.total_ms)}
+        import gc
+
+        return {"gc_full": self.n2, "gc_full_max_ms": round(self.max2_ms, 1), "gc_full_total_ms": round(self.total2_ms),
+                "gc_full_over_1s": self.over_1s, "gc_total_ms": round(self.total_ms), "gc_frozen": gc.get_freeze_count()}
 
 
 GC = GcPauses()
@@ -162,6 +167,15 @@ def _sample_holdings(agent, path: str, period: float, stop: threading.Event) -> 
                 continue
             f.write(json.dumps(row) + "\n")
             f.flush()
+
+
+def _frozen_garbage() -> int:
+    """Unreachable objects a full pass finds once the frozen heap is given back (what freezing
+    kept from the collector; pmk_net/agent/heap.py). Ends the freeze: call it last."""
+    import gc
+
+    gc.unfreeze()
+    return gc.collect()
 
 
 def child_agent(ns: argparse.Namespace) -> None:
@@ -219,6 +233,7 @@ def child_agent(ns: argparse.Namespace) -> None:
         d = agent.digest()
         st = agent.statistics()
         held = agent.call(lambda: _holdings(agent))
+        held["frozen_garbage"] = agent.call(_frozen_garbage)
         _emit(done=True, vv=d.vv, hashes=d.hashes, settle_s=settle_s, counters=st["counters"],
               rejected=st["rejected"], lat_p50=_pct(lat.values(), 0.5), lat_p99=_pct(lat.values(), 0.99),
               lat_n=lat.seen, holdings=held)
@@ -488,6 +503,11 @@ def main() -> None:
     for r in (raw, agents):
         print(json.dumps(r))
     print_holdings(res["holdings"])
+    for i, h in enumerate(agents["holdings_end"]):
+        if h:
+            print(f"  a{i} full GC passes {h['gc_full']}, longest {h['gc_full_max_ms']:.0f} ms, total "
+                  f"{h['gc_full_total_ms']} ms, over 1 s {h['gc_full_over_1s']}; all passes {h['gc_total_ms']} ms; "
+                  f"frozen {h['gc_frozen']}, garbage found on unfreezing {h.get('frozen_garbage')}")
     print(f"ratios agents/raw: latency p50 {agents['lat_p50_ms'] / raw['lat_p50_ms']:.1f}x, "
           f"p99 {agents['lat_p99_ms'] / raw['lat_p99_ms']:.1f}x; RSS end {agents['rss_mb_end'] / raw['rss_mb_end']:.1f}x")
     m = agents["memory"]

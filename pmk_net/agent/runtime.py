@@ -21,6 +21,7 @@ from typing import Any, Callable, Iterable, TypeVar
 
 from rdflib import Graph
 
+from pmk_net.agent import heap
 from pmk_net.agent.answering import Answerer
 from pmk_net.agent.loading import load_knowledge_base
 from pmk_net.agent.membership import Membership
@@ -104,6 +105,7 @@ class Agent:
         self._join_replies = 0
         self._mismatches: set[tuple[str, str, int]] = set()
         self._stopping = False
+        self._heap_held = False
 
     # --- lifecycle ---------------------------------------------------------------------
     def start(self) -> "Agent":
@@ -118,6 +120,8 @@ class Agent:
             raise
         self.link.announce()
         self.call(self._put_digest)
+        heap.hold()  # what is loaded now lives as long as the agent: full GC passes skip it
+        self._heap_held = True
         log.info("agent %s joined world %s at vv %s", self.name, self.world, self.vv())
         return self
 
@@ -155,6 +159,9 @@ class Agent:
             self._thread.join(timeout=10.0)
         self.link.close()
         self._drain_after_stop()
+        if self._heap_held:
+            self._heap_held = False
+            heap.release()
 
     def _drain_after_stop(self) -> None:
         while True:
@@ -301,6 +308,7 @@ class Agent:
     def _tick(self) -> None:
         self._put_digest()
         self.sync.tick()
+        heap.tick()
 
     def _put_digest(self) -> None:
         self.link.put_digest(self.replica.digest(self.ontology_hash).to_msgpack())

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import gc
 import sys
+import time
 
 import pytest
 from rdflib import Literal, URIRef
@@ -179,3 +180,61 @@ def test_the_agent_passes_its_caps_to_the_replica() -> None:
     b = Agent(WORLD, "default")
     assert b.replica.max_log == LOG_KEEP == 10_000
     assert b.replica.history._max_closed == FactHistory()._max_closed == 200_000
+
+
+# --- full GC passes: what a running agent holds is frozen out of them (pmk_net/agent/heap.py) ----
+class _Node:
+    """A tracked object that can be in a cycle and be watched by weakref."""
+
+    def __init__(self) -> None:
+        self.other: object = None
+
+
+def _walked(obj: object) -> bool:
+    """Whether a full collection would walk ``obj`` (it is in one of the three generations)."""
+    return any(o is obj for g in range(3) for o in gc.get_objects(g))
+
+
+def test_held_heap_is_frozen_out_of_full_passes_and_still_freed_by_refcount():
+    import weakref
+
+    from pmk_net.agent import heap
+
+    held = [_Node() for _ in range(3)]  # built before the hold: what an agent has loaded
+    young_cycle = _Node()
+    young_cycle.other = young_cycle
+    gone = weakref.ref(young_cycle)
+    del young_cycle  # garbage only the collector can free: it must be collected, not frozen
+    heap.hold()
+    try:
+        assert gone() is None, "a young garbage cycle was frozen instead of collected"
+        assert gc.get_freeze_count() > 0
+        assert not _walked(held) and not any(_walked(n) for n in held)
+        dropped = weakref.ref(held[0])
+        del held[0]  # an evicted entry: freed by reference counting although frozen
+        assert dropped() is None
+        later = [_Node()]
+        assert _walked(later)  # made after the freeze: walked until the next one
+        assert heap.tick(time.monotonic()) is False  # within FREEZE_PERIOD: nothing to do
+        assert heap.tick(time.monotonic() + heap.FREEZE_PERIOD + 1) is True
+        assert not _walked(later)
+    finally:
+        heap.release()
+    assert gc.get_freeze_count() == 0 and _walked(held)  # the last agent out gives it all back
+
+
+def test_a_full_pass_over_a_capped_replica_walks_only_what_arrived_since_the_last_freeze():
+    from pmk_net.agent import heap
+
+    r = Replica(WORLD, "w", functional=FUNCTIONAL, max_log=2000, history=FactHistory(6000))
+    write_poses(r, 3000)
+    gc.collect()
+    tracked_before = sum(len(gc.get_objects(g)) for g in range(3))
+    heap.hold()
+    try:
+        write_poses(Replica(WORLD, "v"), 10)  # a little new work after the freeze
+        tracked_after = sum(len(gc.get_objects(g)) for g in range(3))
+        # the replica (about 30 tracked objects a delta here) is out of every generation
+        assert tracked_after < tracked_before / 10, (tracked_before, tracked_after)
+    finally:
+        heap.release()
