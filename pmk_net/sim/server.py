@@ -31,8 +31,30 @@ class WorldService:
 
     def __init__(self, world: Any) -> None:
         self.world = world
+        self.states: dict[str, Any] = {}
+        self._remember()
+
+    def _remember(self) -> None:
+        """Every robot's state as the last finished request left it (replaced whole, so the
+        callback thread reads one consistent dict)."""
+        self.states = {r: self.world.robot_state(r) for r in self.world.robots}
+
+    def quick(self, kind: str, target: str | None, args: dict[str, Any]) -> dict[str, Any] | None:
+        """A robot's state without waiting for the simulator: as the last finished request
+        left it (another robot's action may be running; this robot's own is not, since its
+        agent waits for it)."""
+        asks_more = set(args) - {"v"}  # a state request carries nothing but the version
+        state = self.states.get(target or "") if kind == "state" and not asks_more else None
+        return {"state": state} if state is not None else None
 
     def __call__(self, kind: str, target: str | None, args: dict[str, Any]) -> dict[str, Any]:
+        try:
+            return self._answer(kind, target, args)
+        finally:
+            if kind == "act":
+                self._remember()
+
+    def _answer(self, kind: str, target: str | None, args: dict[str, Any]) -> dict[str, Any]:
         w = self.world
         if kind == "frame":
             size = {k: args[k] for k in ("width", "height") if k in args}
@@ -79,7 +101,8 @@ def server(world: str, zenoh_opts: Any, scene_file: str, gui: bool, renderer: st
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
-    with World(scene, gui=gui, renderer=renderer) as sim, SimServer(world, zenoh_opts, WorldService(sim)) as srv:
+    with World(scene, gui=gui, renderer=renderer) as sim, SimServer(world, zenoh_opts, service := WorldService(sim),
+                                                                       quick=service.quick) as srv:
         print(json.dumps({"ready": True, "world": world, "scene": scene_file, "zid": srv.zid}), flush=True)
         srv.serve(stop)
     log.info("world %s stopped after %d requests (%d rejected)", world, srv.served, srv.rejected)

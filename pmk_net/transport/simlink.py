@@ -102,9 +102,13 @@ class SimServer:
     """Serve one world's requests; ``handle(kind, target, args) -> dict`` runs in :meth:`serve`'s thread."""
 
     def __init__(self, world: str, opts: ZenohOptions,
-                 handle: Callable[[str, str | None, dict[str, Any]], dict[str, Any]]) -> None:
+                 handle: Callable[[str, str | None, dict[str, Any]], dict[str, Any]],
+                 quick: Callable[[str, str | None, dict[str, Any]], dict[str, Any] | None] | None = None) -> None:
+        """``quick``, when given, answers in zenoh's callback thread what needs no simulator
+        step (e.g. a robot's state as the last finished request left it), or returns None to
+        queue the request: a robot's state must not wait for another robot's long action."""
         self.world = check_name("world", world)
-        self.opts, self.handle = opts, handle
+        self.opts, self.handle, self.quick = opts, handle, quick
         self.requests: "queue.Queue[SimRequest]" = queue.Queue()
         self.session: zenoh.Session | None = None
         self._entities: list[Any] = []
@@ -149,6 +153,11 @@ class SimServer:
             except SimulationError as exc:
                 self.rejected += 1
                 req.fail("bad_request", str(exc))
+                return
+            body = self.quick(kind, target, req.args) if self.quick is not None else None
+            if body is not None:
+                self.served += 1
+                req.reply(keys.sim(self.world, kind, *([target] if target else [])), body)
                 return
             self.requests.put(req)
         return callback

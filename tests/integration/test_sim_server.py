@@ -97,3 +97,43 @@ def test_bad_requests_are_refused_and_the_world_keeps_serving(served) -> None:
             assert err["error"] == "bad_request"
     assert proc.poll() is None
     assert client.robot_state("yumi")["robot"] == "yumi"
+
+
+@pytest.mark.slow
+def test_a_robots_state_does_not_wait_for_another_robots_action(served) -> None:
+    """The world serves one action at a time, but a robot's state (as the last finished action
+    left it) is answered at once: a TIAGo agent starting while the YuMi acts must not time out."""
+    import threading
+    import time
+
+    client, opts, _ = served
+    glass = load_scene(SCENE).object("wineglass01")
+    before = client.robot_state("tiago")
+    sent: list[float] = []
+    ended: list[float] = []
+    result: dict = {}
+    other = SimClient(WORLD, opts).__enter__()
+
+    def act() -> None:  # a grasp and its lift: seconds of simulation
+        sent.append(time.monotonic())
+        result.update(other.act("yumi", {"type": "grasp", "arm": "right", "mode": "lateral", "width": 0.008,
+                                         "position": [*glass.position[:2], glass.position[2] + 0.08]}))
+        ended.append(time.monotonic())
+
+    worker = threading.Thread(target=act)
+    worker.start()
+    replies = []
+    try:
+        while worker.is_alive():
+            state = client.robot_state("tiago")
+            replies.append(time.monotonic())
+            assert state["base_position"] == before["base_position"]
+    finally:
+        worker.join(120)
+        other.close()
+    assert ended and result.get("ok"), result
+    # answered while the action ran, not queued behind it
+    during = [t for t in replies if sent[0] + 0.05 < t < ended[0] - 0.2]
+    assert during, (len(replies), result.get("sim_seconds"), ended[0] - sent[0])
+    # the acting robot's state, asked after its action, is the one that action left
+    assert client.robot_state("yumi")["arms"]["right"]["holding"] == result["holding"]
