@@ -185,6 +185,21 @@ class Executor:
                            yaw=pose.yaw, aabb_min=pose.lo, aabb_max=pose.hi, sensor="", algorithm="",
                            time_ns=0, distance=0.0, side_px=0.0)
 
+    def after_last_action(self) -> None:
+        """Wait until the world has finished any action asked for before this agent started (a
+        dead agent's last one runs on): a frame is served after it, while a robot's state is
+        answered at once, as the last finished action left it."""
+        camera = next(iter(self.eyes.cameras), None)
+        for attempt in range(3):  # a frame waits at most 20 s; an action may take longer
+            if camera is None:
+                return
+            try:
+                self.world.frame(camera)
+                return
+            except PmkError as exc:
+                log.info("waiting for the world's last action (%d): %s", attempt + 1, exc)
+        self.world.frame(camera)
+
     def sync_base(self) -> None:
         """Where the base stands now (odometry): after a restart it may not be where it started."""
         state = self.world.robot_state(self.body.robot)

@@ -197,6 +197,8 @@ class Mission:
         for st in self.scope.subtasks:
             if known.get(st.iri) != "done":
                 self.set_status(st.iri, "pending")
+        if restarted:
+            self.x.after_last_action()
         self.x.sync_base()
         resume.feel_hands(self)
         if restarted:
