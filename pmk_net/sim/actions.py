@@ -50,7 +50,7 @@ from pmk_net.sim.grasping import (  # noqa: F401 - the helpers the actions share
     _choose_grasp,
     _chain,
     _approach_hits,
-    _rim_point,
+    _rim_points,
 )
 from pmk_net.sim.robots import Arm, Robot
 
@@ -207,17 +207,25 @@ def _grasp(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
         return _result(False, "the gripper already holds something", a, robot, arm)
     top = a.get("mode", "lateral") == "top"
     aimed = g
-    if top:
-        g, radial = _rim_point(world, robot, arm, g)
-        if radial is not None and "closing" not in a:
-            a = {**a, "closing": radial.tolist()}
-    frames = _grasp_frames(robot, arm, a, g)
     width = _num(a, "width", 0.0, 0.0, 0.2)
-    plan = _choose_grasp(world, robot, arm, frames, g, top, lift, width)
-    if plan is None and robot.tracking_error(arm.joints, arm.home) > 0.05:
-        # the solutions found depend on where the arm starts: try again from home
-        motion.go_home(world, robot, arm)
-        plan = _choose_grasp(world, robot, arm, frames, g, top, lift, width)
+    closing = _unit(_vec(a, "closing"), "closing") if top and "closing" in a else None
+    # a top grasp of a cup: each rim point clear of the handle in turn, the fingers closing
+    # radially there (a closing across the rim at another point knocked the cup, seen)
+    tries = _rim_points(world, robot, arm, g, closing) if top else [(g, None)]
+    plan = None
+    for again in (False, True):
+        if again:
+            if robot.tracking_error(arm.joints, arm.home) <= 0.05:
+                break
+            motion.go_home(world, robot, arm)  # the solutions found depend on where the arm starts
+        for rim, radial in tries:
+            ai = {**a, "closing": radial.tolist()} if radial is not None else a
+            plan = _choose_grasp(world, robot, arm, _grasp_frames(robot, arm, ai, rim), rim, top, lift, width)
+            if plan is not None:
+                g, a = rim, ai
+                break
+        if plan is not None:
+            break
     if plan is None:
         return _result(False, f"no grasp pose at {g.round(3).tolist()} is within the {arm.name} arm's reach",
                        a, robot, arm)

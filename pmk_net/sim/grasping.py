@@ -221,22 +221,31 @@ def _approach_hits(world: "World", robot: Robot, arm: Arm, configs: list[tuple[f
     return any(motion.config_hits(world, robot, arm, q, margin=0.01, spare=g) for q in configs)
 
 
-def _rim_point(world: "World", robot: Robot, arm: Arm, g: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-    """A top grasp aimed at a cup's axis closes on its wall: the point of the rim nearest the arm
-    clear of the handle, and the radial direction the fingers close along (the world's "how",
-    from the cup's own geometry)."""
+def _rim_points(world: "World", robot: Robot, arm: Arm, g: np.ndarray,
+                closing: np.ndarray | None = None) -> list[tuple[np.ndarray, np.ndarray | None]]:
+    """A top grasp aimed at a cup's axis closes on its wall: the points of the rim clear of the
+    handle, nearest the arm first, each with the radial direction the fingers close along (the
+    world's "how", from the cup's own geometry). With ``closing`` given, the rim points on that
+    line only. Anything but a cup: ``[(g, None)]``."""
     for oid, body in world.bodies.items():
         obj = world.scene.object(oid)
         if obj.shape != "cup":
             continue
         pos, orn = world.client.getBasePositionAndOrientation(body)
         centre = np.array(pos)
-        if np.linalg.norm(centre[:2] - g[:2]) < obj.size[0] / 4:
-            toward = -_horizontal_from(robot, arm, centre)
-            handle = quat_to_matrix(orn) @ np.array([0.0, -1.0, 0.0])  # pmk_net.sim.bodies puts it at -y
-            r = obj.size[0] / 2 - min(obj.wall, 0.006) / 2
-            for t in (0.0, 0.6, -0.6, 1.2, -1.2, 1.8, -1.8):
-                d = _rot_z(toward, t)
-                if d[:2] @ handle[:2] < math.cos(0.9):  # the fingers stay clear of the handle
-                    return np.array([centre[0] + d[0] * r, centre[1] + d[1] * r, g[2]]), d
-    return g, None
+        if np.linalg.norm(centre[:2] - g[:2]) >= obj.size[0] / 4:
+            continue
+        toward = -_horizontal_from(robot, arm, centre)
+        handle = quat_to_matrix(orn) @ np.array([0.0, -1.0, 0.0])  # pmk_net.sim.bodies puts it at -y
+        r = obj.size[0] / 2 - min(obj.wall, 0.006) / 2
+        if closing is not None:
+            c = np.array([closing[0], closing[1], 0.0])
+            c = _unit(c, "closing")
+            dirs = sorted((c, -c), key=lambda d: -float(d @ toward))
+        else:
+            dirs = [_rot_z(toward, t) for t in (0.0, 0.6, -0.6, 1.2, -1.2, 1.8, -1.8)]
+        out = [(np.array([centre[0] + d[0] * r, centre[1] + d[1] * r, g[2]]), d) for d in dirs
+               if d[:2] @ handle[:2] < math.cos(0.9)]  # the fingers stay clear of the handle
+        if out:
+            return out
+    return [(g, None)]
