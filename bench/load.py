@@ -119,14 +119,16 @@ class GcPauses:
         import gc
 
         self.n2, self.max2_ms, self.total2_ms, self.total_ms, self._t0 = 0, 0.0, 0.0, 0.0, 0.0
-        self.over_1s = 0
+        self.over_1s, self.cpu2_ms, self._c0 = 0, 0.0, 0.0
         gc.callbacks.append(self._on_gc)
 
     def _on_gc(self, phase: str, info: dict) -> None:
         if phase == "start":
-            self._t0 = time.perf_counter()
+            self._t0, self._c0 = time.perf_counter(), time.thread_time()
             return
         ms = (time.perf_counter() - self._t0) * 1000
+        if info["generation"] == 2:  # CPU time too: on a shared machine wall time is mostly waiting
+            self.cpu2_ms += (time.thread_time() - self._c0) * 1000
         self.total_ms += ms
         if info["generation"] == 2:
             self.n2, self.max2_ms, self.total2_ms = self.n2 + 1, max(self.max2_ms, ms), self.total2_ms + ms
@@ -136,7 +138,7 @@ class GcPauses:
         import gc
 
         return {"gc_full": self.n2, "gc_full_max_ms": round(self.max2_ms, 1), "gc_full_total_ms": round(self.total2_ms),
-                "gc_full_over_1s": self.over_1s, "gc_total_ms": round(self.total_ms), "gc_frozen": gc.get_freeze_count()}
+                "gc_full_over_1s": self.over_1s, "gc_full_cpu_ms": round(self.cpu2_ms), "gc_total_ms": round(self.total_ms), "gc_frozen": gc.get_freeze_count()}
 
 
 GC = GcPauses()
@@ -506,7 +508,7 @@ def main() -> None:
     for i, h in enumerate(agents["holdings_end"]):
         if h:
             print(f"  a{i} full GC passes {h['gc_full']}, longest {h['gc_full_max_ms']:.0f} ms, total "
-                  f"{h['gc_full_total_ms']} ms, over 1 s {h['gc_full_over_1s']}; all passes {h['gc_total_ms']} ms; "
+                  f"{h['gc_full_total_ms']} ms (CPU {h['gc_full_cpu_ms']} ms), over 1 s {h['gc_full_over_1s']}; all passes {h['gc_total_ms']} ms; "
                   f"frozen {h['gc_frozen']}, garbage found on unfreezing {h.get('frozen_garbage')}")
     print(f"ratios agents/raw: latency p50 {agents['lat_p50_ms'] / raw['lat_p50_ms']:.1f}x, "
           f"p99 {agents['lat_p99_ms'] / raw['lat_p99_ms']:.1f}x; RSS end {agents['rss_mb_end'] / raw['rss_mb_end']:.1f}x")

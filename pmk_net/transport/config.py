@@ -14,9 +14,14 @@ from pathlib import Path
 
 import zenoh
 
-__all__ = ["ZenohOptions", "zenoh_config", "DEFAULT_LEASE_MS", "free_port", "loopback_endpoint"]
+__all__ = ["ZenohOptions", "zenoh_config", "DEFAULT_LEASE_MS", "CONNECT_RETRY", "BLOCK_WAIT_BEFORE_CLOSE_US", "free_port",
+           "loopback_endpoint"]
 
 DEFAULT_LEASE_MS = 1000
+#: microseconds a BLOCK put may wait on a live but slow peer before zenoh closes their link
+BLOCK_WAIT_BEFORE_CLOSE_US = 60_000_000
+#: how a peer re-dials its connect endpoints after a link to one dropped
+CONNECT_RETRY = {"period_init_ms": 250, "period_max_ms": 1000, "period_increase_factor": 2}
 MODES = ("peer", "client", "router")
 
 
@@ -61,6 +66,18 @@ def zenoh_config(opts: ZenohOptions) -> zenoh.Config:
         cfg.insert_json5("scouting/gossip/enabled", "true")
         cfg.insert_json5("timestamping/enabled", json.dumps({"router": True, "peer": True, "client": True}))
         cfg.insert_json5("transport/link/tx/lease", str(opts.lease_ms))
+        # a BLOCK put waits this long for a slow peer's queue before zenoh closes the link
+        # (default 5 s). Gossip never re-dials a peer it already knew, so a closed link stayed
+        # closed: under load, agents lost each other for good (docs/reliability.md). A dead
+        # peer's link is closed by the lease anyway; a slow one now gets back-pressure.
+        cfg.insert_json5("transport/link/tx/queue/congestion_control/block/wait_before_close",
+                         str(BLOCK_WAIT_BEFORE_CLOSE_US))
+        if opts.mode != "client":  # a client keeps failing at open() when nothing listens
+            # a peer whose link to a connect endpoint dropped (a lease expired while both
+            # lived) dials it again, forever, every 0.25-1 s (zenoh's peer default: 1-4 s)
+            cfg.insert_json5("connect/timeout_ms", "-1")
+            cfg.insert_json5("connect/exit_on_failure", "false")
+            cfg.insert_json5("connect/retry", json.dumps(CONNECT_RETRY))
     cfg.insert_json5("mode", json.dumps(opts.mode))
     listen = list(opts.listen)
     if not listen and not opts.config_file and opts.mode != "client":

@@ -125,8 +125,9 @@ def _wait_rejected(p: DriverProc, expected: dict[str, int], timeout: float = 10)
         time.sleep(0.02)  # counters of another process: poll its driver
 
 
-# --- 3. SIGSTOP for 5 s ---------------------------------------------------------------------------
-def test_an_agent_stopped_for_five_seconds_catches_up_with_nothing_lost(spawn, world):
+# --- 3. SIGSTOP for 3 s and 5 s (lease 1 s) -------------------------------------------------------
+@pytest.mark.parametrize("stop_s", [3.0, 5.0])
+def test_an_agent_stopped_past_its_lease_relinks_and_catches_up_with_nothing_lost(spawn, world, stop_s):
     a, b, c = spawn("a"), spawn("b"), spawn("c")
     writers = [Writer(a), Writer(b), Writer(c)]  # c's own writer blocks while c is stopped
     for w in writers:
@@ -135,7 +136,7 @@ def test_an_agent_stopped_for_five_seconds_catches_up_with_nothing_lost(spawn, w
     os.kill(c.proc.pid, signal.SIGSTOP)
     stopped_at = time.monotonic()
     try:
-        time.sleep(5.0)  # the fault itself: five seconds without a scheduled process
+        time.sleep(stop_s)  # the fault itself: seconds without a scheduled process
     finally:
         os.kill(c.proc.pid, signal.SIGCONT)
     resumed = time.monotonic()
@@ -149,7 +150,12 @@ def test_an_agent_stopped_for_five_seconds_catches_up_with_nothing_lost(spawn, w
     counters = states[2]["stats"]["counters"]
     left = states[0]["stats"]["counters"].get("members.left", 0)
     assert left >= 1, "a never saw c leave: the stop was shorter than a lease, the test proves less"
-    print(f"\nSIGSTOP {resumed - stopped_at:.1f} s; writers reached {final}; c converged "
+    # relinked, not only caught up: the seed is a peer that forwards nothing, so each seeing
+    # every other's liveliness token again means a direct zenoh link between them again
+    relinked = [p.cmd("wait_alive", agents=["a", "b", "c"], timeout=10) for p in (a, b, c)]
+    for p, st in zip((a, b, c), relinked):
+        assert {m["agent"] for m in st["members"] if m["alive"]} >= {"a", "b", "c"}, (p.name, st["members"])
+    print(f"\nSIGSTOP {resumed - stopped_at:.1f} s (lease 1 s); writers reached {final}; c converged "
           f"{time.monotonic() - resumed:.2f} s after SIGCONT; repairs {counters.get('sync.repairs', 0)}, "
           f"log fetches {counters.get('sync.log_fetches', 0)}, a saw c leave {left}x")
 
@@ -214,3 +220,63 @@ def test_a_joiner_rejects_hostile_snapshot_replies_and_joins_from_the_honest_one
     rejected = {k: n for k, n in st["stats"]["rejected"].items() if k.startswith("snapshot_reply/")}
     assert sum(rejected.values()) == len(bad), rejected
     assert st["vv"] == {"a": seq} and st["hashes"] == a.cmd("state")["hashes"]
+
+
+# --- a live but slow peer keeps its link (back-pressure, not a closed link) ------------------------
+_SLOW_READER = """
+import sys, time, zenoh
+from pmk_net.transport.config import ZenohOptions, zenoh_config
+got, first = [0], [0.0]
+def on_sample(s):
+    got[0] += 1
+    first[0] = first[0] or time.monotonic()
+    if time.monotonic() - first[0] < 8.0:
+        time.sleep(0.01)  # 8 s of a reader far slower than the writer, alive all along
+with zenoh.open(zenoh_config(ZenohOptions(connect=(sys.argv[1],)))) as z:
+    sub = z.declare_subscriber(sys.argv[2], on_sample)
+    print(z.info.zid(), flush=True)
+    for line in sys.stdin:
+        print(got[0], flush=True)
+"""
+
+
+def test_a_slow_peer_keeps_its_link_past_zenohs_default_wait_before_close(seed_endpoint, world):
+    """zenoh closes a link on which a BLOCK put waited 5 s (its default); gossip never re-dials a
+    peer it already knew, so under load two live agents lost each other for good. Now a reader
+    slow for 8 s holds the writer back and then gets everything, over the same link."""
+    import subprocess
+    import sys
+
+    from pmk_net.transport.config import ZenohOptions, zenoh_config
+
+    key = f"{world}/flood"
+    reader = subprocess.Popen([sys.executable, "-c", _SLOW_READER, seed_endpoint, key], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True, bufsize=1)
+    try:
+        zid = reader.stdout.readline().strip()
+        with zenoh.open(zenoh_config(ZenohOptions(connect=(seed_endpoint,)))) as z:
+            pub = z.declare_publisher(key, congestion_control=BLOCK, reliability=zenoh.Reliability.RELIABLE)
+            deadline = time.monotonic() + 10
+            while zid not in {str(p) for p in z.info.peers_zid()} and time.monotonic() < deadline:
+                time.sleep(0.02)  # gossip links the two peers: poll zenoh's own view
+            assert zid in {str(p) for p in z.info.peers_zid()}, "the reader never linked to the writer"
+            sent, t0, payload = 0, time.monotonic(), b"x" * 2_000
+            while time.monotonic() - t0 < 9.0:  # past the 5 s a put may block by zenoh's default
+                pub.put(payload)
+                sent += 1
+            blocked_s = time.monotonic() - t0
+            assert zid in {str(p) for p in z.info.peers_zid()}, f"the link to the slow reader closed after {sent} puts"
+            got, deadline = 0, time.monotonic() + 20
+            while got < sent and time.monotonic() < deadline:
+                reader.stdin.write("?\n")
+                reader.stdin.flush()
+                got = int(reader.stdout.readline())
+                time.sleep(0.05)  # the reader's count, in another process: poll it
+            assert got == sent, f"the slow reader got {got} of {sent} puts"
+            assert zid in {str(p) for p in z.info.peers_zid()}
+            print(f"\nreader slow for 8 s: {sent} puts of 2 kB in {blocked_s:.1f} s (back-pressure), all received, "
+                  f"link kept")
+    finally:
+        reader.stdin.close()
+        reader.wait(10)
+        reader.stdout.close()
