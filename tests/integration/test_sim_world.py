@@ -274,3 +274,18 @@ def test_tiago_takes_the_cup_by_its_rim_whichever_way_the_handle_points(dx: floa
         assert held["position"][2] > start[2] + 0.07, held
         assert np.linalg.norm(np.array(held["position"][:2]) - start[:2]) < 0.015, (held, start)
         assert held["up"][2] > 0.95, held
+
+
+@pytest.mark.slow
+def test_a_top_grasp_takes_the_cup_at_whichever_rim_point_the_arm_reaches() -> None:
+    """On the kitchen scene's turned smallTable the rim point nearest the left arm is out of its
+    reach; another point clear of the handle is not, and the cup rises upright."""
+    with _fresh("test-kitchen.toml") as world:
+        cup = world.scene.object("cup01")
+        start = np.array(world.ground_truth()["objects"]["cup01"]["position"])
+        res = world.act("yumi", {"type": "grasp", "arm": "left", "mode": "top", "width": 0.005, "lift": 0.12,
+                                 "position": (start + [0, 0, cup.size[2] - 0.02]).tolist()})
+        assert res["ok"] and res["holding"], res
+        held = world.ground_truth()["objects"]["cup01"]
+        assert held["position"][2] > start[2] + 0.08 and held["up"][2] > 0.95, held
+        assert np.linalg.norm(np.array(held["position"][:2]) - start[:2]) < 0.015, held
