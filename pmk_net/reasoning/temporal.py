@@ -63,14 +63,6 @@ def fact_intervals(history, s, p, o) -> list[tuple]:
     return sorted(out, key=lambda t: (t[1], str(t[0])))
 
 
-def _state_at(ivs: list[tuple], t: int) -> dict:
-    state = {}
-    for triple, start, end in ivs:
-        if start <= t and (end is None or t < end):
-            state[triple[1]] = triple[2]
-    return state
-
-
 def _box_at(kb: Kb, x, state: dict, cache: dict):
     box = [to_float(state.get(p)) for p in AABB_PROPS]
     if all(v is not None for v in box):
@@ -78,7 +70,9 @@ def _box_at(kb: Kb, x, state: dict, cache: dict):
     pos = [to_float(state.get(p)) for p in POSE_PROPS]
     if any(v is None for v in pos):
         return None
-    size = _size_of(kb, x, [{} for _ in range(4)], cache)
+    if ("size", x) not in cache:  # an artifact's size does not change through time
+        cache[("size", x)] = _size_of(kb, x, [{} for _ in range(4)], cache)
+    size = cache[("size", x)]
     if isinstance(size, str):
         raise MissingFact(kb.name(x), size)
     return boxes_from_pose([pos], [to_float(state.get(PMK.yaw)) or 0.0], [size[0]],
@@ -97,24 +91,39 @@ def _other_box(kb: Kb, x, state: dict, cache: dict):
 def relation_intervals(kb: Kb, history, s, rel: str, o, tol: Tolerances) -> list[tuple]:
     """When ``s rel o`` held, replaying the artifacts' pose facts through time (for ``on``,
     every located artifact's: one standing between them, e.g. a box, makes it not hold, as
-    in the spatial answer)."""
-    props = POSE_PROPS + AABB_PROPS + (PMK.yaw,)
-    posed = [iv for iv in fact_intervals(history, None, None, None) if iv[0][1] in props]
-    ivs: dict = {s: [], o: []}
-    for iv in posed:
-        if rel == "on" or iv[0][0] in (s, o):
-            ivs.setdefault(iv[0][0], []).append(iv)
-    others = [x for x in ivs if x not in (s, o)]
-    times = sorted({t for x in ivs for _, a, b in ivs[x] for t in (a, b) if t is not None})
-    out, start, cache = [], None, {}
-    for t in times:
-        bs = [_box_at(kb, x, _state_at(ivs[x], t), cache) for x in (s, o)]
-        holds = all(b is not None for b in bs) and bool(
-            relation_matrices(bs[0][None, :], bs[1][None, :], tol)[rel][0, 0])
-        if holds and others:
-            rest = [b for b in (_other_box(kb, x, _state_at(ivs[x], t), cache) for x in others) if b is not None]
+    in the spatial answer). One sweep over the pose facts' starts and ends in time order; a
+    box is recomputed only when its artifact's pose changed."""
+    props = set(POSE_PROPS + AABB_PROPS + (PMK.yaw,))
+    events = []  # (time, 0 = an end / 1 = a start, subject, predicate, object)
+    for (x, p, v), a, b in history.all():
+        if p in props and (rel == "on" or x in (s, o)):
+            events.append((a, 1, x, p, v))
+            if b is not None:
+                events.append((b, 0, x, p, v))
+    events.sort(key=lambda e: (e[0], e[1]))  # at one instant, what ends goes before what starts
+    state: dict = {}
+    boxes: dict = {}
+    out, start, cache, i = [], None, {}, 0
+    while i < len(events):
+        t, changed = events[i][0], set()
+        while i < len(events) and events[i][0] == t:
+            _, starts, x, p, v = events[i]
+            now = state.setdefault(x, {})
+            if starts:
+                now[p] = v
+            elif now.get(p) == v:
+                del now[p]
+            changed.add(x)
+            i += 1
+        for x in changed:
+            boxes[x] = (_box_at if x in (s, o) else _other_box)(kb, x, state[x], cache)
+        pair = [boxes.get(s), boxes.get(o)]
+        holds = all(b is not None for b in pair) and bool(
+            relation_matrices(pair[0][None, :], pair[1][None, :], tol)[rel][0, 0])
+        if holds and rel == "on":
+            rest = [b for x, b in boxes.items() if b is not None and x not in (s, o)]
             if rest:
-                holds = between(np.array(bs + rest), np.array([0]), np.array([1]), tol)[0] < 0
+                holds = between(np.array(pair + rest), np.array([0]), np.array([1]), tol)[0] < 0
         if holds and start is None:
             start = t
         elif not holds and start is not None:
