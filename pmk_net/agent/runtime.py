@@ -318,7 +318,9 @@ class Agent:
     def _commit(self, add: tuple, remove: tuple, source: Source | None, wire: tuple[list, list] | None = None) -> Delta:
         delta = self.replica.commit(add, remove, source)
         self.sync.committed = True
-        self.link.publish_delta(delta.to_msgpack(wire))
+        raw = delta.to_msgpack(wire)
+        self.replica.logged_as(delta.seq, raw)  # the log keeps bytes: no GC-tracked objects
+        self.link.publish_delta(raw)
         self.stats.count("deltas.published")
         return delta
 
@@ -334,11 +336,11 @@ class Agent:
         except PmkError as exc:
             self.stats.reject("delta", exc)
             return
-        self._offer(delta, s.agent)
+        self._offer(delta, s.agent, s.payload)
 
-    def _offer(self, delta: Delta, who: str | None) -> None:
+    def _offer(self, delta: Delta, who: str | None, raw: bytes | None = None) -> None:
         try:
-            offer = self.replica.offer(delta)
+            offer = self.replica.offer(delta, raw)
         except Impersonation as exc:
             self.stats.reject("delta", exc, "impersonation")
             return

@@ -43,7 +43,9 @@ class WriterState:
     triples: dict[Triple, int] = field(default_factory=dict)  # triple -> time_ns asserted
     hash: int = 0
     held: dict[int, Delta] = field(default_factory=dict)
-    log: dict[int, Delta] = field(default_factory=dict)
+    #: seq -> the delta, or its wire encoding when the caller had it (one untracked bytes object
+    #: instead of ~25 heap blocks, 13 of them GC-tracked: the log is most of a capped heap)
+    log: dict[int, Delta | bytes] = field(default_factory=dict)
     #: the lowest seq the log can serve (after a snapshot, older deltas are not known here)
     log_from: int = 1
 
@@ -128,12 +130,13 @@ class Replica:
         if delta.graph != expected:
             raise WrongWriter(f"delta of {delta.agent} writes graph {delta.graph} (expected {expected})")
 
-    def offer(self, delta: Delta) -> Offer:
-        """Apply ``delta`` if it is the writer's next, hold it if early, drop it if seen."""
+    def offer(self, delta: Delta, raw: bytes | None = None) -> Offer:
+        """Apply ``delta`` if it is the writer's next, hold it if early, drop it if seen;
+        ``raw``, the bytes it was decoded from, is what the log keeps."""
         self.check(delta)
         ws = self.state(delta.agent)
         if delta.agent == self.agent:
-            if ws.log.get(delta.seq) == delta:
+            if delta.seq in ws.log and _as_delta(ws.log[delta.seq]) == delta:
                 return Offer("duplicate")
             raise Impersonation(f"a delta of {self.agent} (seq {delta.seq}) that {self.agent} did not write")
         if delta.seq <= ws.seq or delta.seq in ws.held:
@@ -145,7 +148,7 @@ class Replica:
             ws.held[delta.seq] = delta
             return Offer("held", gap=self._gap(ws))
         applied = [delta]
-        self._apply(ws, delta)
+        self._apply(ws, delta, raw)
         applied += self._drain(ws)
         return Offer("applied", tuple(applied), self._gap(ws))
 
@@ -163,7 +166,13 @@ class Replica:
     def _gap(ws: WriterState) -> tuple[int, int] | None:
         return (ws.seq + 1, min(ws.held) - 1) if ws.held else None
 
-    def _apply(self, ws: WriterState, delta: Delta) -> None:
+    def logged_as(self, seq: int, raw: bytes) -> None:
+        """Keep this agent's own delta ``seq`` in the log as ``raw``, its published encoding."""
+        ws = self.state(self.agent)
+        if seq in ws.log:
+            ws.log[seq] = raw
+
+    def _apply(self, ws: WriterState, delta: Delta, raw: bytes | None = None) -> None:
         removed, added = [], []
         triples, h = ws.triples, ws.hash
         for t in delta.remove:
@@ -180,7 +189,7 @@ class Replica:
             triples[t] = delta.time_ns
         ws.hash = h % MOD
         ws.seq = delta.seq
-        ws.log[delta.seq] = delta
+        ws.log[delta.seq] = delta if raw is None else raw
         if len(ws.log) > self.max_log:
             # deltas enter the log in seq order, so the first key is the oldest (min() scanned
             # all 10,000 of LOG_KEEP on every delta: 0.11 ms of a 1000-delta/s load's each)
@@ -198,7 +207,7 @@ class Replica:
         if ws is None:
             return []
         end = ws.seq if end is None else min(end, ws.seq)
-        return [ws.log[s] for s in range(max(start, 1), end + 1) if s in ws.log]
+        return [_as_delta(ws.log[s]) for s in range(max(start, 1), end + 1) if s in ws.log]
 
     def snapshot(self) -> Snapshot:
         graphs, times = {}, {}
@@ -264,3 +273,7 @@ class Replica:
         for t in self.triples(writer):
             g.add(t)
         return g
+
+
+def _as_delta(entry: Delta | bytes) -> Delta:
+    return Delta.from_msgpack(entry) if isinstance(entry, bytes) else entry

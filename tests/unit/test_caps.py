@@ -238,3 +238,51 @@ def test_a_full_pass_over_a_capped_replica_walks_only_what_arrived_since_the_las
         assert tracked_after < tracked_before / 10, (tracked_before, tracked_after)
     finally:
         heap.release()
+
+
+# --- the log keeps deltas as their wire bytes when the caller has them ---------------------------
+def _fill(raw: bool, n: int = 3000) -> tuple[Replica, list[Delta], int]:
+    """A reader's replica fed ``n`` of a writer's deltas as an agent gets them (bytes off the
+    wire, decoded), keeping the bytes or not; returns it, its log and the bytes it grew by."""
+    import tracemalloc
+
+    w = Replica(WORLD, "w", functional=FUNCTIONAL)
+    sent = [d.to_msgpack() for d in write_poses(w, n)]
+    r = Replica(WORLD, "r", functional=FUNCTIONAL, max_log=n, history=FactHistory(100))
+    gc.collect()
+    tracemalloc.start()
+    try:
+        for b in sent:
+            payload = bytes(bytearray(b))  # a fresh buffer, as each zenoh sample's is
+            assert r.offer(Delta.from_msgpack(payload), payload if raw else None).status == "applied"
+            del payload
+        gc.collect()
+        grew = tracemalloc.get_traced_memory()[0]
+    finally:
+        tracemalloc.stop()
+    return r, r.log("w"), grew
+
+
+def test_logged_wire_bytes_are_untracked_and_served_as_the_deltas_they_encode():
+    r, served, _ = _fill(raw=True, n=500)
+    entries = list(r.writers["w"].log.values())
+    assert len(entries) == 500 and all(type(e) is bytes and not gc.is_tracked(e) for e in entries)
+    assert [d.seq for d in served] == list(range(1, 501))
+    assert served == [Delta.from_msgpack(e) for e in entries]
+    # the agent's own deltas: committed, then kept as the bytes it published; its own echo is
+    # a duplicate, not an impersonation
+    me = Replica(WORLD, "me", functional=FUNCTIONAL)
+    d = me.commit(add=pose("me", 0), source=None)
+    me.logged_as(d.seq, d.to_msgpack())
+    assert type(me.writers["me"].log[d.seq]) is bytes
+    assert me.offer(Delta.from_msgpack(d.to_msgpack())).status == "duplicate"
+    assert me.log("me") == [d]
+
+
+def test_a_log_of_wire_bytes_takes_a_fraction_of_the_heap_of_decoded_deltas():
+    _, as_bytes, grew_bytes = _fill(raw=True)
+    _, decoded, grew_decoded = _fill(raw=False)
+    assert [(d.seq, d.add, d.remove) for d in as_bytes] == [(d.seq, d.add, d.remove) for d in decoded]
+    assert grew_bytes < 0.7 * grew_decoded, (grew_bytes, grew_decoded)
+    print(f"\nmemory a logged delta (with its share of the replica): {grew_decoded / 3000:.0f} B decoded, "
+          f"{grew_bytes / 3000:.0f} B as bytes")
