@@ -303,6 +303,7 @@ class Executor:
         part, approach = self.grasps.get(o) or (ex.grasp_part(sv.constraints.get(o, {}), "lateral"), "lateral")
         action = ex.place_action(self._arm(step), centre, centre[2], part, approach)
         self.carry(step, action["position"])
+        self.feel()  # where it goes down: what a restart looks at if this agent dies now
         res = self._act(step, action)
         if not res.get("ok") and "stuck" in str(res.get("reason")):
             # open wide and let go before the arm moves on, or it drags the object along

@@ -14,8 +14,8 @@ from typing import TYPE_CHECKING
 
 from rdflib import URIRef
 
-from agents.knowing import all_poses, own_values, rows, short
-from pmk_net.errors import MissingFact
+from agents.knowing import all_poses, own_values, pose_of, rows, short
+from pmk_net.errors import MissingFact, PmkError
 from pmk_net.planning.session import goal_of, instances
 from pmk_net.vocab import PMK
 
@@ -129,6 +129,7 @@ def take_hands(m: "Mission") -> None:
     it, when a grasp ended after the agent died), remember where each held object sits in its
     hand, and assert its pose as the hand implies it."""
     x = m.x
+    look_again(m)
     for arm, o in list(x.held.items()):
         state = x.hand(arm)
         tcp = state.get("tcp_position")
@@ -149,6 +150,22 @@ def take_hands(m: "Mission") -> None:
             x.grip(arm, seen.position if seen is not None else
                    (tcp[0], tcp[1], tcp[2] - _grasp_height(m, o)))
     x.feel()
+
+
+def look_again(m: "Mission") -> None:
+    """An object whose newest pose is one of this robot's hands' but which no hand holds now
+    was let go after the agent died: look where the hand last had it."""
+    for gripper in m.x.body.grippers.values():
+        for r in rows(m.k, "SELECT ?o WHERE { ?o pmk:perceivedBy <%s> }" % gripper):
+            o = r.get("o")
+            if not o or o in m.x.held.values():
+                continue
+            try:
+                where = pose_of(m.k, o).position
+            except PmkError:
+                continue
+            m.say(f"  resuming: {short(o)} was last where {short(gripper)} held it; looking there")
+            m.x.see(where, want=o)
 
 
 def goal_reached(m: "Mission") -> str | None:
