@@ -285,11 +285,12 @@ class Executor:
         keep = {"approach": [r[0] for r in rot], "closing": [r[1] for r in rot]}
         for lift in (0.12, 0.08, 0.05):  # the highest travel the arm reaches at both ends
             high = max(to[2], tcp[2]) + lift
-            res = self.world.act(self.body.robot, {"type": "move", "arm": name,
+            # straight lines only: a detour via home swings the held object over the table
+            res = self.world.act(self.body.robot, {"type": "move", "arm": name, "detour": False,
                                                    "position": [tcp[0], tcp[1], high], **keep})
             if not res.get("ok"):
                 continue
-            res = self.world.act(self.body.robot, {"type": "move", "arm": name,
+            res = self.world.act(self.body.robot, {"type": "move", "arm": name, "detour": False,
                                                    "position": [to[0], to[1], high], **keep})
             if res.get("ok"):
                 return

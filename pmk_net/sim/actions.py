@@ -80,7 +80,10 @@ def _move(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     R = None
     if "approach" in a:
         R = motion.tool_rotation(_unit(_vec(a, "approach"), "approach"), a.get("closing", (0, 0, 1)))
-    ok, why = motion.transit(world, robot, arm, p, R)
+    detour = a.get("detour", True)
+    if not isinstance(detour, bool):
+        raise BadArguments(f"action 'move': 'detour' must be true or false, got {detour!r}")
+    ok, why = motion.transit(world, robot, arm, p, R, detour=detour)
     return _result(ok, why, a, robot, arm)
 
 

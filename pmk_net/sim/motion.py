@@ -190,7 +190,7 @@ def move_tool(world: "World", robot: Robot, arm: Arm, position: Sequence[float],
 
 
 def transit(world: "World", robot: Robot, arm: Arm, position: Sequence[float], rotation: np.ndarray | None,
-            *, clearance: float = 0.05, then: Sequence[Sequence[float]] = ()) -> tuple[bool, str]:
+            *, clearance: float = 0.05, then: Sequence[Sequence[float]] = (), detour: bool = True) -> tuple[bool, str]:
     """Up, across and down in straight tool lines: a table-top transit that keeps the tool above
     what it passes over (joint-space sweeps knocked boxes over, seen). ``then``: the points the
     tool goes on to in straight lines afterwards, which the chosen way must leave reachable."""
@@ -201,10 +201,10 @@ def transit(world: "World", robot: Robot, arm: Arm, position: Sequence[float], r
     for z_safe in (top + clearance, top, top + 2.5 * clearance, top + 4 * clearance):
         if _across(world, robot, arm, now, R_now, goal, R_goal, z_safe, then):
             return line(world, robot, arm, goal, R_goal, pieces=3)
-    if arm.held is not None:
+    if not detour:
         # the detours below swing a held object through whatever is near (seen: a cup knocked
-        # askew in the hand on the way home); the caller can choose another way
-        return False, f"no straight way to {np.round(goal, 3).tolist()} for the {arm.name} arm while it holds an object"
+        # askew in the hand on the way home over the table); the caller chooses another way
+        return False, f"no straight way to {np.round(goal, 3).tolist()} for the {arm.name} arm"
     # a straight transit is out of reach: via the home pose, whose way out is known to be clear
     if go_home(world, robot, arm) < TRACK_TOL:
         now, R_now = robot.tcp_pose(arm)
