@@ -219,7 +219,10 @@ class Executor:
         try:
             return getattr(self, f"_{step.action}")(step, sv)
         finally:
-            self.feel()
+            try:
+                self.feel()
+            except PmkError as exc:  # the step's own outcome, or its StepFailed, is what counts
+                log.warning("after %s: the held objects' poses were not asserted: %s", step.pddl, exc)
 
     def _act(self, step: Step, action: dict) -> dict:
         action = self.fault(step, action)

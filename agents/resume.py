@@ -17,7 +17,7 @@ from rdflib import URIRef
 from agents.knowing import all_poses, own_values, pose_of, rows, short
 from pmk_net.errors import MissingFact, PmkError
 from pmk_net.planning.session import goal_of, instances
-from pmk_net.vocab import PMK
+from pmk_net.vocab import PMK, RDFS
 
 if TYPE_CHECKING:
     from agents.mission import Mission
@@ -81,8 +81,11 @@ def _held_in_knowledge(m: "Mission") -> dict[str, str]:
 
 
 def _movable(m: "Mission", iri: str) -> bool:
-    cls = [r["c"] for r in rows(m.k, "SELECT ?c WHERE { <%s> a ?c }" % iri)]
-    return bool(cls) and not any(str(m.onto.value(URIRef(c), PMK.isFixed)).lower() == "true" for c in cls)
+    """Whether an individual is an artifact a hand may hold: typed, and no class of it, up its
+    lineage (pmk:isFixed is declared on ioc:Table, not on ioc:MainTable), is fixed."""
+    cls = [URIRef(r["c"]) for r in rows(m.k, "SELECT ?c WHERE { <%s> a ?c }" % iri) if isinstance(r.get("c"), str)]
+    lineage = {a for c in cls for a in m.onto.transitive_objects(c, RDFS.subClassOf)}
+    return bool(cls) and not any(str(m.onto.value(c, PMK.isFixed)).lower() == "true" for c in lineage)
 
 
 def _nearest_to(m: "Mission", tcp: list[float], taken: set[str]) -> str | None:

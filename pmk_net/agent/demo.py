@@ -32,8 +32,9 @@ __all__ = ["demo", "Supervisor", "DEMOS", "check_served"]
 
 #: demo name -> (task in the ontology, scene shipped with the package)
 DEMOS = {"serve-wine": ("ServeWine", "ioclab.toml"), "serve-coffee": ("ServeCoffee", "ioclab-coffee.toml")}
-#: how near the customer (horizontally, m) a held drink counts as served
-SERVED_WITHIN = 1.0
+#: how near the customer (horizontally, m) a held drink counts as served: held out by a robot
+#: standing at the customer (measured 0.10-0.30 m), not left somewhere on the way
+SERVED_WITHIN = 0.5
 
 
 def _noise(line: str) -> bool:

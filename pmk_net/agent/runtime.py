@@ -28,7 +28,7 @@ from pmk_net.agent.membership import Membership
 from pmk_net.agent.serving import Server
 from pmk_net.agent.stats import Stats
 from pmk_net.agent.sync import Sync
-from pmk_net.errors import PmkError, WrongWriter
+from pmk_net.errors import BadArguments, PmkError, WrongWriter
 from pmk_net.knowledge.history import FactHistory
 from pmk_net.knowledge.replica import Impersonation, Replica
 from pmk_net.transport.config import ZenohOptions
@@ -85,11 +85,16 @@ class Agent:
                  digest_period: float = 1.0, join_timeout: float = 10.0, join_wait: float = 1.0,
                  max_log: int | None = None, max_history: int | None = None) -> None:
         self.world, self.name = check_name("world", world), check_name("agent", name)
+        for cap, value in (("max_log", max_log), ("max_history", max_history)):
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+                raise BadArguments(f"Agent {name}: {cap} must be a whole number ≥ 1 (or None for the default), "
+                                   f"got {value!r}")
         self.opts = opts or ZenohOptions()
         onto, self.ontology_hash, functional = load_knowledge_base(ontology, ontology_hash)
         self.stats = Stats()
-        history = FactHistory(max_history) if max_history else None  # None: FactHistory's default
-        self.replica = Replica(world, name, functional=functional, max_log=max_log or LOG_KEEP, history=history)
+        history = FactHistory(max_history) if max_history is not None else None  # None: its default
+        self.replica = Replica(world, name, functional=functional,
+                               max_log=max_log if max_log is not None else LOG_KEEP, history=history)
         self.membership = Membership(name, time.time_ns())
         self.peers: dict[str, Digest] = {}
         self.answerer = Answerer(world, name, self.replica, onto, self.membership, self.stats, self.peers)

@@ -286,3 +286,15 @@ def test_a_log_of_wire_bytes_takes_a_fraction_of_the_heap_of_decoded_deltas():
     assert grew_bytes < 0.7 * grew_decoded, (grew_bytes, grew_decoded)
     print(f"\nmemory a logged delta (with its share of the replica): {grew_decoded / 3000:.0f} B decoded, "
           f"{grew_bytes / 3000:.0f} B as bytes")
+
+
+@pytest.mark.parametrize("cap", ["max_log", "max_history"])
+@pytest.mark.parametrize("value", [-1, 0, 2.5, True, "10"])
+def test_an_agent_refuses_a_cap_that_is_not_a_whole_number_of_at_least_one(cap: str, value: object) -> None:
+    """Refused before any session opens (a negative history cap used to raise IndexError later,
+    on the agent's loop thread; 0 silently meant the default)."""
+    from pmk_net.agent.runtime import Agent
+    from pmk_net.errors import BadArguments
+
+    with pytest.raises(BadArguments, match=cap):
+        Agent("capsworld", "capper", **{cap: value})

@@ -61,3 +61,20 @@ def test_a_task_done_is_done_for_everyone(ontology: Graph) -> None:
 def test_a_first_start_is_no_restart(ontology: Graph) -> None:
     m = mission(ontology, "TIAGo", {})
     assert resume.seed_own(m) is False and m.status == {}
+
+
+def test_only_movable_artifacts_can_be_what_a_hand_holds(ontology: Graph) -> None:
+    """pmk:isFixed is declared up the class lineage (on ioc:Table), not on each table class:
+    a table, whichever kind, is never taken for what a restarted robot's hand holds."""
+    from pmk_net.vocab import RDF, RDFS, individual
+
+    fixed = {c for c in ontology.subjects(PMK.isFixed, Literal(True))}
+    tables = [c for c in ontology.subjects(RDFS.subClassOf, IOC.Table) if c not in fixed]
+    assert tables, "the ontology declares isFixed on ioc:Table and has table classes below it"
+    k = LocalKnowledge("w", ontology)
+    things = {"t": tables[0], "g": IOC.WineGlass, "c": IOC.Cup}
+    k.assert_facts(add=[(URIRef(individual("w", n)), RDF.type, c) for n, c in things.items()])
+    m = SimpleNamespace(k=k, onto=ontology)
+    assert not resume._movable(m, individual("w", "t"))
+    assert resume._movable(m, individual("w", "g")) and resume._movable(m, individual("w", "c"))
+    assert not resume._movable(m, individual("w", "nobody"))  # untyped: not known to be movable
