@@ -42,46 +42,53 @@ def _fault(kind: str | None, target_class: str):
     return inject
 
 
+def _next_change(agent: Any, deadline: float) -> None:
+    """Until the replica changes (any writer's delta applied), at most 5 s, or the deadline."""
+    from pmk_net.agent.runtime import AgentTimeout
+    seen = sum(agent.vv().values())
+    try:
+        agent.wait_for(lambda r, seen=seen: sum(r.vv().values()) > seen,
+                       timeout=min(5.0, max(0.1, deadline - time.monotonic())))
+    except AgentTimeout:
+        pass
+
+
 def _wait_turn(mission: Any, agent: Any, timeout: float) -> bool:
     """Until the previous sub-task's goal holds in the merged view, re-checked on every change."""
     deadline = time.monotonic() + timeout
-    from pmk_net.agent.runtime import AgentTimeout
     while time.monotonic() < deadline:
         if mission.turn_has_come():
             return True
         if mission.task_failed():
             return False
-        seen = sum(agent.vv().values())
-        try:
-            agent.wait_for(lambda r, seen=seen: sum(r.vv().values()) > seen,
-                           timeout=min(5.0, max(0.1, deadline - time.monotonic())))
-        except AgentTimeout:
-            pass
+        _next_change(agent, deadline)
     return False
+
+
+def _task_ended(mission: Any) -> str | None:
+    """"failed" or "done" when any robot's knowledge says so of the task (each robot writes
+    the task's status in its own graph, so the merged view may hold several)."""
+    from agents.knowing import rows
+    said = {str(r.get("s")) for r in rows(mission.k, "SELECT ?s WHERE { <%s> pmk:taskStatus ?s }"
+                                          % mission.task.iri)}
+    return next((s for s in ("failed", "done") if s in said), None)
 
 
 def _linger(mission: Any, agent: Any, timeout: float) -> None:
     """Keep this replica in the world until the task is done or failed: the robot whose part
     comes later may crash and restart, and it takes its own graph back from the live replicas."""
-    from pmk_net.agent.runtime import AgentTimeout
-    from agents.resume import recall
     deadline = time.monotonic() + timeout
     said = False
     while time.monotonic() < deadline:
-        status = recall(mission).get(mission.task.iri)
-        if status in ("done", "failed"):
+        status = _task_ended(mission)
+        if status:
             if said:
                 _say(f"[{mission.robot}] the knowledge says the task is {status}")
             return
         if not said:
             _say(f"[{mission.robot}] my part is done; keeping the shared knowledge until the task is done")
             said = True
-        seen = sum(agent.vv().values())
-        try:
-            agent.wait_for(lambda r, seen=seen: sum(r.vv().values()) > seen,
-                           timeout=min(5.0, max(0.1, deadline - time.monotonic())))
-        except AgentTimeout:
-            pass
+        _next_change(agent, deadline)
 
 
 def _idle(mission: Any) -> None:

@@ -78,3 +78,17 @@ def test_only_movable_artifacts_can_be_what_a_hand_holds(ontology: Graph) -> Non
     assert not resume._movable(m, individual("w", "t"))
     assert resume._movable(m, individual("w", "g")) and resume._movable(m, individual("w", "c"))
     assert not resume._movable(m, individual("w", "nobody"))  # untyped: not known to be movable
+
+
+def test_a_task_any_robot_says_failed_has_ended_whatever_the_others_say(ontology: Graph) -> None:
+    """Each robot writes the task's status in its own graph, so the merged view may hold
+    "running" (the YuMi's) beside "failed" (the TIAGo's): a lingering robot must see the end
+    (it waited 900 s for a TIAGo that had failed)."""
+    from agents.run import _task_ended
+
+    task = load_task(ontology, "ServeWine")
+    for said in (["running", "failed"], ["failed", "running"], ["running", "done"], ["running"]):
+        k = LocalKnowledge("w", ontology)
+        k.assert_facts(add=[(URIRef(task.iri), PMK.taskStatus, Literal(s)) for s in said])
+        ended = _task_ended(SimpleNamespace(k=k, task=task))
+        assert ended == next((s for s in ("failed", "done") if s in said), None), said
