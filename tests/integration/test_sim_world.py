@@ -184,13 +184,19 @@ def test_bad_actions_are_refused_before_anything_moves(lab: World) -> None:
     assert all(abs(before[j] - after[j]) < 1e-6 for j in before)
 
 
+def _top_grasp_of_the_cup(world: World, arm: str, lift: float) -> tuple:
+    """The YuMi's top grasp aimed at the cup's axis, 2 cm below the rim, as a planner reads the
+    ontology's rim grasp: (the cup's scene entry, where it stood, the result)."""
+    cup = world.scene.object("cup01")
+    start = np.array(world.ground_truth()["objects"]["cup01"]["position"])
+    res = world.act("yumi", {"type": "grasp", "arm": arm, "mode": "top", "width": 0.005, "lift": lift,
+                             "position": (start + [0, 0, cup.size[2] - 0.02]).tolist()})
+    return cup, start, res
+
+
 def test_top_grasp_takes_the_cup_by_its_rim_and_place_stands_it_where_asked() -> None:
     with _fresh("ioclab-coffee.toml") as world:
-        cup = world.scene.object("cup01")
-        start = np.array(world.ground_truth()["objects"]["cup01"]["position"])
-        # aimed at the cup's axis, 2 cm below the rim, as a planner reads the ontology's rim grasp
-        res = world.act("yumi", {"type": "grasp", "arm": "right", "mode": "top", "width": 0.005, "lift": 0.15,
-                                 "position": (start + [0, 0, cup.size[2] - 0.02]).tolist()})
+        cup, start, res = _top_grasp_of_the_cup(world, "right", 0.15)
         assert res["ok"] and res["holding"], res
         table = world.scene.object("smallTable")
         spot = np.array(table.position) + [0.0, -0.10, table.size[2]]
@@ -281,10 +287,7 @@ def test_a_top_grasp_takes_the_cup_at_whichever_rim_point_the_arm_reaches() -> N
     """On the kitchen scene's turned smallTable the rim point nearest the left arm is out of its
     reach; another point clear of the handle is not, and the cup rises upright."""
     with _fresh("test-kitchen.toml") as world:
-        cup = world.scene.object("cup01")
-        start = np.array(world.ground_truth()["objects"]["cup01"]["position"])
-        res = world.act("yumi", {"type": "grasp", "arm": "left", "mode": "top", "width": 0.005, "lift": 0.12,
-                                 "position": (start + [0, 0, cup.size[2] - 0.02]).tolist()})
+        _, start, res = _top_grasp_of_the_cup(world, "left", 0.12)
         assert res["ok"] and res["holding"], res
         held = world.ground_truth()["objects"]["cup01"]
         assert held["position"][2] > start[2] + 0.08 and held["up"][2] > 0.95, held

@@ -158,18 +158,7 @@ tag = 9
 position = [0.12, 0.41, 0.765]
 """))
     assert err.entry == "object[2] ('cup01')" and "'can01' (object[1] ('can01'))" in err.expected
-    assert "clear of 'can01'" in err.expected
-
-
-def test_objects_intersecting_each_other() -> None:
-    err = _error(BASE.format(extra="""
-[[object]]
-id = "cup01"
-class = "Cup"
-tag = 9
-position = [0.12, 0.41, 0.765]
-"""))
-    assert "intersect" in err.expected
+    assert "clear of 'can01'" in err.expected and "intersect" in err.expected
 
 
 def test_object_standing_in_an_open_box_is_fine_but_not_through_its_wall() -> None:
