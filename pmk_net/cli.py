@@ -16,8 +16,8 @@ import click
 
 #: name -> (module, attribute, one-line purpose). Order is the order of ``pmk --help``.
 COMMANDS: dict[str, tuple[str, str, str]] = {
-    "demo": ("pmk_net.agent.demo", "demo", "Run a serve task end to end: world, YuMi, TIAGo and recorder."),
-    "up": ("pmk_net.agent.up", "up", "Start the world, the agents and the recorder; perceive and answer until Ctrl-C."),
+    "demo": ("pmk_net.lab.demo", "demo", "Run a serve task end to end: world, YuMi, TIAGo and recorder."),
+    "up": ("pmk_net.lab.up", "up", "Start the world, the agents and the recorder; perceive and answer until Ctrl-C."),
     "agent": ("pmk_net.agent.commands", "agent", "Run a knowledge agent (no robot) that replicates and answers queries."),
     "query": ("pmk_net.agent.commands", "query", "Ask one agent, or every agent ('*'), a PMK predicate."),
     "world": ("pmk_net.agent.commands", "world", "List a world's members, version vectors and whether digests agree."),
@@ -25,7 +25,9 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "replay": ("pmk_net.recording.commands", "replay", "Re-publish a recording onto a world."),
     "inspect": ("pmk_net.recording.commands", "inspect", "Summarise, picture, diff, export or query a recording offline."),
     "ontology": ("pmk_net.knowledge.commands", "ontology", "Check the PMK ontology with HermiT, or export it."),
-    "scene": ("pmk_net.agent.scene_commands", "scene", "Validate a scene file, or draw its camera frames and top view."),
+    "scene": ("pmk_net.lab.scene", "scene", "Validate a scene file, or draw its camera frames and top view."),
+    "robot": ("pmk_net.robot.run", "robot", "Run one robot's agent (pmk_net.robots entry points: yumi, tiago)."),
+    "sim": ("pmk_net.sim.server", "server", "Serve a simulated world (pybullet) from a scene file."),
 }
 
 
@@ -49,10 +51,18 @@ class LazyGroup(click.Group):
 @click.version_option(package_name="pmk_net")
 def cli(verbose: int) -> None:
     """pmk — Perception and Manipulation Knowledge shared by robots over Zenoh."""
+    configure_logging(verbose)
+
+
+def configure_logging(verbose: int = 0) -> None:
+    """The one logging set-up of every ``pmk`` process, on stderr. ``PMK_LOG_LEVEL`` (a number)
+    overrides ``-v``; ``PMK_LOG_TAG`` names the process in each line (a lab's supervisor sets it
+    to ``world``, ``yumi``, … for the children it starts)."""
     level = [logging.WARNING, logging.INFO, logging.DEBUG][min(verbose, 2)]
     level = int(os.environ.get("PMK_LOG_LEVEL", level)) if os.environ.get("PMK_LOG_LEVEL", "").isdigit() else level
-    logging.basicConfig(level=level, format="%(asctime)s %(levelname).1s %(name)s: %(message)s",
-                        stream=sys.stderr)
+    tag = os.environ.get("PMK_LOG_TAG", "")
+    logging.basicConfig(level=level, format="%(asctime)s %(levelname).1s " + (f"{tag} " if tag else "")
+                        + "%(name)s: %(message)s", stream=sys.stderr)
 
 
 def main() -> None:

@@ -1,0 +1,1 @@
+"""The PAL TIAGo: see config.py."""

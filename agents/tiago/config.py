@@ -1,6 +1,6 @@
 """The TIAGo: its head camera, one arm on the torso's right, a base about 0.3 m in radius."""
 
-from agents.build import RobotConfig
+from pmk_net.robot.build import RobotConfig
 from pmk_net.vocab import IOC
 
 CONFIG = RobotConfig(

@@ -1,0 +1,1 @@
+"""The ABB YuMi (IRB 14000): see config.py."""

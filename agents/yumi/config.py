@@ -1,6 +1,6 @@
 """The YuMi: the lab's fixed camera and its own wrist camera; two arms named as the world names them."""
 
-from agents.build import RobotConfig
+from pmk_net.robot.build import RobotConfig
 from pmk_net.vocab import IOC
 
 CONFIG = RobotConfig(

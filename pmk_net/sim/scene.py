@@ -38,6 +38,7 @@ from pmk_net.errors import SceneError
 from pmk_net.sim.facts import ClassFacts, default_ontology_graph
 from pmk_net.sim.validate import check_poses
 from pmk_net.vocab import PMK, check_name, individual
+from pmk_net.wire.world import Catalogue, CatalogueObject, CatalogueRobot
 
 __all__ = ["Scene", "SceneObject", "SceneRobot", "SceneCamera", "Catalogue", "CatalogueObject",
            "load_scene", "parse_scene", "ROBOT_CLASSES", "SHAPES"]
@@ -115,31 +116,6 @@ class SceneCamera:
 
 
 @dataclass(frozen=True, kw_only=True)
-class CatalogueObject:
-    id: str
-    iri: str
-    cls: str
-    class_iri: str
-    tag: int
-    tag_size: float
-    tag_offset: Vec3
-
-
-@dataclass(frozen=True, kw_only=True)
-class Catalogue:
-    """What an agent may know before looking: identities, never object positions."""
-
-    world: str
-    objects: tuple[CatalogueObject, ...]
-    robots: tuple[SceneRobot, ...]
-    customer: Vec3
-    cameras: tuple[str, ...]
-
-    def by_tag(self, tag: int) -> CatalogueObject | None:
-        return next((o for o in self.objects if o.tag == tag), None)
-
-
-@dataclass(frozen=True, kw_only=True)
 class Scene:
     file: str
     world: str
@@ -161,10 +137,14 @@ class Scene:
         raise KeyError(ident)
 
     def catalogue(self, extra_cameras: tuple[str, ...] = ()) -> Catalogue:
+        """What the world tells an agent: identities and sizes, never where an object is."""
         objs = tuple(CatalogueObject(id=o.id, iri=individual(self.world, o.id), cls=o.cls,
                                      class_iri=o.class_iri, tag=o.tag, tag_size=o.tag_size,
-                                     tag_offset=o.tag_offset) for o in self.objects)
-        return Catalogue(world=self.world, objects=objs, robots=self.robots, customer=self.customer,
+                                     tag_offset=o.tag_offset, size=o.size, shape=o.shape)
+                     for o in self.objects)
+        robots = tuple(CatalogueRobot(id=r.id, cls=r.cls, position=r.position, yaw=r.yaw)
+                       for r in self.robots)
+        return Catalogue(world=self.world, objects=objs, robots=robots, customer=self.customer,
                          cameras=tuple(c.id for c in self.cameras) + tuple(extra_cameras))
 
 

@@ -1,6 +1,6 @@
 """The world process: one pybullet world served on Zenoh (``pmk_net.transport.simlink``).
 
-    python -m pmk_net.sim.server --scene scenes/ioclab.toml --world ioclab [--connect tcp/…]
+    pmk sim --scene scenes/ioclab.toml --world ioclab [--listen tcp/127.0.0.1:7447]
 
 Prints one JSON line ``{"ready": true, "world": …, "zid": …}`` on stdout once it serves,
 then answers frame, act, state, catalogue and truth requests until SIGINT or SIGTERM.
@@ -12,7 +12,6 @@ import dataclasses
 import json
 import logging
 import signal
-import sys
 import threading
 from typing import Any
 
@@ -73,7 +72,7 @@ class WorldService:
             return {"state": w.robot_state(target)}
         if kind == "catalogue":
             cat = w.scene.catalogue(extra_cameras=tuple(c for c in w.camera_ids() if c not in w.fixed_cameras))
-            return {"catalogue": dataclasses.asdict(cat)}
+            return {"catalogue": cat.to_dict()}
         if kind == "truth":
             return {"truth": w.ground_truth()}
         raise SimulationError(f"unknown request kind {kind!r}")
@@ -83,12 +82,9 @@ class WorldService:
 @click.option("--scene", "scene_file", required=True, type=click.Path(dir_okay=False), help="The scene TOML file.")
 @click.option("--gui", is_flag=True, help="Open pybullet's window.")
 @click.option("--renderer", type=click.Choice(["tiny", "egl"]), default="tiny", show_default=True)
-@click.option("-v", "--verbose", count=True)
 @world_options
-def server(world: str, zenoh_opts: Any, scene_file: str, gui: bool, renderer: str, verbose: int) -> None:
-    """Serve a simulated world from a scene file."""
-    logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(verbose, 2)],
-                        format="%(asctime)s %(levelname).1s %(name)s: %(message)s", stream=sys.stderr)
+def server(world: str, zenoh_opts: Any, scene_file: str, gui: bool, renderer: str) -> None:
+    """Serve a simulated world (pybullet) from a scene file: frames, actions, state, catalogue."""
     from pmk_net.errors import SceneError
     from pmk_net.sim.scene import load_scene
     from pmk_net.sim.world import World
@@ -106,7 +102,3 @@ def server(world: str, zenoh_opts: Any, scene_file: str, gui: bool, renderer: st
         print(json.dumps({"ready": True, "world": world, "scene": scene_file, "zid": srv.zid}), flush=True)
         srv.serve(stop)
     log.info("world %s stopped after %d requests (%d rejected)", world, srv.served, srv.rejected)
-
-
-if __name__ == "__main__":
-    server()

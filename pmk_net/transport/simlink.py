@@ -36,6 +36,7 @@ from pmk_net.transport import keys
 from pmk_net.transport.config import ZenohOptions, zenoh_config
 from pmk_net.transport.link import settle
 from pmk_net.vocab import check_name
+from pmk_net.wire.world import Catalogue
 
 __all__ = ["SimServer", "SimClient", "SimRequest", "encode_frame", "decode_frame", "KINDS"]
 
@@ -250,8 +251,13 @@ class SimClient:
     def robot_state(self, robot: str) -> dict[str, Any]:
         return self._get("state", robot)["state"]
 
-    def catalogue(self) -> dict[str, Any]:
-        return self._get("catalogue")["catalogue"]
+    def catalogue(self) -> Catalogue:
+        """What an agent may know before looking (``pmk_net.wire.world``): no object positions."""
+        from pmk_net.errors import ProtocolError
+        try:
+            return Catalogue.from_dict(self._get("catalogue")["catalogue"])
+        except (KeyError, ProtocolError) as exc:
+            raise SimulationError(f"world {self.world}: malformed catalogue ({exc})") from None
 
     def ground_truth(self) -> dict[str, Any]:
         """The simulator's true poses: for tests and benchmarks, never for an agent's knowledge."""

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from pmk_net.agent.demo import shipped_scene
+from pmk_net.lab.demo import shipped_scene
 
 pytestmark = pytest.mark.slow
 

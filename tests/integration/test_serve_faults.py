@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from pmk_net.agent.demo import Supervisor, check_served, shipped_scene, start_lab
+from pmk_net.lab.demo import Supervisor, check_served, shipped_scene, start_lab
 from pmk_net.knowledge.ontology import load_ontology
 from pmk_net.planning.tasks import load_task
 from pmk_net.transport.client import Client
@@ -31,6 +31,8 @@ pytestmark = pytest.mark.slow
 TASK = "ServeWine"
 #: kill points that passed in runs of 2026-12-14 (docs/reliability.md)
 DEFAULT_SEED = 2918
+#: PMK_FAULT_VERBOSE=1 or 2: the restarted agents log at INFO or DEBUG
+VERBOSE = ["-v"] * int(os.environ.get("PMK_FAULT_VERBOSE", 0))
 
 
 class Digests(threading.Thread):
@@ -92,7 +94,7 @@ def kill_during_part(sup: Supervisor, name: str, rng: random.Random, steps: int,
 def restart(sup: Supervisor, name: str, args: list[str], digests: Digests, other: str) -> dict:
     since = time.time_ns()
     t0 = time.monotonic()
-    sup.start(f"{name}'", ["-m", f"agents.{name}", *args])
+    sup.start(f"{name}'", [*VERBOSE, "robot", name, *args])
     took, joined_ns = digests.converged(name, other, since, timeout=120)
     print(f"--- {name} restarted: its first digest {(joined_ns - since) / 1e9:.2f} s after the restart, "
           f"equal to {other}'s {took:.3f} s after that")
@@ -114,7 +116,7 @@ def test_killed_agents_resume_the_serve_task(tmp_path: Path) -> None:
     scene = shipped_scene("ioclab.toml")
     seed = f"tcp/127.0.0.1:{free_port()}"
     peer = ["--world", world, "--mode", "peer", "--listen", "tcp/127.0.0.1:0", "--connect", seed]
-    args = [*peer, "--scene", str(scene), "--task", TASK] + ["-v"] * int(os.environ.get("PMK_FAULT_VERBOSE", 0))
+    args = [*peer, "--task", TASK]
     sup = Supervisor(echo=print)
     digests = Digests(world, seed)
     figures = {}

@@ -29,7 +29,7 @@ WORLD = "simtest"
 @pytest.fixture(scope="module")
 def served():
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
-    proc = subprocess.Popen([sys.executable, "-m", "pmk_net.sim.server", "--scene", str(SCENE), "--world", WORLD,
+    proc = subprocess.Popen([sys.executable, "-m", "pmk_net.cli", "sim", "--scene", str(SCENE), "--world", WORLD,
                              "--listen", endpoint], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
                             cwd=ROOT)
     try:
@@ -54,9 +54,9 @@ def test_world_process_serves_frames_state_and_catalogue(served) -> None:
     client, _, _ = served
     scene = load_scene(SCENE)
     cat = client.catalogue()
-    assert {o["id"] for o in cat["objects"]} == {o.id for o in scene.objects}
-    assert all("position" not in o for o in cat["objects"])
-    assert set(cat["cameras"]) >= {"fixed-camera", "yumi-wrist-camera", "tiago-head-camera"}
+    assert {o.id for o in cat.objects} == {o.id for o in scene.objects}
+    assert all(o.size == scene.object(o.id).size for o in cat.objects)
+    assert set(cat.cameras) >= {"fixed-camera", "yumi-wrist-camera", "tiago-head-camera"}
     frame = client.frame("fixed-camera", width=160, height=120)
     assert frame.rgb.shape == (120, 160, 3) and frame.rgb.std() > 5
     assert frame.camera.endswith("/fixed-camera") and frame.time_ns > 0

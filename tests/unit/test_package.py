@@ -8,7 +8,10 @@ import ast
 import re
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
+
+import pytest
 
 import pmk_net
 
@@ -81,3 +84,89 @@ def test_pmk_help_lists_every_command_with_a_purpose():
         line = next((l for l in out.stdout.splitlines() if l.strip().startswith(name + " ")), None)
         assert line is not None, f"{name} missing from pmk --help"
         assert purpose.split()[0] in line
+
+
+REPO = ROOT.parent
+MAX_LINES = 450
+
+
+def _private_imports(path: Path) -> list[str]:
+    """``from M import _name`` where M is another module of ours (a seam used as a back door)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    bad = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("pmk_net"):
+            bad += [f"{node.module}.{a.name}" for a in node.names
+                    if a.name.startswith("_") and not a.name.startswith("__")]
+    return bad
+
+
+def test_no_module_imports_another_modules_private_names():
+    bad = [f"{p.relative_to(REPO)} imports {name}" for p in
+           sorted([*ROOT.rglob("*.py"), *(REPO / "agents").rglob("*.py")])
+           for name in _private_imports(p)]
+    assert not bad, "\n".join(bad)
+
+
+def test_nothing_in_pmk_net_imports_the_robot_folders_upward():
+    """The robots' own folders (agents/ at the repository's top, pmk_net.agents installed) are
+    reached only through the pmk_net.robots entry points, never imported by the package."""
+    bad = [f"{p.relative_to(ROOT)} imports {name}" for p in ROOT.rglob("*.py") for name in imports(p)
+           if name.split(".")[0] == "agents" or name.startswith("pmk_net.agents")]
+    assert not bad, "\n".join(bad)
+
+
+def test_no_module_is_over_450_lines():
+    long = [f"{p.relative_to(REPO)}: {n} lines" for p in
+            sorted([*ROOT.rglob("*.py"), *(REPO / "agents").rglob("*.py")])
+            if (n := len(p.read_text().splitlines())) > MAX_LINES]
+    assert not long, f"split these by idea (at most {MAX_LINES} lines a module):\n" + "\n".join(long)
+
+
+def test_robots_know_no_ground_truth_by_construction():
+    """A robot agent imports nothing of the simulator (scene files hold the true positions) and
+    never asks the world for its ground truth: it gets the catalogue from the world process."""
+    bad = []
+    for path in sorted([*(ROOT / "robot").rglob("*.py"), *(REPO / "agents").rglob("*.py")]):
+        for name in imports(path):
+            if name == "pmk_net.sim" or name.startswith("pmk_net.sim.") or name.split(".")[0] in OWNERS:
+                bad.append(f"{path.relative_to(REPO)} imports {name}")
+        text = path.read_text()
+        bad += [f"{path.relative_to(REPO)} reads the ground truth" for word in ("ground_truth", '"truth"')
+                if word in text]
+    assert not bad, "\n".join(bad)
+
+
+def test_the_robot_entry_points_name_each_robot_folder():
+    from pmk_net.robot.registry import known_robots, robot_config
+
+    folders = sorted(p.parent.name for p in (REPO / "agents").glob("*/config.py"))
+    assert known_robots() == folders == ["tiago", "yumi"]
+    assert all(robot_config(n).robot == n for n in folders)
+
+
+def test_an_unknown_robot_is_refused_by_name():
+    from pmk_net.errors import BadArguments
+    from pmk_net.robot.registry import robot_config
+
+    with pytest.raises(BadArguments, match=r"no robot 'r2d2' is installed \(known: tiago, yumi"):
+        robot_config("r2d2")
+
+
+@pytest.mark.slow
+def test_the_wheel_installs_one_top_level_name(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
+                          "-q", "-w", str(tmp_path), str(REPO)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    (wheel,) = tmp_path.glob("pmk_net-*.whl")
+    with zipfile.ZipFile(wheel) as z:
+        names = z.namelist()
+    tops = {n.split("/")[0] for n in names}
+    assert tops == {"pmk_net", f"{wheel.name.split('-')[0]}-{wheel.name.split('-')[1]}.dist-info"}, tops
+    for shipped in ("pmk_net/agents/yumi/config.py", "pmk_net/agents/tiago/config.py",
+                    "pmk_net/robot/run.py", "pmk_net/ontology/pmk.ttl", "pmk_net/scenes/ioclab.toml"):
+        assert shipped in names
+    entry = next(n for n in names if n.endswith("entry_points.txt"))
+    with zipfile.ZipFile(wheel) as z:
+        text = z.read(entry).decode()
+    assert "[pmk_net.robots]" in text and "yumi = pmk_net.agents.yumi.config:CONFIG" in text

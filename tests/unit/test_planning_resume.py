@@ -8,8 +8,8 @@ from types import SimpleNamespace
 import pytest
 from rdflib import Graph, Literal, URIRef
 
-from agents import resume
-from agents.knowing import LocalKnowledge
+from pmk_net.robot import resume
+from pmk_net.robot.knowing import LocalKnowledge
 from pmk_net.knowledge.ontology import load_ontology
 from pmk_net.planning.tasks import load_task
 from pmk_net.vocab import IOC, PMK
@@ -84,7 +84,7 @@ def test_a_task_any_robot_says_failed_has_ended_whatever_the_others_say(ontology
     """Each robot writes the task's status in its own graph, so the merged view may hold
     "running" (the YuMi's) beside "failed" (the TIAGo's): a lingering robot must see the end
     (it waited 900 s for a TIAGo that had failed)."""
-    from agents.run import _task_ended
+    from pmk_net.robot.run import _task_ended
 
     task = load_task(ontology, "ServeWine")
     for said in (["running", "failed"], ["failed", "running"], ["running", "done"], ["running"]):

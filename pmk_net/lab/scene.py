@@ -46,11 +46,10 @@ def check(files: tuple[str, ...]) -> None:
 
 
 def _sensors() -> dict[str, str]:
-    """World camera id -> the ontology IRI of its sensor, from the robots' configurations."""
-    from agents.tiago.config import CONFIG as TIAGO
-    from agents.yumi.config import CONFIG as YUMI
+    """World camera id -> the ontology IRI of its sensor, from the installed robots' configurations."""
+    from pmk_net.robot.registry import known_robots, robot_config
 
-    return {**YUMI.cameras, **TIAGO.cameras}
+    return {cam: iri for name in known_robots() for cam, iri in robot_config(name).cameras.items()}
 
 
 @scene.command("pictures")
@@ -62,7 +61,7 @@ def pictures(file: str, out_dir: str | None, renderer: str) -> None:
     """Each camera's frame with its detections drawn, and a top view with the relations."""
     from rdflib import Graph
 
-    from agents.build import tagged_objects
+    from pmk_net.robot.build import tagged_objects
     from pmk_net.knowledge.ontology import load_ontology
     from pmk_net.perception import Sensor, TagDetector, observe
     from pmk_net.perception.observe import observation_triples
@@ -74,7 +73,7 @@ def pictures(file: str, out_dir: str | None, renderer: str) -> None:
     onto = load_ontology()
     sc = load_scene(file, onto)
     out = Path(out_dir or f"logs/scene-{sc.world}")
-    objects = tagged_objects(sc)
+    objects = tagged_objects(sc.catalogue())
     names = {o.tag: o.iri.rsplit("/", 1)[-1] for o in objects}
     sensors = _sensors()
     world = World(sc, renderer=renderer)

@@ -63,9 +63,11 @@ class Supervisor:
         self.events: queue.Queue[tuple[str, str | None]] = queue.Queue()
         self.echo = echo
 
-    def start(self, name: str, args: list[str]) -> Child:
-        env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONHASHSEED": "0"}
-        proc = subprocess.Popen([sys.executable, *args], stdout=subprocess.PIPE, stderr=None,
+    def start(self, name: str, args: list[str], env: dict[str, str] | None = None) -> Child:
+        """Start ``pmk ARGS…`` as child ``name`` (its log lines tagged with the name)."""
+        env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONHASHSEED": "0",
+               "PMK_LOG_TAG": name.rstrip("'"), **(env or {})}
+        proc = subprocess.Popen([sys.executable, "-m", "pmk_net.cli", *args], stdout=subprocess.PIPE, stderr=None,
                                 stdin=subprocess.DEVNULL, text=True, bufsize=1, env=env)
         child = Child(name, proc)
         self.children.append(child)
@@ -183,12 +185,12 @@ def start_lab(sup: "Supervisor", *, scene: Path, world: str, seed: str, peer: li
               robot_args: list[str]) -> None:
     """The world process on ``seed``, then the recorder, then each robot's agent, every one
     waited for before the next (the recorder must hear the agents' first deltas)."""
-    sup.start("world", ["-m", "pmk_net.sim.server", "--scene", str(scene), "--world", world, "--listen", seed])
+    sup.start("world", ["sim", "--scene", str(scene), "--world", world, "--listen", seed])
     sup.wait_line("world", lambda l: l.startswith("{") and json.loads(l).get("ready"), 120)
-    sup.start("record", ["-m", "pmk_net.cli", "record", *peer, "-o", str(mcap)])
+    sup.start("record", ["record", *peer, "-o", str(mcap)])
     sup.wait_line("record", lambda l: l.startswith("recording world"), 60)
     for robot in ROBOTS:
-        sup.start(robot, ["-m", f"agents.{robot}", *peer, "--scene", str(scene), *robot_args])
+        sup.start(robot, ["robot", robot, *peer, *robot_args])
 
 
 def run_demo(name: str, scene: Path, world: str, zenoh_opts: Any, log_dir: Path, timeout: float,

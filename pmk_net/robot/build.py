@@ -1,4 +1,4 @@
-"""Assemble one robot's mission from its configuration, the scene catalogue and the ontology."""
+"""Assemble one robot's mission from its configuration, the world's catalogue and the ontology."""
 
 from __future__ import annotations
 
@@ -7,13 +7,14 @@ from typing import Any, Callable
 
 from rdflib import Graph, Literal, URIRef
 
-from agents.execution import Body, Executor
-from agents.knowing import robot_facts
-from agents.mission import Mission
-from agents.perceiving import Eyes
+from pmk_net.robot.execution import Body, Executor
+from pmk_net.robot.knowing import robot_facts
+from pmk_net.robot.mission import Mission
+from pmk_net.robot.perceiving import Eyes
 from pmk_net.perception import TaggedObject
 from pmk_net.planning.tasks import load_task
 from pmk_net.vocab import IOC, PMK, RDF, individual
+from pmk_net.wire.world import Catalogue
 
 __all__ = ["RobotConfig", "build_mission", "tagged_objects"]
 
@@ -33,11 +34,9 @@ class RobotConfig:
     side_offset: float = 0.0
 
 
-def tagged_objects(scene: Any) -> list[TaggedObject]:
-    """The catalogue: tag ids, individuals, classes and class sizes (never positions)."""
-    cat = scene.catalogue()
-    return [TaggedObject.of(o, size=scene.object(o.id).size, shape=scene.object(o.id).shape)
-            for o in cat.objects]
+def tagged_objects(catalogue: Catalogue) -> list[TaggedObject]:
+    """What perception needs of the catalogue: tag ids, individuals, classes and sizes."""
+    return [TaggedObject.of(o) for o in catalogue.objects]
 
 
 def _reach(onto: Graph, arms: dict[str, str | None]) -> tuple[float, float]:
@@ -49,18 +48,18 @@ def _reach(onto: Graph, arms: dict[str, str | None]) -> tuple[float, float]:
     return 0.3, 0.8
 
 
-def build_mission(cfg: RobotConfig, *, scene: Any, world_link: Any, knowledge: Any,
+def build_mission(cfg: RobotConfig, *, catalogue: Catalogue, world_link: Any, knowledge: Any,
                   ontology: Graph, task: str, say: Callable[[str], None],
                   fault: Callable | None = None, max_replans: int = 2) -> Mission:
-    me = next(r for r in scene.catalogue().robots if r.id == cfg.robot)
-    mine = robot_facts(scene.world, cfg.robot, cfg.cls, me.position, me.yaw)
+    me = catalogue.robot(cfg.robot)
+    mine = robot_facts(catalogue.world, cfg.robot, cfg.cls, me.position, me.yaw)
     the_task = load_task(ontology, task)
     if the_task.scope({str(IOC[cfg.cls])}).served:
         # where the customer waits is what the serving robot is told, like its own pose
-        c = URIRef(individual(scene.world, "customer"))
+        c = URIRef(individual(catalogue.world, "customer"))
         mine += [(c, RDF.type, IOC.Customer)] + [
             (c, p, Literal(float(v))) for p, v in
-            zip((PMK.positionX, PMK.positionY, PMK.positionZ), scene.customer)]
+            zip((PMK.positionX, PMK.positionY, PMK.positionZ), catalogue.customer)]
     knowledge.assert_facts(add=mine)
     grippers = {a: str(g) for a in cfg.arms if (g := ontology.value(URIRef(a), PMK.hasGripper))}
     body = Body(robot=cfg.robot, arm_names=dict(cfg.arms), grippers=grippers,
@@ -71,10 +70,10 @@ def build_mission(cfg: RobotConfig, *, scene: Any, world_link: Any, knowledge: A
     look_sensor = cfg.cameras.get(cfg.look_camera or "")
     mount = ontology.value(URIRef(look_sensor), PMK.mountedOn) if look_sensor else None
     body.look_arm = str(mount) if mount is not None and str(mount) in cfg.arms else None
-    eyes = Eyes(world_link, knowledge, ontology, tagged_objects(scene), cfg.cameras)
+    eyes = Eyes(world_link, knowledge, ontology, tagged_objects(catalogue), cfg.cameras)
     ex = Executor(world_link, knowledge, eyes, body, say, fault=fault)
-    ex.pose_facts = [t for t in mine if t[0] == URIRef(individual(scene.world, cfg.robot))]
-    return Mission(world=scene.world, robot=cfg.robot, robot_class=cfg.cls,
+    ex.pose_facts = [t for t in mine if t[0] == URIRef(individual(catalogue.world, cfg.robot))]
+    return Mission(world=catalogue.world, robot=cfg.robot, robot_class=cfg.cls,
                    task=the_task, knowledge=knowledge, ontology=ontology,
                    executor=ex, say=say, max_replans=max_replans)
 

@@ -13,10 +13,10 @@ from typing import Any, Callable
 
 from rdflib import Graph, URIRef
 
-from agents import resume
-from agents.execution import Executor, StepFailed
-from agents.knowing import all_poses, pose_of, rows, short, status_facts
-from agents.report import print_plan, print_transcript, step_line
+from pmk_net.robot import resume
+from pmk_net.robot.execution import Executor, StepFailed
+from pmk_net.robot.knowing import all_poses, pose_of, rows, short, status_facts
+from pmk_net.robot.report import print_plan, print_transcript, step_line
 from pmk_net.errors import MissingFact, NoPlan, PmkError
 from pmk_net.planning import execute as ex
 from pmk_net.planning.session import Session, instances, prepare

@@ -17,8 +17,8 @@ from typing import Any, Callable
 
 from rdflib import Literal, URIRef
 
-from agents.knowing import all_poses, pose_of, short
-from agents.perceiving import Eyes, WorldLink
+from pmk_net.robot.knowing import all_poses, pose_of, short
+from pmk_net.robot.perceiving import Eyes, WorldLink
 from pmk_net.errors import PmkError
 from pmk_net.perception import Observation
 from pmk_net.perception.track import carried

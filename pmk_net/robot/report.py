@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Callable
 
-from agents.knowing import short
+from pmk_net.robot.knowing import short
 from pmk_net.planning.inquiry import Exchange
 from pmk_net.planning.model import Plan, Step
 

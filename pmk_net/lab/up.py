@@ -15,7 +15,7 @@ from typing import Any
 
 import click
 
-from pmk_net.agent.demo import Supervisor, shipped_scene, start_lab
+from pmk_net.lab.demo import Supervisor, shipped_scene, start_lab
 from pmk_net.transport.config import free_port
 from pmk_net.cliopts import world_options
 

@@ -14,13 +14,13 @@ from typing import TYPE_CHECKING
 
 from rdflib import URIRef
 
-from agents.knowing import all_poses, own_values, pose_of, rows, short
+from pmk_net.robot.knowing import all_poses, own_values, pose_of, rows, short
 from pmk_net.errors import MissingFact, PmkError
 from pmk_net.planning.session import goal_of, instances
 from pmk_net.vocab import PMK, RDFS
 
 if TYPE_CHECKING:
-    from agents.mission import Mission
+    from pmk_net.robot.mission import Mission
 
 __all__ = ["recall", "seed_own", "describe", "already_done", "feel_hands", "take_hands", "goal_reached"]
 
