@@ -154,7 +154,7 @@ def _holdings(agent) -> dict:
             "triples": sum(len(w.triples) for w in writers), "merged": len(r.merged.graph),
             "history_closed": len(h._order), "history_open": len(h._open),
             "inbox": agent._inbox.qsize(), "py_blocks": sys.getallocatedblocks(),
-            "mismatches": len(agent._mismatches), "members": len(agent.membership.members),
+            "mismatches": len(agent.receiver.mismatches), "members": len(agent.membership.members),
             "log_fetches": c.get("sync.log_fetches", 0), "log_served": c.get("log.served", 0),
             "snapshots_served": c.get("snapshot.served", 0), **GC.to_dict()}
 

@@ -25,17 +25,18 @@ from pmk_net.agent import heap
 from pmk_net.agent.answering import Answerer
 from pmk_net.agent.loading import load_knowledge_base
 from pmk_net.agent.membership import Membership
+from pmk_net.agent.receiving import Receiver
 from pmk_net.agent.serving import Server
 from pmk_net.agent.stats import Stats
 from pmk_net.agent.sync import Sync
-from pmk_net.errors import BadArguments, PmkError, WrongWriter
+from pmk_net.errors import BadArguments, PmkError
 from pmk_net.knowledge.history import FactHistory
-from pmk_net.knowledge.replica import Impersonation, Replica
+from pmk_net.knowledge.replica import Replica
 from pmk_net.transport.config import ZenohOptions
 from pmk_net.transport.events import Fetched, Presence, Request, Sample
 from pmk_net.transport.link import Link
 from pmk_net.vocab import check_name
-from pmk_net.wire import Delta, Digest, LogReply, QueryReply, Snapshot, Source
+from pmk_net.wire import Delta, Digest, QueryReply, Source
 from pmk_net.wire.codec import Triple, decode_triple, encode_triple
 
 __all__ = ["Agent", "AgentTimeout"]
@@ -102,13 +103,16 @@ class Agent:
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
         self.link = Link(world, name, self.opts, self._inbox.put)
         self.sync = Sync(name, self.replica, self._fetch_log, self._fetch_snapshot, stats=self.stats)
-        self.server = Server(self)
-        self._waiters: list[_Waiter] = []
-        self._thread: threading.Thread | None = None
         self._joined = threading.Event()
         self._peer_seen = threading.Event()
         self._join_replies = 0
-        self._mismatches: set[tuple[str, str, int]] = set()
+        self.receiver = Receiver(name=name, replica=self.replica, sync=self.sync, membership=self.membership,
+                                 peers=self.peers, stats=self.stats, ontology_hash=self.ontology_hash,
+                                 on_peer=self._peer_seen.set, on_joined=self._on_joined)
+        self.server = Server(world=world, name=name, replica=self.replica, answerer=self.answerer,
+                             stats=self.stats, link=self.link)
+        self._waiters: list[_Waiter] = []
+        self._thread: threading.Thread | None = None
         self._stopping = False
         self._heap_held = False
 
@@ -275,13 +279,13 @@ class Agent:
     def _dispatch(self, ev: object) -> None:
         try:
             if isinstance(ev, Sample):
-                self._on_delta(ev) if ev.kind == "delta" else self._on_digest(ev)
+                self.receiver.delta(ev) if ev.kind == "delta" else self.receiver.digest(ev)
             elif isinstance(ev, Request):
                 self.server.handle(ev)
             elif isinstance(ev, Presence):
-                self._on_presence(ev)
+                self.receiver.presence(ev)
             elif isinstance(ev, Fetched):
-                self._on_fetched(ev)
+                self.receiver.fetched(ev)
             elif isinstance(ev, _Call):
                 self._on_call(ev)
         except Exception:  # the loop must outlive any bug in one handler
@@ -329,123 +333,9 @@ class Agent:
         self.stats.count("deltas.published")
         return delta
 
-    # --- incoming -----------------------------------------------------------------------------
-    def _on_delta(self, s: Sample) -> None:
-        self.stats.count("deltas.received")
-        try:
-            if s.agent is None:
-                raise WrongWriter(f"a delta on key {s.key}, which names no valid agent")
-            delta = Delta.from_msgpack(s.payload)
-            if delta.agent != s.agent:
-                raise WrongWriter(f"a delta of {delta.agent} on the key of {s.agent}")
-        except PmkError as exc:
-            self.stats.reject("delta", exc)
-            return
-        self._offer(delta, s.agent, s.payload)
-
-    def _offer(self, delta: Delta, who: str | None, raw: bytes | None = None) -> None:
-        try:
-            offer = self.replica.offer(delta, raw)
-        except Impersonation as exc:
-            self.stats.reject("delta", exc, "impersonation")
-            return
-        except PmkError as exc:
-            self.stats.reject("delta", exc)
-            return
-        self.stats.count(f"deltas.{offer.status}")
-        if offer.gap:
-            self.sync.on_gap(delta.agent, offer.gap, who)
-
-    def _on_digest(self, s: Sample) -> None:
-        try:
-            d = Digest.from_msgpack(s.payload)
-            if d.agent != s.agent:
-                raise WrongWriter(f"a digest of {d.agent} on the key of {s.agent}")
-        except PmkError as exc:
-            self.stats.reject("digest", exc)
-            return
-        self.stats.count("digests.received")
-        if d.agent == self.name:
-            self.stats.reject("digest", WrongWriter(f"a digest of {self.name} it did not send"), "impersonation")
-            return
-        known = self.peers.get(d.agent)
-        if d.ontology != self.ontology_hash and (known is None or known.ontology != d.ontology):
-            log.warning("agent %s loads another ontology release (%s…, here %s…)", d.agent,
-                        d.ontology[:12], self.ontology_hash[:12])
-            self.stats.count("digests.ontology_differs")
-        self.peers[d.agent] = d
-        self._peer_seen.set()
-        self._check_hashes(d)
-        self.sync.on_digest(d)
-
-    def _check_hashes(self, d: Digest) -> None:
-        """Equal seqs must mean equal hashes (§6); a difference means two histories of a writer."""
-        mine = self.replica.hashes()
-        for writer, seq in d.vv.items():
-            if seq and seq == self.replica.seq(writer) and d.hashes.get(writer) != mine.get(writer):
-                key = (d.agent, writer, seq)
-                if key not in self._mismatches:
-                    self._mismatches.add(key)
-                    self.stats.reject("digest", ValueError(
-                        f"{d.agent} holds {writer}@{seq} with hash {str(d.hashes.get(writer))[:12]}…, "
-                        f"here {mine.get(writer, '')[:12]}…"), "hash_mismatch")
-
-    def _on_presence(self, p: Presence) -> None:
-        if p.agent is None:
-            self.stats.reject("agents", WrongWriter(f"a liveliness token {p.key} that names no valid agent"),
-                              "bad_name")
-            return
-        self.membership.seen(p.agent, p.alive, time.time_ns())
-        if p.agent != self.name:
-            if p.alive:
-                self._peer_seen.set()
-            self.stats.count("members.joined" if p.alive else "members.left")
-
-    def _on_fetched(self, f: Fetched) -> None:
-        ctx = f.context
-        self.sync.release(ctx)
-        for raw in f.errors:
-            self.stats.count(f"fetch.{f.kind}.errors")
-            log.info("agent %s: a %s fetch got an error reply: %r", self.name, f.kind, raw[:200])
-        if f.kind == "log":
-            self._on_log_replies(f)
-        else:
-            self._on_snapshots(f)
-
-    def _on_log_replies(self, f: Fetched) -> None:
-        writer = f.context[1]
-        before = self.replica.seq(writer)
-        for key, raw in f.ok:
-            try:
-                reply = LogReply.from_msgpack(raw)
-            except PmkError as exc:
-                self.stats.reject("log_reply", exc)
-                continue
-            for delta in reply.deltas:
-                self._offer(delta, None)
-        self.sync.after_log(f.context, before)
-
-    def _on_snapshots(self, f: Fetched) -> None:
-        snaps = []
-        for key, raw in f.ok:
-            try:
-                snaps.append(Snapshot.from_msgpack(raw))
-            except PmkError as exc:
-                self.stats.reject("snapshot_reply", exc)
-        snaps = [s for s in snaps if s.agent != self.name]
-        # the most advanced first; the others can only add writers it lacks (never roll back)
-        snaps.sort(key=lambda s: (-sum(s.vv.values()), s.agent))
-        for snap in snaps:
-            try:
-                self.replica.load_snapshot(snap)
-                self.stats.count("snapshots.loaded")
-            except PmkError as exc:
-                self.stats.reject("snapshot_reply", exc)
-        for writer, gap in self.replica.gaps().items():
-            self.sync.on_gap(writer, gap, None)
-        if f.context and f.context[-1] == "join":
-            self._join_replies = len(snaps)
-            self._joined.set()
+    def _on_joined(self, snapshots: int) -> None:
+        self._join_replies = snapshots
+        self._joined.set()
 
     # --- fetches, run by the link in the background --------------------------------------------
     def _fetch_log(self, writer: str, start: int, end: int, ctx: Any) -> None:

@@ -8,18 +8,17 @@ whole timeout (NOTES.md).
 from __future__ import annotations
 
 import logging
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from pmk_net.agent.answering import args_of
+from pmk_net.agent.answering import Answerer, args_of
+from pmk_net.agent.stats import Stats
 from pmk_net.errors import BadArguments, PmkError, ProtocolError
+from pmk_net.knowledge.replica import Replica
 from pmk_net.transport import keys
 from pmk_net.transport.events import Request
 from pmk_net.vocab import NAME_RE
 from pmk_net.wire import LogReply, QueryError, QueryReply
 from pmk_net.wire.codec import pack, unpack
-
-if TYPE_CHECKING:
-    from pmk_net.agent.runtime import Agent
 
 __all__ = ["Server", "LOG_CHUNK", "error_payload"]
 
@@ -30,8 +29,13 @@ LOG_CHUNK = 1000
 
 
 class Server:
-    def __init__(self, agent: "Agent") -> None:
-        self.agent = agent
+    """Answers the requests of this agent's queryables from ``replica`` (through ``answerer``
+    for queries) and publishes each query's answer record on ``link``."""
+
+    def __init__(self, *, world: str, name: str, replica: Replica, answerer: Answerer, stats: Stats,
+                 link: Any) -> None:
+        self.world, self.name, self.replica = world, name, replica
+        self.answerer, self.stats, self.link = answerer, stats, link
 
     def handle(self, req: Request) -> None:
         try:
@@ -45,14 +49,13 @@ class Server:
             req.close()
 
     def _error(self, req: Request, where: str, exc: PmkError) -> None:
-        self.agent.stats.reject(where, exc)
-        req.reply_err(error_payload(self.agent.name, QueryError(error=exc.code, message=str(exc))))
+        self.stats.reject(where, exc)
+        req.reply_err(error_payload(self.name, QueryError(error=exc.code, message=str(exc))))
 
     # --- queries ----------------------------------------------------------------------------
     def _query(self, req: Request) -> None:
-        a = self.agent
         predicate, args, error = req.predicate or "", None, None
-        a.stats.count("queries.received")
+        self.stats.count("queries.received")
         if not keys.PREDICATE_RE.match(predicate):
             error = BadArguments(f"ask one predicate by its kebab-case name: query/<agent>/<predicate>, "
                                  f"got {req.key!r}")
@@ -62,48 +65,45 @@ class Server:
             except ProtocolError as exc:
                 error = exc
         if error is not None:
-            a.stats.reject("query", error)
-        reply, err, record, _ = a.answerer.handle(predicate, args, error)
+            self.stats.reject("query", error)
+        reply, err, record, _ = self.answerer.handle(predicate, args, error)
         if reply is not None:
-            req.reply(keys.query(a.world, a.name, predicate), reply.to_msgpack())
+            req.reply(keys.query(self.world, self.name, predicate), reply.to_msgpack())
         else:
-            req.reply_err(error_payload(a.name, err))
+            req.reply_err(error_payload(self.name, err))
         if keys.PREDICATE_RE.match(predicate):
-            a.link.put_answer(predicate, record.to_msgpack())
+            self.link.put_answer(predicate, record.to_msgpack())
 
     def ask(self, predicate: str, args: dict[str, Any], record: bool) -> QueryReply:
         """A local question from robot code: answered like a query, recorded like one."""
-        a = self.agent
-        reply, _err, rec, exc = a.answerer.handle(predicate, args)
+        reply, _err, rec, exc = self.answerer.handle(predicate, args)
         if record and keys.PREDICATE_RE.match(predicate):
-            a.link.put_answer(predicate, rec.to_msgpack())
+            self.link.put_answer(predicate, rec.to_msgpack())
         if exc is not None:
             raise exc
         return reply
 
     # --- log and snapshot --------------------------------------------------------------------
     def _log(self, req: Request) -> None:
-        a = self.agent
         writer = req.agent or ""
         try:
             if not NAME_RE.match(writer):
                 raise BadArguments(f"ask the log of one writer: log/<agent>, got {req.key!r}")
             if req.payload:
                 unpack(req.payload)
-            if writer not in a.replica.writers or a.replica.seq(writer) == 0:
+            if writer not in self.replica.writers or self.replica.seq(writer) == 0:
                 return  # other holders answer; silence here is not an error
-            start, end = _range(req.params, a.replica.seq(writer))
+            start, end = _range(req.params, self.replica.seq(writer))
         except PmkError as exc:
             self._error(req, "log", exc)
             return
-        deltas = a.replica.log(writer, start, end)
-        a.stats.count("log.served")
-        key = keys.log(a.world, writer)
+        deltas = self.replica.log(writer, start, end)
+        self.stats.count("log.served")
+        key = keys.log(self.world, writer)
         for i in range(0, max(len(deltas), 1), LOG_CHUNK):
-            req.reply(key, LogReply(agent=a.name, deltas=tuple(deltas[i:i + LOG_CHUNK])).to_msgpack())
+            req.reply(key, LogReply(agent=self.name, deltas=tuple(deltas[i:i + LOG_CHUNK])).to_msgpack())
 
     def _snapshot(self, req: Request) -> None:
-        a = self.agent
         try:
             if req.payload:
                 unpack(req.payload)
@@ -112,8 +112,8 @@ class Server:
         except PmkError as exc:
             self._error(req, "snapshot", exc)
             return
-        a.stats.count("snapshot.served")
-        req.reply(keys.snapshot(a.world, a.name), a.replica.snapshot().to_msgpack())
+        self.stats.count("snapshot.served")
+        req.reply(keys.snapshot(self.world, self.name), self.replica.snapshot().to_msgpack())
 
 
 def error_payload(agent: str, err: QueryError) -> bytes:

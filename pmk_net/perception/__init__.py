@@ -5,7 +5,8 @@ frame's ``camera2world``) → ``observe`` (tag pose → an ``Observation`` of th
 caller's catalogue names) → ``Tracker`` (observations → add/remove lists of a delta).
 """
 
-from pmk_net.perception.detect import FAMILY, Detection, Rejection, TagDetector, TagPose
+from pmk_net.perception.detect import Detection, Rejection, TagDetector, TagPose
+from pmk_net.perception.family import FAMILY
 from pmk_net.perception.observe import (
     Observation, Perception, Sensor, TaggedObject, observation_triples, observe,
 )

@@ -18,20 +18,14 @@ import numpy as np
 
 from pmk_net.errors import PerceptionError
 from pmk_net.geometry import Frame, apply, rotation_z, transform
+from pmk_net.perception.family import CELL_PX, FAMILY, FAMILY_CELLS, tag_dictionary, tag_image
 
-__all__ = ["FAMILY", "FAMILY_CELLS", "tag_dictionary", "Detection", "TagPose", "Rejection",
+__all__ = ["Detection", "TagPose", "Rejection",
            "TagDetector"]
 
-FAMILY = "apriltag-36h11"
-#: cells across the black square: 6 data cells and a one-cell black border on each side
-FAMILY_CELLS = 8
 #: APRILTAG refinement reports corners this far right of and below the true ones (NOTES.md
 #: says 0.5; against projected ground truth in both renderers it measured 0.42-0.45)
 APRILTAG_OFFSET_PX = 0.43
-
-
-def tag_dictionary() -> cv2.aruco.Dictionary:
-    return cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,8 +227,6 @@ def _solve(corners: np.ndarray, K: np.ndarray, tag_size: float) -> list[tuple[np
 def _aligned(grey: np.ndarray, det: Detection) -> Detection | None:
     """``det`` with its corners from the homography that best maps the tag's own pattern onto
     the image (cv2.findTransformECC), or None when that does not converge nearby."""
-    from pmk_net.perception.tag_assets import CELL_PX, tag_image
-
     tpl = tag_image(det.tag_id).astype(np.float32)
     a, b = CELL_PX - 0.5, tpl.shape[0] - CELL_PX - 0.5  # the black square's corners
     src = np.array([[a, a], [b, a], [b, b], [a, b]], np.float32)

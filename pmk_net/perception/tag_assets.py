@@ -14,24 +14,13 @@ import sys
 from pathlib import Path
 
 import cv2
-import numpy as np
 
-from pmk_net.perception.detect import FAMILY_CELLS, tag_dictionary
+from pmk_net.perception.family import HALF_QUAD, tag_image
 
 __all__ = ["write_tag_assets", "TAG_IDS", "ASSET_DIR"]
 
 TAG_IDS = range(32)
 ASSET_DIR = Path(__file__).resolve().parent.parent / "sim" / "assets" / "tags"
-CELL_PX = 8
-#: the quad's half side relative to the black square: one white cell beyond the border
-HALF_QUAD = (FAMILY_CELLS + 2) / FAMILY_CELLS / 2.0
-
-
-def tag_image(tag_id: int) -> np.ndarray:
-    """The marker with its white margin, grey uint8 (a square of (cells + 2) * CELL_PX)."""
-    inner = cv2.aruco.generateImageMarker(tag_dictionary(), tag_id, FAMILY_CELLS * CELL_PX, 1)
-    return cv2.copyMakeBorder(inner, CELL_PX, CELL_PX, CELL_PX, CELL_PX,
-                              cv2.BORDER_CONSTANT, value=255)
 
 
 def _obj_text(tag_id: int) -> str:

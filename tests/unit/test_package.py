@@ -170,3 +170,42 @@ def test_the_wheel_installs_one_top_level_name(tmp_path):
     with zipfile.ZipFile(wheel) as z:
         text = z.read(entry).decode()
     assert "[pmk_net.robots]" in text and "yumi = pmk_net.agents.yumi.config:CONFIG" in text
+
+
+def _module_graph() -> dict[str, set[str]]:
+    """Module -> the pmk_net modules it imports when it runs (at the top or inside a function;
+    not under ``if TYPE_CHECKING:``, which never runs)."""
+    mods = {}
+    for p in ROOT.rglob("*.py"):
+        name = ".".join(p.relative_to(ROOT.parent).with_suffix("").parts)
+        mods[name.removesuffix(".__init__")] = p
+    graph = {}
+    for name, path in mods.items():
+        tree = ast.parse(path.read_text(), filename=str(path))
+        skip = {id(n) for node in ast.walk(tree) if isinstance(node, ast.If)
+                and "TYPE_CHECKING" in ast.unparse(node.test) for n in ast.walk(node)}
+        deps = set()
+        for node in ast.walk(tree):
+            if id(node) in skip:
+                continue
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                deps |= {f"{node.module}.{a.name}" if f"{node.module}.{a.name}" in mods else node.module
+                         for a in node.names}
+            elif isinstance(node, ast.Import):
+                deps |= {a.name for a in node.names}
+        graph[name] = {d for d in deps if d in mods and d != name}
+    return graph
+
+
+def test_no_import_cycle_runs():
+    graph, cycles = _module_graph(), []
+    for start in graph:  # a depth-first walk back to the start: small graph, plain search
+        stack = [(start, [start])]
+        while stack:
+            node, path = stack.pop()
+            for nxt in graph[node]:
+                if nxt == start:
+                    cycles.append(" -> ".join(path + [start]))
+                elif nxt not in path and len(path) < 8:
+                    stack.append((nxt, path + [nxt]))
+    assert not cycles, "import cycles:\n" + "\n".join(sorted(set(cycles))[:20])

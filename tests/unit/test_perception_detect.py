@@ -10,7 +10,7 @@ import pytest
 from pmk_net.errors import PerceptionError
 from pmk_net.geometry import Frame, apply, invert, look_at, rotation_angle, rotation_z, transform
 from pmk_net.perception import Sensor, TaggedObject, TagDetector, observation_triples, observe
-from pmk_net.perception.tag_assets import HALF_QUAD, tag_image
+from pmk_net.perception.family import HALF_QUAD, tag_image
 from pmk_net.vocab import PMK, RDF, XSD
 
 W, H = 640, 480
