@@ -5,12 +5,11 @@ Each tag id gets ``tag<id>.png`` (the AprilTag 36h11 marker with a one-cell whit
 is 1 m across (scale it by the tag size), image top towards +y, image right towards +x, so
 that the marker frame OpenCV reports equals the frame of the quad.
 
-    python -m pmk_net.perception.tag_assets            # writes pmk_net/sim/assets/tags/
+    python tools/make_assets.py            # writes pmk_net/sim/assets/tags/ and yumi.urdf
 """
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import cv2
@@ -55,8 +54,3 @@ def write_tag_assets(out: Path = ASSET_DIR, ids: range = TAG_IDS) -> list[Path]:
         (out / f"tag{i}.obj").write_text(_obj_text(i))
         written += [png, out / f"tag{i}.mtl", out / f"tag{i}.obj"]
     return written
-
-
-if __name__ == "__main__":
-    files = write_tag_assets(Path(sys.argv[1]) if len(sys.argv) > 1 else ASSET_DIR)
-    print(f"wrote {len(files)} files")

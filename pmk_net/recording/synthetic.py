@@ -2,7 +2,7 @@
 deltas and digests in phases, and replicates its peers' deltas — load for recording tests and
 ``bench/recording.py`` that crosses real zenoh sessions without the robot stack.
 
-    python -m pmk_net.recording.synthetic --world w --agent a --peer b --connect tcp/127.0.0.1:7447
+    python bench/synthetic_writer.py --world w --agent a --peer b --connect tcp/127.0.0.1:7447
 
 Phases end at a barrier: after its phase's deltas a writer waits until it holds every peer's
 deltas of that phase, publishes its digest, and waits for every peer's digest of the phase.
@@ -19,11 +19,9 @@ import sys
 import threading
 import time
 
-import click
 from rdflib import Literal, URIRef
 from rdflib.namespace import RDF, XSD
 
-from pmk_net.cliopts import world_options
 from pmk_net.errors import PmkError
 from pmk_net.knowledge.replica import Replica
 from pmk_net.transport import keys
@@ -137,21 +135,3 @@ class SyntheticWriter:
                 self.digests[info.agent] = Digest.from_msgpack(payload)
         except PmkError:
             self.rejected += 1
-
-
-@click.command()
-@world_options
-@click.option("--agent", required=True)
-@click.option("--peer", "peers", multiple=True, help="Another synthetic writer to wait for.")
-@click.option("--phases", default=2, show_default=True)
-@click.option("--deltas", default=50, show_default=True, help="Deltas per phase.")
-@click.option("--triples", default=10, show_default=True, help="Triples per delta (about).")
-@click.option("--seed", default=0)
-def main(world: str, zenoh_opts: ZenohOptions, agent: str, peers: tuple[str, ...], phases: int,
-         deltas: int, triples: int, seed: int) -> None:
-    writer = SyntheticWriter(world, agent, peers, zenoh_opts, seed=seed)
-    writer.run(phases, deltas, triples)
-
-
-if __name__ == "__main__":
-    main()

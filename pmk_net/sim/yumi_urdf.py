@@ -7,7 +7,7 @@ mounted pitched 45 degrees down so the axis-2 range covers the table; its tool p
 shoulder when stretched. Fingers are prismatic, 0-25 mm each. The left wrist carries
 ``yumi_left_camera`` (optical frame along the tool axis, OpenCV convention).
 
-Run ``python -m pmk_net.sim.yumi_urdf`` after changing a figure here.
+Run ``python tools/make_assets.py`` after changing a figure here.
 """
 
 from __future__ import annotations
@@ -126,7 +126,3 @@ def write(path: Path | None = None) -> Path:
     path = path or Path(__file__).resolve().parent / "assets" / "yumi.urdf"
     path.write_text(urdf(), encoding="utf-8")
     return path
-
-
-if __name__ == "__main__":
-    print(write())

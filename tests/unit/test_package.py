@@ -155,8 +155,13 @@ def test_an_unknown_robot_is_refused_by_name():
 
 @pytest.mark.slow
 def test_the_wheel_installs_one_top_level_name(tmp_path):
+    import shutil
+
+    src = tmp_path / "src"  # a copy: setuptools writes build/ beside the sources it builds
+    shutil.copytree(REPO, src, ignore=shutil.ignore_patterns(".git", ".venv", "logs", "build", "*.egg-info",
+                                                             "__pycache__", ".hypothesis", ".pytest_cache"))
     out = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
-                          "-q", "-w", str(tmp_path), str(REPO)], capture_output=True, text=True)
+                          "-q", "-w", str(tmp_path), str(src)], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr[-2000:]
     (wheel,) = tmp_path.glob("pmk_net-*.whl")
     with zipfile.ZipFile(wheel) as z:
@@ -209,3 +214,15 @@ def test_no_import_cycle_runs():
                 elif nxt not in path and len(path) < 8:
                     stack.append((nxt, path + [nxt]))
     assert not cycles, "import cycles:\n" + "\n".join(sorted(set(cycles))[:20])
+
+
+def test_only_cli_reads_argv_or_configures_logging():
+    bad = []
+    for path in ROOT.rglob("*.py"):
+        if path == ROOT / "cli.py":
+            continue
+        text = path.read_text()
+        for word in ("sys.argv", "basicConfig", '__name__ == "__main__"', "addHandler("):
+            if word in text:
+                bad.append(f"{path.relative_to(ROOT)}: {word}")
+    assert not bad, "only pmk_net/cli.py reads argv or sets up logging (tools/ and bench/ may):\n" + "\n".join(bad)
