@@ -24,7 +24,7 @@ from pmk_net.reasoning.geometry import boxes_from_pose
 from pmk_net.reasoning.kb import Kb, to_float
 from pmk_net.vocab import PMK, RDF
 
-__all__ = ["Located", "locate", "AABB_PROPS", "POSE_PROPS"]
+__all__ = ["Located", "locate", "size_of", "AABB_PROPS", "POSE_PROPS"]
 
 POSE_PROPS = (PMK.positionX, PMK.positionY, PMK.positionZ)
 AABB_PROPS = (PMK.aabbMinX, PMK.aabbMinY, PMK.aabbMinZ, PMK.aabbMaxX, PMK.aabbMaxY, PMK.aabbMaxZ)
@@ -68,8 +68,11 @@ def _class_sizes(kb: Kb, x: URIRef, cache: dict, key: tuple | None = None) -> tu
     return cache[key]
 
 
-def _size_of(kb: Kb, x, own: list[dict], cache: dict,
+def size_of(kb: Kb, x, own: list[dict], cache: dict,
              key: tuple | None = None) -> tuple[list[float], bool] | str:
+    """``([width, depth, height], round)`` of ``x`` from its own values (``own``: one map
+    individual -> value for each of SIZE_PROPS) or else its classes'; a sentence saying what is
+    missing when neither states it (a cylinder's diameter stands for its width and depth)."""
     mine = [to_float(col.get(x)) for col in own]
     if any(v is None for v in mine):
         inherited = _class_sizes(kb, x, cache, key)
@@ -118,7 +121,7 @@ def locate(kb: Kb, only: set | None = None) -> Located:
             names = [str(n).split("#")[1] for n, v in zip(POSE_PROPS, p) if v is None]
             out.skipped[x] = "no pmk:" + ", pmk:".join(names) + " (and no complete pmk:aabb*)"
             continue
-        size = _size_of(kb, x, own_size, size_cache, key)
+        size = size_of(kb, x, own_size, size_cache, key)
         if isinstance(size, str):
             out.skipped[x] = size
             continue

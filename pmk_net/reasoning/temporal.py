@@ -22,7 +22,7 @@ from pmk_net.reasoning.args import Arg, resolve
 from pmk_net.reasoning.context import Answer
 from pmk_net.reasoning.geometry import RELATIONS, Tolerances, boxes_from_pose, relation_matrices
 from pmk_net.reasoning.kb import Kb, to_float
-from pmk_net.reasoning.scene import AABB_PROPS, POSE_PROPS, _size_of
+from pmk_net.reasoning.scene import AABB_PROPS, POSE_PROPS, size_of
 from pmk_net.reasoning.spatial import between
 from pmk_net.vocab import IOC, OWL, PMK, RDF, RDFS, XSD
 
@@ -71,7 +71,7 @@ def _box_at(kb: Kb, x, state: dict, cache: dict):
     if any(v is None for v in pos):
         return None
     if ("size", x) not in cache:  # an artifact's size does not change through time
-        cache[("size", x)] = _size_of(kb, x, [{} for _ in range(4)], cache)
+        cache[("size", x)] = size_of(kb, x, [{} for _ in range(4)], cache)
     size = cache[("size", x)]
     if isinstance(size, str):
         raise MissingFact(kb.name(x), size)

@@ -33,25 +33,9 @@ from typing import TYPE_CHECKING, Any, Callable
 import numpy as np
 
 from pmk_net.errors import BadArguments
-from pmk_net.geometry import look_at
+from pmk_net.geometry import look_at, rotation_z
 from pmk_net.sim import motion
-from pmk_net.sim.grasping import (  # noqa: F401 - the helpers the actions share
-    _vec,
-    _num,
-    _unit,
-    _shoulder,
-    _horizontal_from,
-    _grasp_frames,
-    _target,
-    _palm_point,
-    _palm_frames,
-    _rot_z_matrix,
-    _rot_z,
-    _choose_grasp,
-    _chain,
-    _approach_hits,
-    _rim_points,
-)
+from pmk_net.sim.grasping import choose_grasp, grasp_frames, num, rim_points, shoulder, unit, vec
 from pmk_net.sim.robots import Arm, Robot
 
 if TYPE_CHECKING:
@@ -76,10 +60,10 @@ def _result(ok: bool, reason: str, action: dict[str, Any], robot: Robot, arm: Ar
 # -- simple moves --------------------------------------------------------------------------------
 def _move(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     arm = robot.arm(a.get("arm"))
-    p = _vec(a, "position")
+    p = vec(a, "position")
     R = None
     if "approach" in a:
-        R = motion.tool_rotation(_unit(_vec(a, "approach"), "approach"), a.get("closing", (0, 0, 1)))
+        R = motion.tool_rotation(unit(vec(a, "approach"), "approach"), a.get("closing", (0, 0, 1)))
     detour = a.get("detour", True)
     if not isinstance(detour, bool):
         raise BadArguments(f"action 'move': 'detour' must be true or false, got {detour!r}")
@@ -109,15 +93,15 @@ def _look(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     if camera not in robot.cameras:
         raise BadArguments(f"action 'look': robot {robot.id} has no camera {camera!r} "
                            f"(cameras: {', '.join(robot.cameras)})")
-    target = _vec(a, "target")
+    target = vec(a, "target")
     if robot.cls == "TIAGo":
         return _look_head(world, robot, a, camera, target)
     arm = next(arm for arm in robot.arms.values() if arm.name == "left")
     link = robot.l(robot.cameras[camera].link)
-    eyes = [_vec(a, "eye")] if "eye" in a else _eye_candidates(robot, arm, target)
+    eyes = [vec(a, "eye")] if "eye" in a else _eye_candidates(robot, arm, target)
     why = ""
     for eye in eyes:
-        R = look_at(eye, target, up=(0, 0, 1) if abs(_unit(target - eye, "sight")[2]) < 0.95 else (0, 1, 0))[:3, :3]
+        R = look_at(eye, target, up=(0, 0, 1) if abs(unit(target - eye, "sight")[2]) < 0.95 else (0, 1, 0))[:3, :3]
         ik = robot.kin_solve(arm, eye, R, link=link)
         if ik.ok:
             err = motion.move_joints(world, robot, arm.joints, ik.q)
@@ -128,9 +112,9 @@ def _look(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
 
 
 def _eye_candidates(robot: Robot, arm: Arm, target: np.ndarray) -> list[np.ndarray]:
-    toward = _shoulder(robot, arm) - target
+    toward = shoulder(robot, arm) - target
     toward[2] = 0.0
-    toward = _unit(toward, "direction to the arm")
+    toward = unit(toward, "direction to the arm")
     return [target + toward * back + np.array([0, 0, up]) for back, up in
             ((0.15, 0.35), (0.25, 0.3), (0.1, 0.45), (0.3, 0.2), (0.05, 0.3))]
 
@@ -146,7 +130,7 @@ def _look_head(world: "World", robot: Robot, a: dict[str, Any], camera: str, tar
     for _ in range(60):
         kin.set_joints(q)
         p, R = kin.link_pose(link)
-        d = _unit(target - p, "line of sight")
+        d = unit(target - p, "line of sight")
         err = np.cross(R[:, 2], d)
         if np.linalg.norm(err) < 1e-3:
             break
@@ -203,18 +187,18 @@ def _grasped_body(world: "World", robot: Robot, arm: Arm) -> int | None:
 
 def _grasp(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     arm = robot.arm(a.get("arm"))
-    g = _vec(a, "position")
-    lift = _num(a, "lift", 0.2, 0.0, 0.5)
+    g = vec(a, "position")
+    lift = num(a, "lift", 0.2, 0.0, 0.5)
     slip = a.get("slip", False) or arm.slip
     if arm.held is not None:
         return _result(False, "the gripper already holds something", a, robot, arm)
     top = a.get("mode", "lateral") == "top"
     aimed = g
-    width = _num(a, "width", 0.0, 0.0, 0.2)
-    closing = _unit(_vec(a, "closing"), "closing") if top and "closing" in a else None
+    width = num(a, "width", 0.0, 0.0, 0.2)
+    closing = unit(vec(a, "closing"), "closing") if top and "closing" in a else None
     # a top grasp of a cup: each rim point clear of the handle in turn, the fingers closing
     # radially there (a closing across the rim at another point knocked the cup, seen)
-    tries = _rim_points(world, robot, arm, g, closing) if top else [(g, None)]
+    tries = rim_points(world, robot, arm, g, closing) if top else [(g, None)]
     plan = None
     for again in (False, True):
         if again:
@@ -223,7 +207,7 @@ def _grasp(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
             motion.go_home(world, robot, arm)  # the solutions found depend on where the arm starts
         for rim, radial in tries:
             ai = {**a, "closing": radial.tolist()} if radial is not None else a
-            plan = _choose_grasp(world, robot, arm, _grasp_frames(robot, arm, ai, rim), rim, top, lift, width)
+            plan = choose_grasp(world, robot, arm, grasp_frames(robot, arm, ai, rim), rim, top, lift, width)
             if plan is not None:
                 g, a = rim, ai
                 break
@@ -289,8 +273,8 @@ def _opening(arm: Arm, width: float) -> list[float]:
 
 def _place(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     arm = robot.arm(a.get("arm"))
-    p = _vec(a, "position")
-    retreat = _num(a, "retreat", 0.08, 0.0, 0.3)
+    p = vec(a, "position")
+    retreat = num(a, "retreat", 0.08, 0.0, 0.3)
     if arm.held is None:
         return _result(False, "nothing is held to place", a, robot, arm)
     _, R_held = robot.tcp_pose(arm)
@@ -299,7 +283,7 @@ def _place(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     aim = np.array(arm.extra.get("aim", (0.0, 0.0, 0.0)))
     target = p
     for t in (0.0, 0.4, -0.4, 0.8, -0.8, 1.2, -1.2):
-        R = _rot_z_matrix(t) @ R_held
+        R = rotation_z(t) @ R_held
         p = target - R @ aim
         above = p + np.array([0, 0, 0.10])
         if motion.approach_config(robot, arm, above, R, [p], tries=1, world=world) is not None:
@@ -340,10 +324,10 @@ def _handover(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
 # -- pushing -------------------------------------------------------------------------------------
 def _push(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     arm = robot.arm(a.get("arm"))
-    contact = _vec(a, "contact")
-    d = _vec(a, "direction", n=len(a.get("direction", [])) if len(a.get("direction", [])) in (2, 3) else 3)
-    d = _unit(np.array([d[0], d[1], 0.0]), "direction")
-    dist = _num(a, "distance", 0.1, 0.0, 0.5)
+    contact = vec(a, "contact")
+    d = vec(a, "direction", n=len(a.get("direction", [])) if len(a.get("direction", [])) in (2, 3) else 3)
+    d = unit(np.array([d[0], d[1], 0.0]), "direction")
+    dist = num(a, "distance", 0.1, 0.0, 0.5)
     if arm.held is not None:
         return _result(False, "cannot push while holding an object", a, robot, arm)
     # fingers down, half open: the object sits in the fork between the fingertips
@@ -385,7 +369,7 @@ def _drive(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     """Turn, drive straight, turn (a differential base), stopping on a collision."""
     if robot.cls != "TIAGo":
         raise BadArguments(f"action 'drive': robot {robot.id} has no mobile base")
-    gx, gy, gyaw = _vec(a, "pose")
+    gx, gy, gyaw = vec(a, "pose")
     pos, yaw = robot.base_frame()
     x, y = pos[0], pos[1]
     heading = math.atan2(gy - y, gx - x) if math.hypot(gx - x, gy - y) > 0.02 else yaw

@@ -19,7 +19,7 @@ from pmk_net.sim.robots import Arm, Robot
 if TYPE_CHECKING:
     from pmk_net.sim.world import World
 
-def _vec(action: dict[str, Any], key: str, n: int = 3, default: Any = None) -> np.ndarray:
+def vec(action: dict[str, Any], key: str, n: int = 3, default: Any = None) -> np.ndarray:
     v = action.get(key, default)
     if v is None:
         raise BadArguments(f"action {action.get('type')!r}: missing {key!r} ([{', '.join('xyz'[:n])}])")
@@ -32,44 +32,44 @@ def _vec(action: dict[str, Any], key: str, n: int = 3, default: Any = None) -> n
     return arr
 
 
-def _num(action: dict[str, Any], key: str, default: float, lo: float, hi: float) -> float:
+def num(action: dict[str, Any], key: str, default: float, lo: float, hi: float) -> float:
     v = action.get(key, default)
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
         raise BadArguments(f"action {action.get('type')!r}: {key!r} must be a number in [{lo}, {hi}], got {v!r}")
     return float(v)
 
 
-def _unit(v: np.ndarray, what: str) -> np.ndarray:
+def unit(v: np.ndarray, what: str) -> np.ndarray:
     n = float(np.linalg.norm(v))
     if n < 1e-9:
         raise BadArguments(f"{what} must be a non-zero direction")
     return v / n
 
 
-def _shoulder(robot: Robot, arm: Arm) -> np.ndarray:
+def shoulder(robot: Robot, arm: Arm) -> np.ndarray:
     s = robot.client.getLinkState(robot.body, arm.joints[1], computeForwardKinematics=True)
     return np.array(s[4])
 
 
 def _horizontal_from(robot: Robot, arm: Arm, point: np.ndarray) -> np.ndarray:
-    d = point - _shoulder(robot, arm)
+    d = point - shoulder(robot, arm)
     d[2] = 0.0
-    return _unit(d, "the direction from the arm to the point")
+    return unit(d, "the direction from the arm to the point")
 
 
-def _grasp_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> list[np.ndarray]:
+def grasp_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> list[np.ndarray]:
     mode = a.get("mode", "lateral")
     if mode not in ("lateral", "top"):
         raise BadArguments(f"action 'grasp': mode must be 'lateral' or 'top', got {mode!r}")
     if mode == "top" and robot.cls == "TIAGo":
         return _claw_frames(robot, arm, a, g)
     if mode == "top":
-        closing = _vec(a, "closing", default=_horizontal_from(robot, arm, g).tolist())
+        closing = vec(a, "closing", default=_horizontal_from(robot, arm, g).tolist())
         return [motion.tool_rotation((0, 0, -1), closing), motion.tool_rotation((0, 0, -1), -closing)]
     if robot.cls == "TIAGo":
         return _palm_frames(robot, arm, a, g)
     if "approach" in a:
-        apps = [_unit(_vec(a, "approach"), "approach")]
+        apps = [unit(vec(a, "approach"), "approach")]
     else:  # from the arm's shoulder first, then turned either way (clear of box walls, say)
         base = _horizontal_from(robot, arm, g)
         apps = [_rot_z(base, t) for t in (0.0, 0.5, -0.5)]
@@ -78,7 +78,7 @@ def _grasp_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> l
         for pitch in (0.0, 0.35):  # tilt the approach down when the level one is out of reach
             d = app.copy()
             d[2] = 0.0
-            d = _unit(d, "approach") * math.cos(pitch) + np.array([0, 0, -math.sin(pitch)])
+            d = unit(d, "approach") * math.cos(pitch) + np.array([0, 0, -math.sin(pitch)])
             for up in (1, -1):
                 frames.append(motion.tool_rotation(d, np.cross([0, 0, up], d)))
     return frames
@@ -123,11 +123,11 @@ def _palm_point(world: "World", R: np.ndarray, g: np.ndarray, width: float) -> n
 def _palm_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> list[np.ndarray]:
     """TIAGo: the fingers' wall (normal along the tool's y) faces the object, level and across
     it, so that curling them wraps it; the thumb down first (the frames that held in tests)."""
-    base = _unit(_vec(a, "approach"), "approach") if "approach" in a else _horizontal_from(robot, arm, g)
+    base = unit(vec(a, "approach"), "approach") if "approach" in a else _horizontal_from(robot, arm, g)
     frames = []
     for up in (-1.0, 1.0):
         for t in (0.0, 0.4, -0.4, 0.8, -0.8):
-            d = _unit(_rot_z(np.array([base[0], base[1], 0.0]), t), "approach")
+            d = unit(_rot_z(np.array([base[0], base[1], 0.0]), t), "approach")
             z = np.array([0.0, 0.0, up])
             frames.append(np.column_stack([np.cross(d, z), d, z]))
     return frames
@@ -138,11 +138,11 @@ def _claw_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> li
     (tool y) horizontal towards the object's axis, pressed against the outside of its wall near
     the top. The side first: where the agent aims (``closing`` points from the axis to the rim
     point), then turned either way."""
-    out = _unit(_vec(a, "closing"), "closing") if "closing" in a else -_horizontal_from(robot, arm, g)
+    out = unit(vec(a, "closing"), "closing") if "closing" in a else -_horizontal_from(robot, arm, g)
     frames = []
     for t in (0.0, 0.5, -0.5, 1.0, -1.0):
         n = -_rot_z(np.array([out[0], out[1], 0.0]), t)
-        n = _unit(n, "closing")
+        n = unit(n, "closing")
         down = np.array([0.0, 0.0, -1.0])
         frames.append(np.column_stack([down, n, np.cross(down, n)]))
     return frames
@@ -160,17 +160,12 @@ def _claw_point(world: "World", R: np.ndarray, g: np.ndarray) -> np.ndarray | No
     return rim - R @ np.array([CLAW_RIM_X, HAND_WALL_Y + r - 0.002, 0.0])
 
 
-def _rot_z_matrix(t: float) -> np.ndarray:
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def _rot_z(v: np.ndarray, t: float) -> np.ndarray:
     c, s = math.cos(t), math.sin(t)
     return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]])
 
 
-def _choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray], g: np.ndarray, top: bool,
+def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray], g: np.ndarray, top: bool,
                   lift: float, width: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]] | None:
     """The first grasp frame reachable through its whole approach (above, pre-grasp, grasp,
     lift) whose arm sweeps through no other object's box."""
@@ -221,7 +216,7 @@ def _approach_hits(world: "World", robot: Robot, arm: Arm, configs: list[tuple[f
     return any(motion.config_hits(world, robot, arm, q, margin=0.01, spare=g) for q in configs)
 
 
-def _rim_points(world: "World", robot: Robot, arm: Arm, g: np.ndarray,
+def rim_points(world: "World", robot: Robot, arm: Arm, g: np.ndarray,
                 closing: np.ndarray | None = None) -> list[tuple[np.ndarray, np.ndarray | None]]:
     """A top grasp aimed at a cup's axis closes on its wall: the points of the rim clear of the
     handle, nearest the arm first, each with the radial direction the fingers close along (the
@@ -240,7 +235,7 @@ def _rim_points(world: "World", robot: Robot, arm: Arm, g: np.ndarray,
         r = obj.size[0] / 2 - min(obj.wall, 0.006) / 2
         if closing is not None:
             c = np.array([closing[0], closing[1], 0.0])
-            c = _unit(c, "closing")
+            c = unit(c, "closing")
             dirs = sorted((c, -c), key=lambda d: -float(d @ toward))
         else:
             dirs = [_rot_z(toward, t) for t in (0.0, 0.6, -0.6, 1.2, -1.2, 1.8, -1.8)]

@@ -78,7 +78,14 @@ def float_lexical(value: float) -> str:
     return repr(value)
 
 
-def _iri(value: str, role: str) -> URIRef:
+def intern_iri(value: str, role: str = "IRI") -> URIRef:
+    """The decoder's own URIRef for an absolute IRI; :class:`BadTerm` naming ``role`` if it is
+    not one. Sets and dicts keyed by these find the terms of decoded deltas by identity,
+    skipping ``URIRef.__eq__``.
+
+    >>> intern_iri("http://a/s") is intern_iri("http://a/s")
+    True
+    """
     cached = _IRI_CACHE.get(value)
     if cached is not None:
         return cached
@@ -93,16 +100,10 @@ def _iri(value: str, role: str) -> URIRef:
     return iri
 
 
-def intern_iri(value: str) -> URIRef:
-    """The decoder's own URIRef for an absolute IRI (BadTerm if it is not one): sets and dicts
-    keyed by these find the terms of decoded deltas by identity, skipping ``URIRef.__eq__``."""
-    return _iri(value, "IRI")
-
-
 def decode_term(value: Any, role: str = "object") -> Term:
     """A msgpack value of §3 → an rdflib term; :class:`BadTerm` when it breaks §3."""
     if isinstance(value, str):
-        return _iri(value, role)
+        return intern_iri(value, role)
     if isinstance(value, bool):
         return _TRUE if value else _FALSE
     if isinstance(value, int):
@@ -114,7 +115,7 @@ def decode_term(value: Any, role: str = "object") -> Term:
         if len(value) == 1:
             return Literal(lex)
         if len(value) == 2 and isinstance(value[1], str):
-            dt = _iri(value[1], "datatype")
+            dt = intern_iri(value[1], "datatype")
             if dt == XSD.string:
                 return Literal(lex)
             check = _LEXICAL_CHECKS.get(dt)
@@ -171,7 +172,7 @@ def decode_triple(value: Any) -> Triple:
         raise BadTerm("subject must be an IRI (a literal cannot be a subject)", s)
     if not isinstance(p, str):
         raise BadTerm("predicate must be an IRI", p)
-    return (_iri(s, "subject"), _iri(p, "predicate"), decode_term(o, "object"))  # type: ignore[return-value]
+    return (intern_iri(s, "subject"), intern_iri(p, "predicate"), decode_term(o, "object"))  # type: ignore[return-value]
 
 
 def encode_triple(triple: Triple) -> list[Any]:

@@ -15,7 +15,7 @@ from typing import Any, Mapping
 from pmk_net.errors import BadName, BadTerm, ProtocolError, UnsupportedVersion
 from pmk_net.vocab import NAME_RE, PROTOCOL_VERSION
 from pmk_net.wire.codec import (
-    MAX_PAYLOAD, Triple, decode_triples, encode_triples, pack, unpack, _iri,
+    MAX_PAYLOAD, Triple, decode_triples, encode_triples, pack, unpack, intern_iri,
 )
 
 __all__ = [
@@ -84,7 +84,7 @@ class Source:
             if value.get(key) is not None:
                 if not isinstance(value[key], str):
                     raise ProtocolError(f"source.{key} must be an IRI string")
-                _iri(value[key], f"source.{key}")
+                intern_iri(value[key], f"source.{key}")
         if value.get("note") is not None and not isinstance(value["note"], str):
             raise ProtocolError("source.note must be a string")
         return cls(sensor=value.get("sensor"), algorithm=value.get("algorithm"), note=value.get("note"))
@@ -120,7 +120,7 @@ class Delta:
         if type(msg.get("v")) is not int or msg.get("v") != PROTOCOL_VERSION:  # 1.0 and True are not 1
             raise UnsupportedVersion(msg.get("v"), PROTOCOL_VERSION)
         graph = _field(msg, "graph", str, "the writer's graph IRI")
-        _iri(graph, "graph")
+        intern_iri(graph, "graph")
         return cls(agent=_agent(msg), seq=_uint(msg, "seq", "a sequence number", 1),
                    time_ns=_uint(msg, "time_ns", "a time in ns"), graph=graph,
                    add=decode_triples(msg.get("add", []), "add"),
@@ -182,7 +182,7 @@ class Snapshot:
         for g, ts in graphs_in.items():
             if not isinstance(g, str):
                 raise ProtocolError("graph names must be IRI strings")
-            _iri(g, "graph")
+            intern_iri(g, "graph")
             graphs[g] = decode_triples(ts, f"graphs[{g}]")
         times: dict[str, tuple[int, ...]] = {}
         for g, ts in (msg.get("times") or {}).items():
