@@ -2,7 +2,7 @@
 
 Pure geometry on perceived poses (``Pose``: bottom-face centre and world AABB, as perception
 asserts them) and PMK answers (grasp parts, push regions, region centres); nothing here reads
-the simulator. The world's action vocabulary is that of ``pmk_net.sim.actions``.
+the simulator. The world's actions are the records of ``pmk_net.wire.actions``.
 
 >>> can = Pose(position=(0.0, 0.43, 0.89), lo=(-0.0275, 0.4025, 0.89), hi=(0.0275, 0.4575, 1.04))
 >>> table = Pose(position=(0.0, 0.33, 0.765), lo=(-0.15, 0.1275, 0.765), hi=(0.15, 0.5325, 0.89))
@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 from pmk_net.errors import BadArguments, MissingFact
+from pmk_net.wire import actions as act
 
 __all__ = ["Pose", "Push", "push_plan", "push_plans", "grasp_part", "grasp_action", "place_action",
            "push_action", "station", "PUSH_MARGIN"]
@@ -118,7 +119,7 @@ def grasp_part(constraints: dict, approach: str) -> dict:
     raise MissingFact(str(constraints.get("artifact", "the artifact")), f"{approach} grasp part")
 
 
-def grasp_action(arm: str | None, obj: Pose, part: dict, approach: str, lift: float = 0.12) -> dict:
+def grasp_action(arm: str | None, obj: Pose, part: dict, approach: str, lift: float = 0.12) -> act.Grasp:
     """A grasp of ``part`` (its height above the base, its width) of the perceived object."""
     h, w = part.get("height"), part.get("width")
     if h is None or w is None:
@@ -129,30 +130,20 @@ def grasp_action(arm: str | None, obj: Pose, part: dict, approach: str, lift: fl
         z = obj.position[2] + h - min(0.02, h / 2)
     else:
         z = z + h
-    action = {"type": "grasp", "mode": approach, "position": [x, y, z], "width": float(w),
-              "lift": lift}
-    if arm:
-        action["arm"] = arm
-    return action
+    return act.Grasp(arm=arm or None, mode=approach, position=(x, y, z), width=float(w), lift=lift)
 
 
 def place_action(arm: str | None, centre: Sequence[float], surface_top: float, part: dict,
-                 approach: str) -> dict:
+                 approach: str) -> act.Place:
     """Release the held object so that it stands at ``centre`` on the surface."""
     h = float(part.get("height") or 0.0)
     z = surface_top + (h - min(0.02, h / 2) if approach == "top" else h) + 0.006
-    action = {"type": "place", "position": [float(centre[0]), float(centre[1]), z]}
-    if arm:
-        action["arm"] = arm
-    return action
+    return act.Place(arm=arm or None, position=(float(centre[0]), float(centre[1]), z))
 
 
-def push_action(arm: str | None, push: Push) -> dict:
-    action = {"type": "push", "contact": list(push.contact), "direction": list(push.direction),
-              "distance": round(push.distance + 0.005, 4)}
-    if arm:
-        action["arm"] = arm
-    return action
+def push_action(arm: str | None, push: Push) -> act.Push:
+    return act.Push(arm=arm or None, contact=push.contact, direction=push.direction,
+                    distance=round(push.distance + 0.005, 4))
 
 
 def station(target: Sequence[float], surface: Pose, *, reach: tuple[float, float],

@@ -26,10 +26,16 @@ from pmk_net.planning import execute as ex
 from pmk_net.planning.model import Step
 from pmk_net.planning.situation import Survey
 from pmk_net.vocab import PMK, individual
+from pmk_net.wire import actions as act
 
 __all__ = ["StepFailed", "Executor", "Body"]
 
 log = logging.getLogger(__name__)
+
+
+def _keeping(rot: list) -> dict[str, tuple[float, ...]]:
+    """A move's ``approach`` and ``closing`` that keep the hand as ``rot`` (its tool rotation) has it."""
+    return {"approach": tuple(r[0] for r in rot), "closing": tuple(r[1] for r in rot)}
 
 
 class StepFailed(PmkError):
@@ -59,7 +65,8 @@ class Executor:
     """Executes steps for one robot; ``say`` prints progress lines."""
 
     def __init__(self, world: WorldLink, knowledge: Any, eyes: Eyes, body: Body,
-                 say: Callable[[str], None], *, fault: Callable[[Step, dict], dict] | None = None) -> None:
+                 say: Callable[[str], None], *,
+                 fault: Callable[[Step, act.Action], act.Action] | None = None) -> None:
         self.world, self.k, self.eyes, self.body, self.say = world, knowledge, eyes, body, say
         self.fault = fault or (lambda step, action: action)
         self.grasps: dict[str, tuple[dict, str]] = {}   # artifact -> (part, approach)
@@ -81,9 +88,8 @@ class Executor:
         if where is not None and self.body.look_camera and (want is None or want not in seen):
             if self.body.look_arm in self.held:
                 return seen
-            res = self.world.act(self.body.robot, {"type": "look", "camera": self.body.look_camera,
-                                                   "target": list(where)})
-            if res.get("ok"):
+            res = self.world.act(self.body.robot, act.Look(camera=self.body.look_camera, target=where))
+            if res.ok:
                 seen.update(self.eyes.look(self.body.look_camera))
         return seen
 
@@ -110,12 +116,12 @@ class Executor:
             return
         if math.dist(here, rest) < 0.02:
             return
-        keep = {"approach": [r[0] for r in rot], "closing": [r[1] for r in rot]}
+        keep = _keeping(rot)
         high = max(here[2], rest[2]) + 0.15
         for p in ([here[0], here[1], high], [rest[0], rest[1], high]):
-            res = self.world.act(self.body.robot, {"type": "move", "arm": name, "position": p, **keep})
-            if not res.get("ok"):  # on to the next: an arm left low over what it placed
-                log.info("rest waypoint %s: %s", p, res.get("reason"))  # sweeps it when it looks
+            res = self.world.act(self.body.robot, act.Move(arm=name, position=p, **keep))
+            if not res.ok:  # on to the next: an arm left low over what it placed
+                log.info("rest waypoint %s: %s", p, res.reason)  # sweeps it when it looks
 
     def recover(self, name: str | None, lift: bool = True) -> None:
         """After a restart, where an arm rested at the start is not known: raise the tool
@@ -124,11 +130,11 @@ class Executor:
         state = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
         here, rot = state.get("tcp_position"), state.get("tcp_rotation")
         if here and rot and lift:
-            keep = {"approach": [r[0] for r in rot], "closing": [r[1] for r in rot]}
-            self.world.act(self.body.robot, {"type": "move", "arm": name,
-                                             "position": [here[0], here[1], here[2] + 0.15], **keep})
-        res = self.world.act(self.body.robot, {"type": "home", **({"arm": name} if name else {})})
-        log.info("home %s: %s", name, res.get("reason") or "ok")
+            keep = _keeping(rot)
+            self.world.act(self.body.robot, act.Move(arm=name, position=[here[0], here[1], here[2] + 0.15],
+                                                     **keep))
+        res = self.world.act(self.body.robot, act.Home(arm=name or None))
+        log.info("home %s: %s", name, res.reason or "ok")
         now = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
         self.rest[name or "arm"] = now.get("tcp_position")
 
@@ -224,12 +230,12 @@ class Executor:
             except PmkError as exc:  # the step's own outcome, or its StepFailed, is what counts
                 log.warning("after %s: the held objects' poses were not asserted: %s", step.pddl, exc)
 
-    def _act(self, step: Step, action: dict) -> dict:
+    def _act(self, step: Step, action: act.Action) -> act.ActionResult:
         action = self.fault(step, action)
         res = self.world.act(self.body.robot, action)
-        if res.get("tcp_position") and step.arm:
-            self.last_tcp[step.arm] = res["tcp_position"]
-        log.info("%s -> %s", action, {k: res.get(k) for k in ("ok", "reason")})
+        if res.tcp_position and step.arm:
+            self.last_tcp[step.arm] = list(res.tcp_position)
+        log.info("%s -> %s", action.to_dict(), {"ok": res.ok, "reason": res.reason})
         return res
 
     def _arm(self, step: Step) -> str | None:
@@ -243,37 +249,36 @@ class Executor:
         res = self._grasp(step, action, before)
         seen = self.see()
         obs = seen.get(o)
-        if not res.get("ok"):  # the robot's own sense of touch already says no
-            raise StepFailed(step, f"the grasp failed: {res.get('reason')}"
+        if not res.ok:  # the robot's own sense of touch already says no
+            raise StepFailed(step, f"the grasp failed: {res.reason}"
                                    + (f"; perception sees {short(o)} at z {obs.position[2]:.3f} m" if obs else
                                       f"; perception no longer sees {short(o)}"))
         if obs is not None and obs.position[2] < before.position[2] + 0.03:
             raise StepFailed(step, f"perception still sees {short(o)} at z {obs.position[2]:.3f} m "
                                    f"(before {before.position[2]:.3f} m): it was not lifted"
-                                   + (f" (the arm reported: {res.get('reason')})" if res.get("reason") else ""))
+                                   + (f" (the arm reported: {res.reason})" if res.reason else ""))
         self.grasps[o] = (part, step.approach or "lateral")
         self.held[step.arm or ""] = o
-        lifted = (before.position[0], before.position[1], before.position[2] + float(action.get("lift", 0.0)))
+        lifted = (before.position[0], before.position[1], before.position[2] + action.lift)
         self.grip(step.arm or "", obs.position if obs is not None else lifted)
         self._holds(step, o)
         return (f"{short(o)} lifted by the {short(step.arm)}" if obs is not None else
                 f"{short(o)} no longer seen where it stood: held by the {short(step.arm)}")
 
-    def _grasp(self, step: Step, action: dict, obj: ex.Pose) -> dict:
+    def _grasp(self, step: Step, action: act.Grasp, obj: ex.Pose) -> act.ActionResult:
         """The world's own grasp first; if the arm cannot get there, a few other headings around
         the line from the base to the object (refused before the fingers touch anything)."""
         bx, by = self.body.base[0], self.body.base[1]
         ahead = math.atan2(obj.position[1] - by, obj.position[0] - bx)
         res = self._act(step, action)
         for turn in (0, 30, -30, 60, -60):
-            if res.get("ok") or not any(w in str(res.get("reason")) for w in ("reach", "no grasp pose")):
+            if res.ok or not any(w in res.reason for w in ("reach", "no grasp pose")):
                 return res
             h = ahead + math.radians(turn)
-            a = dict(action)
-            if a["mode"] == "lateral":
-                a["approach"] = [math.cos(h), math.sin(h), 0.0]
+            if action.mode == "lateral":
+                a = replace(action, approach=(math.cos(h), math.sin(h), 0.0))
             else:
-                a["closing"] = [-math.sin(h), math.cos(h), 0.0]
+                a = replace(action, closing=(-math.sin(h), math.cos(h), 0.0))
             res = self._act(step, a)
         return res
 
@@ -285,19 +290,19 @@ class Executor:
         tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
         if not tcp or not rot:
             return
-        keep = {"approach": [r[0] for r in rot], "closing": [r[1] for r in rot]}
+        keep = _keeping(rot)
         for lift in (0.12, 0.08, 0.05):  # the highest travel the arm reaches at both ends
             high = max(to[2], tcp[2]) + lift
             # straight lines only: a detour via home swings the held object over the table
-            res = self.world.act(self.body.robot, {"type": "move", "arm": name, "detour": False,
-                                                   "position": [tcp[0], tcp[1], high], **keep})
-            if not res.get("ok"):
+            res = self.world.act(self.body.robot, act.Move(arm=name, detour=False,
+                                                           position=[tcp[0], tcp[1], high], **keep))
+            if not res.ok:
                 continue
-            res = self.world.act(self.body.robot, {"type": "move", "arm": name, "detour": False,
-                                                   "position": [to[0], to[1], high], **keep})
-            if res.get("ok"):
+            res = self.world.act(self.body.robot, act.Move(arm=name, detour=False,
+                                                           position=[to[0], to[1], high], **keep))
+            if res.ok:
                 return
-            log.info("carry at %.2f m: %s", high, res.get("reason"))
+            log.info("carry at %.2f m: %s", high, res.reason)
 
     def _place(self, step: Step, sv: Survey) -> str:
         o, loc = step.artifact or "", step.location or ""
@@ -306,15 +311,15 @@ class Executor:
             raise StepFailed(step, f"no centre known for {short(loc)}")
         part, approach = self.grasps.get(o) or (ex.grasp_part(sv.constraints.get(o, {}), "lateral"), "lateral")
         action = ex.place_action(self._arm(step), centre, centre[2], part, approach)
-        self.carry(step, action["position"])
+        self.carry(step, list(action.position))
         self.feel()  # where it goes down: what a restart looks at if this agent dies now
         res = self._act(step, action)
-        if not res.get("ok") and "stuck" in str(res.get("reason")):
+        if not res.ok and "stuck" in res.reason:
             # open wide and let go before the arm moves on, or it drags the object along
-            self.world.act(self.body.robot, {"type": "gripper", "arm": self._arm(step), "open": True})
+            self.world.act(self.body.robot, act.Gripper(arm=self._arm(step), open=True))
         self.held.pop(step.arm or "", None)
         self._holds(step, None)
-        self.home(step, res.get("tcp_position"))
+        self.home(step, res.tcp_position)
         seen = self.see(tuple(centre), want=o)
         obs = seen.get(o)
         if obs is None:
@@ -341,16 +346,16 @@ class Executor:
         # the planned arm first, then any other free arm PMK says reaches the obstacle; the
         # world refuses an unreachable path before anything moves
         arms = [step.arm] + [a for a in sv.grasp_arms.get(o, []) if a != step.arm and a not in self.held]
-        res: dict = {}
+        res: act.ActionResult | None = None
         for arm in arms:
             for push in pushes:
                 res = self._act(step, ex.push_action(self.body.arm_names.get(arm or ""), push))
-                if res.get("ok") or "reach" not in str(res.get("reason")):
+                if res.ok or "reach" not in res.reason:
                     break
-            if res.get("ok") or "reach" not in str(res.get("reason")):
+            if res is None or res.ok or "reach" not in res.reason:
                 step = replace(step, arm=arm)
                 break
-        self.home(step, res.get("tcp_position"))
+        self.home(step, res.tcp_position if res is not None else None)
         obs = self.see(push.end(before) + (before.position[2],), want=o).get(o)
         if obs is None:
             raise StepFailed(step, f"after the push no camera sees {short(o)}")
@@ -382,10 +387,10 @@ class Executor:
         if pose is None:
             raise StepFailed(step, f"no station known for {short(to)}")
         self.tuck()
-        res = self._act(step, {"type": "drive", "pose": list(pose)})
-        if not res.get("ok"):
-            raise StepFailed(step, f"the base did not get there: {res.get('reason')}")
-        self.body.base = list(res.get("base") or pose)
+        res = self._act(step, act.Drive(pose=pose))
+        if not res.ok:
+            raise StepFailed(step, f"the base did not get there: {res.reason}")
+        self.body.base = list(res.base or pose)
         self._moved_base()
         return f"at {short(to)}: base ({self.body.base[0]:.2f}, {self.body.base[1]:.2f})"
 
@@ -400,11 +405,10 @@ class Executor:
             if not tcp or not rot:
                 continue
             x, y, yaw = self.body.base
-            keep = {"approach": [r[0] for r in rot], "closing": [r[1] for r in rot]}
+            keep = _keeping(rot)
             for reach in (0.35, 0.45):
                 p = [x + reach * math.cos(yaw), y + reach * math.sin(yaw), tcp[2] + 0.08]
-                if self.world.act(self.body.robot, {"type": "move", "arm": name, "position": p,
-                                                    **keep}).get("ok"):
+                if self.world.act(self.body.robot, act.Move(arm=name, position=p, **keep)).ok:
                     break
 
     def _serve(self, step: Step, sv: Survey) -> str:
@@ -443,11 +447,11 @@ class Executor:
         if not rot:
             return
         x, y, yaw = self.body.base
-        keep = {"approach": [r[0] for r in rot], "closing": [r[1] for r in rot]}
+        keep = _keeping(rot)
         for reach, z in ((0.5, 0.85), (0.45, 0.8), (0.55, 0.85), (0.5, 0.75)):
             p = [x + reach * math.cos(yaw), y + reach * math.sin(yaw), z]
-            res = self.world.act(self.body.robot, {"type": "move", "arm": name, "position": p, **keep})
-            if res.get("ok"):
+            res = self.world.act(self.body.robot, act.Move(arm=name, position=p, **keep))
+            if res.ok:
                 now = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
                 if not now.get("holding"):
                     return

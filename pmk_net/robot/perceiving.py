@@ -14,6 +14,7 @@ from rdflib import Graph, URIRef
 
 from pmk_net.perception import Observation, Sensor, TagDetector, TaggedObject, Tracker, observe
 from pmk_net.vocab import IOC, PMK
+from pmk_net.wire.actions import Action, ActionResult
 
 __all__ = ["WorldLink", "Knowledge", "Eyes"]
 
@@ -24,7 +25,7 @@ class WorldLink(Protocol):
     """The simulated world as an agent reaches it (``SimClient`` or an in-process ``World``)."""
 
     def frame(self, camera: str) -> Any: ...
-    def act(self, robot: str, action: dict) -> dict: ...
+    def act(self, robot: str, action: Action) -> ActionResult: ...
 
 
 class Knowledge(Protocol):

@@ -36,8 +36,12 @@ def _fault(kind: str | None, target_class: str):
     if kind != "slip":
         raise click.BadParameter(f"unknown fault {kind!r} (known: slip)")
 
-    def inject(step, action: dict) -> dict:
-        return {**action, "slip": True} if action.get("type") == "grasp" else action
+    from dataclasses import replace
+
+    from pmk_net.wire.actions import Action, Grasp
+
+    def inject(step, action: Action) -> Action:
+        return replace(action, slip=True) if isinstance(action, Grasp) else action
     return inject
 
 

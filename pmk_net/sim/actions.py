@@ -1,24 +1,11 @@
 """The actions a robot executes in the world. The agent says *where* (from what it perceived);
 the world does *how*, with physics, and reports the robot's own view of the outcome.
 
-An action is a dict with ``"type"`` and parameters (docs/architecture.md, "Simulation"):
-
-==========  =====================================================================================
-move        ``arm``, ``position`` (tool point), ``approach`` (tool x axis, optional)
-home        ``arm``
-gripper     ``arm``, ``open`` (bool)
-look        ``camera``, ``target``, ``eye`` (optional; YuMi wrist camera or TIAGo head)
-push        ``arm``, ``contact`` (point on the object's near side), ``direction``, ``distance``
-grasp       ``arm``, ``mode`` ("lateral" | "top"), ``position`` (grasp point), ``approach``,
-            ``closing`` (finger axis), ``width`` (what the fingers close on), ``lift``, ``slip``
-place       ``arm``, ``position`` (the grasp point's place at release: for a cup taken by its rim,
-            where its axis was aimed), ``retreat``
-handover    ``position`` (tool point of the right arm's place), ``grasp`` (the left arm's grasp)
-drive       ``pose`` ([x, y, yaw], TIAGo)
-==========  =====================================================================================
-
-Every call returns ``{"ok": bool, "reason": str, "action": type, "robot", "arm", "tcp_position",
-"holding", "sim_seconds", ...}`` (``drive`` adds ``base`` and, when it stops, ``bumped``);
+An action is a record of ``pmk_net.wire.actions`` (or its map, parsed through it): ``move``,
+``home``, ``gripper``, ``look``, ``push``, ``grasp``, ``place``, ``handover``, ``drive``, their
+fields in that module's table. Every call returns an :class:`~pmk_net.wire.actions.ActionResult`
+(``ok``, ``reason``, ``action``, ``robot``, ``arm``, ``tcp_position``, ``holding``,
+``sim_seconds``; ``drive`` adds ``base`` and, when it stops, ``bumped``);
 malformed input raises :class:`BadArguments` before anything moves. TIAGo's ``grasp`` presses its
 finger wall to the object (``pmk_net.sim.grasping``) instead of closing its fingers.
 """
@@ -28,77 +15,75 @@ from __future__ import annotations
 import logging
 import math
 import time
-from typing import TYPE_CHECKING, Any, Callable
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import numpy as np
 
 from pmk_net.errors import BadArguments
 from pmk_net.geometry import look_at, rotation_z
 from pmk_net.sim import motion
-from pmk_net.sim.grasping import choose_grasp, grasp_frames, num, rim_points, shoulder, unit, vec
+from pmk_net.sim.grasping import choose_grasp, grasp_frames, rim_points, shoulder, unit
 from pmk_net.sim.robots import Arm, Robot
+from pmk_net.wire.actions import (
+    Action, ActionResult, Drive, Grasp, Gripper, Handover, Home, Look, Move, Place, Push, action_from_dict,
+)
 
 if TYPE_CHECKING:
     from pmk_net.sim.world import World
 
 __all__ = ["execute", "ACTIONS"]
 
-Result = dict[str, Any]
+Result = ActionResult
 
 
-def _result(ok: bool, reason: str, action: dict[str, Any], robot: Robot, arm: Arm | None = None,
+def _result(ok: bool, reason: str, action: Action, robot: Robot, arm: Arm | None = None,
             **extra: Any) -> Result:
-    out: Result = {"ok": ok, "reason": reason or ("done" if ok else "failed"), "action": action["type"],
-                   "robot": robot.id}
     if arm is not None:
         tp, _ = robot.tcp_pose(arm)
-        out.update(arm=arm.name, tcp_position=tp.tolist(), holding=arm.held is not None)
-    out.update(extra)
-    return out
+        extra.update(arm=arm.name, tcp_position=tp.tolist(), holding=arm.held is not None)
+    return ActionResult(ok=ok, reason=reason or ("done" if ok else "failed"), action=action.TYPE, robot=robot.id,
+                        **extra)
 
 
 # -- simple moves --------------------------------------------------------------------------------
-def _move(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
-    arm = robot.arm(a.get("arm"))
-    p = vec(a, "position")
+def _move(world: "World", robot: Robot, a: Move) -> Result:
+    arm = robot.arm(a.arm)
+    p = np.array(a.position)
     R = None
-    if "approach" in a:
-        R = motion.tool_rotation(unit(vec(a, "approach"), "approach"), a.get("closing", (0, 0, 1)))
-    detour = a.get("detour", True)
-    if not isinstance(detour, bool):
-        raise BadArguments(f"action 'move': 'detour' must be true or false, got {detour!r}")
-    ok, why = motion.transit(world, robot, arm, p, R, detour=detour)
+    if a.approach is not None:
+        R = motion.tool_rotation(unit(np.array(a.approach), "approach"),
+                                 a.closing if a.closing is not None else (0, 0, 1))
+    ok, why = motion.transit(world, robot, arm, p, R, detour=a.detour)
     return _result(ok, why, a, robot, arm)
 
 
-def _home(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
-    arm = robot.arm(a.get("arm"))
+def _home(world: "World", robot: Robot, a: Home) -> Result:
+    arm = robot.arm(a.arm)
     err = motion.go_home(world, robot, arm)
     ok = err < motion.TRACK_TOL
     return _result(ok, "" if ok else f"blocked on the way home (tracking error {err:.3f})", a, robot, arm)
 
 
-def _gripper(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
-    arm = robot.arm(a.get("arm"))
-    if not isinstance(a.get("open"), bool):
-        raise BadArguments("action 'gripper': 'open' must be true or false")
-    if a["open"]:
+def _gripper(world: "World", robot: Robot, a: Gripper) -> Result:
+    arm = robot.arm(a.arm)
+    if a.open:
         _release(robot, arm)
-    motion.set_fingers(world, robot, arm, arm.finger_open if a["open"] else arm.finger_closed)
+    motion.set_fingers(world, robot, arm, arm.finger_open if a.open else arm.finger_closed)
     return _result(True, "", a, robot, arm)
 
 
-def _look(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
-    camera = a.get("camera") or next(iter(robot.cameras), None)
+def _look(world: "World", robot: Robot, a: Look) -> Result:
+    camera = a.camera or next(iter(robot.cameras), None)
     if camera not in robot.cameras:
         raise BadArguments(f"action 'look': robot {robot.id} has no camera {camera!r} "
                            f"(cameras: {', '.join(robot.cameras)})")
-    target = vec(a, "target")
+    target = np.array(a.target)
     if robot.cls == "TIAGo":
         return _look_head(world, robot, a, camera, target)
     arm = next(arm for arm in robot.arms.values() if arm.name == "left")
     link = robot.l(robot.cameras[camera].link)
-    eyes = [vec(a, "eye")] if "eye" in a else _eye_candidates(robot, arm, target)
+    eyes = [np.array(a.eye)] if a.eye is not None else _eye_candidates(robot, arm, target)
     why = ""
     for eye in eyes:
         R = look_at(eye, target, up=(0, 0, 1) if abs(unit(target - eye, "sight")[2]) < 0.95 else (0, 1, 0))[:3, :3]
@@ -119,7 +104,7 @@ def _eye_candidates(robot: Robot, arm: Arm, target: np.ndarray) -> list[np.ndarr
             ((0.15, 0.35), (0.25, 0.3), (0.1, 0.45), (0.3, 0.2), (0.05, 0.3))]
 
 
-def _look_head(world: "World", robot: Robot, a: dict[str, Any], camera: str, target: np.ndarray) -> Result:
+def _look_head(world: "World", robot: Robot, a: Look, camera: str, target: np.ndarray) -> Result:
     """Pan and tilt the head so the camera's optical axis passes through ``target``."""
     head = robot.arm(None).extra["head"]
     link = robot.l(robot.cameras[camera].link)
@@ -185,17 +170,17 @@ def _grasped_body(world: "World", robot: Robot, arm: Arm) -> int | None:
     return None
 
 
-def _grasp(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
-    arm = robot.arm(a.get("arm"))
-    g = vec(a, "position")
-    lift = num(a, "lift", 0.2, 0.0, 0.5)
-    slip = a.get("slip", False) or arm.slip
+def _grasp(world: "World", robot: Robot, a: Grasp) -> Result:
+    arm = robot.arm(a.arm)
+    g = np.array(a.position)
+    lift = a.lift
+    slip = a.slip or arm.slip
     if arm.held is not None:
         return _result(False, "the gripper already holds something", a, robot, arm)
-    top = a.get("mode", "lateral") == "top"
+    top = a.mode == "top"
     aimed = g
-    width = num(a, "width", 0.0, 0.0, 0.2)
-    closing = unit(vec(a, "closing"), "closing") if top and "closing" in a else None
+    width = a.width
+    closing = unit(np.array(a.closing), "closing") if top and a.closing is not None else None
     # a top grasp of a cup: each rim point clear of the handle in turn, the fingers closing
     # radially there (a closing across the rim at another point knocked the cup, seen)
     tries = rim_points(world, robot, arm, g, closing) if top else [(g, None)]
@@ -206,7 +191,7 @@ def _grasp(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
                 break
             motion.go_home(world, robot, arm)  # the solutions found depend on where the arm starts
         for rim, radial in tries:
-            ai = {**a, "closing": radial.tolist()} if radial is not None else a
+            ai = replace(a, closing=radial.tolist()) if radial is not None else a
             plan = choose_grasp(world, robot, arm, grasp_frames(robot, arm, ai, rim), rim, top, lift, width)
             if plan is not None:
                 g, a = rim, ai
@@ -271,10 +256,10 @@ def _opening(arm: Arm, width: float) -> list[float]:
     return [each] * len(arm.fingers) if width > 0 else arm.finger_open
 
 
-def _place(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
-    arm = robot.arm(a.get("arm"))
-    p = vec(a, "position")
-    retreat = num(a, "retreat", 0.08, 0.0, 0.3)
+def _place(world: "World", robot: Robot, a: Place) -> Result:
+    arm = robot.arm(a.arm)
+    p = np.array(a.position)
+    retreat = a.retreat
     if arm.held is None:
         return _result(False, "nothing is held to place", a, robot, arm)
     _, R_held = robot.tcp_pose(arm)
@@ -306,28 +291,24 @@ def _place(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
     return _result(ok, "" if ok else "the object stayed stuck to the fingers", a, robot, arm)
 
 
-def _handover(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
+def _handover(world: "World", robot: Robot, a: Handover) -> Result:
     """Right arm places on a surface, goes home; left arm grasps from there."""
     if robot.cls != "YuMi":
         raise BadArguments("action 'handover' needs a two-armed robot")
-    grasp = a.get("grasp")
-    if not isinstance(grasp, dict):
-        raise BadArguments("action 'handover': 'grasp' must be the left arm's grasp action")
-    placed = _place(world, robot, {"type": "place", "arm": a.get("from", "right"), "position": a.get("position")})
-    if not placed["ok"]:
-        return {**placed, "action": "handover", "step": "place"}
-    _home(world, robot, {"type": "home", "arm": a.get("from", "right")})
-    took = _grasp(world, robot, {**grasp, "type": "grasp", "arm": a.get("to", "left")})
-    return {**took, "action": "handover", "step": "grasp"}
+    placed = _place(world, robot, Place(arm=a.from_arm, position=a.position))
+    if not placed.ok:
+        return replace(placed, action=a.TYPE, step="place")
+    _home(world, robot, Home(arm=a.from_arm))
+    took = _grasp(world, robot, replace(a.grasp, arm=a.to_arm))
+    return replace(took, action=a.TYPE, step="grasp")
 
 
 # -- pushing -------------------------------------------------------------------------------------
-def _push(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
-    arm = robot.arm(a.get("arm"))
-    contact = vec(a, "contact")
-    d = vec(a, "direction", n=len(a.get("direction", [])) if len(a.get("direction", [])) in (2, 3) else 3)
-    d = unit(np.array([d[0], d[1], 0.0]), "direction")
-    dist = num(a, "distance", 0.1, 0.0, 0.5)
+def _push(world: "World", robot: Robot, a: Push) -> Result:
+    arm = robot.arm(a.arm)
+    contact = np.array(a.contact)
+    d = unit(np.array([a.direction[0], a.direction[1], 0.0]), "direction")
+    dist = a.distance
     if arm.held is not None:
         return _result(False, "cannot push while holding an object", a, robot, arm)
     # fingers down, half open: the object sits in the fork between the fingertips
@@ -365,11 +346,11 @@ def _push(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
 
 
 # -- the mobile base -----------------------------------------------------------------------------
-def _drive(world: "World", robot: Robot, a: dict[str, Any]) -> Result:
+def _drive(world: "World", robot: Robot, a: Drive) -> Result:
     """Turn, drive straight, turn (a differential base), stopping on a collision."""
     if robot.cls != "TIAGo":
         raise BadArguments(f"action 'drive': robot {robot.id} has no mobile base")
-    gx, gy, gyaw = vec(a, "pose")
+    gx, gy, gyaw = a.pose
     pos, yaw = robot.base_frame()
     x, y = pos[0], pos[1]
     heading = math.atan2(gy - y, gx - x) if math.hypot(gx - x, gy - y) > 0.02 else yaw
@@ -407,21 +388,20 @@ def _base_segment(world: "World", robot: Robot, kind: str, target: Any, x: float
 
 log = logging.getLogger(__name__)
 
-ACTIONS: dict[str, Callable[["World", Robot, dict[str, Any]], Result]] = {
-    "move": _move, "home": _home, "gripper": _gripper, "look": _look, "push": _push, "grasp": _grasp,
-    "place": _place, "handover": _handover, "drive": _drive,
+ACTIONS: dict[type[Action], Callable[["World", Robot, Any], Result]] = {
+    Move: _move, Home: _home, Gripper: _gripper, Look: _look, Push: _push, Grasp: _grasp,
+    Place: _place, Handover: _handover, Drive: _drive,
 }
 
 
-def execute(world: "World", robot: Robot, action: dict[str, Any]) -> Result:
-    if not isinstance(action, dict) or action.get("type") not in ACTIONS:
-        kind = action.get("type") if isinstance(action, dict) else action
-        raise BadArguments(f"unknown action {kind!r} (known: {', '.join(ACTIONS)})")
+def execute(world: "World", robot: Robot, action: Action | Mapping[str, Any]) -> Result:
+    """Run ``action`` (a record, or its map: parsed first, so a bad one moves nothing)."""
+    action = action_from_dict(action)
     robot.hold_all()
     t0, wall = world.sim_time, time.perf_counter()
-    result = ACTIONS[action["type"]](world, robot, action)
-    result["sim_seconds"] = round(world.sim_time - t0, 3)
-    log.info("%s %s -> %s%s (%.1f s simulated in %.1f s)", robot.id, action,
-             "ok" if result.get("ok") else "failed: ", result.get("reason") if not result.get("ok") else "",
-             result["sim_seconds"], time.perf_counter() - wall)
+    result = ACTIONS[type(action)](world, robot, action)
+    result = replace(result, sim_seconds=round(world.sim_time - t0, 3))
+    log.info("%s %s -> %s%s (%.1f s simulated in %.1f s)", robot.id, action.to_dict(),
+             "ok" if result.ok else "failed: ", result.reason if not result.ok else "",
+             result.sim_seconds, time.perf_counter() - wall)
     return result

@@ -15,28 +15,10 @@ from pmk_net.errors import BadArguments
 from pmk_net.geometry import quat_to_matrix
 from pmk_net.sim import motion
 from pmk_net.sim.robots import Arm, Robot
+from pmk_net.wire.actions import Grasp
 
 if TYPE_CHECKING:
     from pmk_net.sim.world import World
-
-def vec(action: dict[str, Any], key: str, n: int = 3, default: Any = None) -> np.ndarray:
-    v = action.get(key, default)
-    if v is None:
-        raise BadArguments(f"action {action.get('type')!r}: missing {key!r} ([{', '.join('xyz'[:n])}])")
-    try:
-        arr = np.asarray(v, dtype=float)
-    except (TypeError, ValueError):
-        raise BadArguments(f"action {action.get('type')!r}: {key!r} must be {n} numbers, got {v!r}") from None
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise BadArguments(f"action {action.get('type')!r}: {key!r} must be {n} finite numbers, got {v!r}")
-    return arr
-
-
-def num(action: dict[str, Any], key: str, default: float, lo: float, hi: float) -> float:
-    v = action.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
-        raise BadArguments(f"action {action.get('type')!r}: {key!r} must be a number in [{lo}, {hi}], got {v!r}")
-    return float(v)
 
 
 def unit(v: np.ndarray, what: str) -> np.ndarray:
@@ -57,19 +39,17 @@ def _horizontal_from(robot: Robot, arm: Arm, point: np.ndarray) -> np.ndarray:
     return unit(d, "the direction from the arm to the point")
 
 
-def grasp_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> list[np.ndarray]:
-    mode = a.get("mode", "lateral")
-    if mode not in ("lateral", "top"):
-        raise BadArguments(f"action 'grasp': mode must be 'lateral' or 'top', got {mode!r}")
+def grasp_frames(robot: Robot, arm: Arm, a: Grasp, g: np.ndarray) -> list[np.ndarray]:
+    mode = a.mode
     if mode == "top" and robot.cls == "TIAGo":
         return _claw_frames(robot, arm, a, g)
     if mode == "top":
-        closing = vec(a, "closing", default=_horizontal_from(robot, arm, g).tolist())
+        closing = np.array(a.closing) if a.closing is not None else _horizontal_from(robot, arm, g)
         return [motion.tool_rotation((0, 0, -1), closing), motion.tool_rotation((0, 0, -1), -closing)]
     if robot.cls == "TIAGo":
         return _palm_frames(robot, arm, a, g)
-    if "approach" in a:
-        apps = [unit(vec(a, "approach"), "approach")]
+    if a.approach is not None:
+        apps = [unit(np.array(a.approach), "approach")]
     else:  # from the arm's shoulder first, then turned either way (clear of box walls, say)
         base = _horizontal_from(robot, arm, g)
         apps = [_rot_z(base, t) for t in (0.0, 0.5, -0.5)]
@@ -120,10 +100,10 @@ def _palm_point(world: "World", R: np.ndarray, g: np.ndarray, width: float) -> n
     return axis - R @ local
 
 
-def _palm_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> list[np.ndarray]:
+def _palm_frames(robot: Robot, arm: Arm, a: Grasp, g: np.ndarray) -> list[np.ndarray]:
     """TIAGo: the fingers' wall (normal along the tool's y) faces the object, level and across
     it, so that curling them wraps it; the thumb down first (the frames that held in tests)."""
-    base = unit(vec(a, "approach"), "approach") if "approach" in a else _horizontal_from(robot, arm, g)
+    base = unit(np.array(a.approach), "approach") if a.approach is not None else _horizontal_from(robot, arm, g)
     frames = []
     for up in (-1.0, 1.0):
         for t in (0.0, 0.4, -0.4, 0.8, -0.8):
@@ -133,12 +113,12 @@ def _palm_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> li
     return frames
 
 
-def _claw_frames(robot: Robot, arm: Arm, a: dict[str, Any], g: np.ndarray) -> list[np.ndarray]:
+def _claw_frames(robot: Robot, arm: Arm, a: Grasp, g: np.ndarray) -> list[np.ndarray]:
     """TIAGo's top grasp of a rim: the fingers point down (tool x), the finger wall's normal
     (tool y) horizontal towards the object's axis, pressed against the outside of its wall near
     the top. The side first: where the agent aims (``closing`` points from the axis to the rim
     point), then turned either way."""
-    out = unit(vec(a, "closing"), "closing") if "closing" in a else -_horizontal_from(robot, arm, g)
+    out = unit(np.array(a.closing), "closing") if a.closing is not None else -_horizontal_from(robot, arm, g)
     frames = []
     for t in (0.0, 0.5, -0.5, 1.0, -1.0):
         n = -_rot_z(np.array([out[0], out[1], 0.0]), t)

@@ -67,7 +67,7 @@ class WorldService:
             action = args.get("action")
             if not isinstance(action, dict):
                 raise BadArguments('act: the payload must carry "action": {"type": …}')
-            return {"result": w.act(target, action)}
+            return {"result": w.act(target, action).to_dict()}
         if kind == "state":
             return {"state": w.robot_state(target)}
         if kind == "catalogue":

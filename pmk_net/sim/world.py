@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 import pybullet
@@ -25,6 +25,7 @@ from pmk_net.sim.robots import Robot, make_robot
 from pmk_net.sim.scene import Scene, SceneCamera
 from pmk_net.sim.validate import TOLERANCE, entry_name
 from pmk_net.vocab import individual
+from pmk_net.wire.actions import Action, ActionResult
 
 __all__ = ["World", "TIME_STEP", "SETTLE_STEPS", "REST_TILT", "REST_SHIFT"]
 
@@ -166,8 +167,8 @@ class World:
                 "cameras": {cid: self.camera2world(cid).tolist() for cid in r.cameras},
                 "sim_time": self.sim_time}
 
-    def act(self, ident: str, action: dict[str, Any]) -> dict[str, Any]:
-        """Execute one action with physics; ``{"ok": bool, "reason": str, ...}``."""
+    def act(self, ident: str, action: Action | Mapping[str, Any]) -> ActionResult:
+        """Execute one action (a record of ``pmk_net.wire.actions``, or its map) with physics."""
         robot = self.robot(ident)
         return actions.execute(self, robot, action)
 

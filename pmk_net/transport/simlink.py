@@ -5,7 +5,7 @@ The world process (``python -m pmk_net.sim.server``) owns pybullet and serves, u
 
 =====================  ================================================================
 ``frame/<camera>``     get → one rendered image (rgb bytes, K, camera2world, time_ns)
-``act/<robot>``        get with ``{"action": {...}}`` → the action's result
+``act/<robot>``        get with ``{"action": {...}}`` → its result (``pmk_net.wire.actions``)
 ``state/<robot>``      get → the robot's proprioception (joints, tool poses, gripper)
 ``catalogue``          get → what agents may know a priori (no object positions)
 ``truth``              get → ground truth, for tests and benchmarks only
@@ -24,18 +24,19 @@ import queue
 import threading
 import time
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 import msgpack
 import numpy as np
 import zenoh
 
-from pmk_net.errors import PmkError, SimulationError
+from pmk_net.errors import PmkError, ProtocolError, SimulationError
 from pmk_net.geometry import Frame
 from pmk_net.transport import keys
 from pmk_net.transport.config import ZenohOptions, zenoh_config
 from pmk_net.transport.link import settle
 from pmk_net.vocab import check_name
+from pmk_net.wire.actions import Action, ActionResult
 from pmk_net.wire.world import Catalogue
 
 __all__ = ["SimServer", "SimClient", "SimRequest", "encode_frame", "decode_frame", "KINDS"]
@@ -245,15 +246,20 @@ class SimClient:
         args = {k: v for k, v in (("width", width), ("height", height)) if v is not None}
         return decode_frame(self._get("frame", camera, args)["frame"])
 
-    def act(self, robot: str, action: dict[str, Any]) -> dict[str, Any]:
-        return self._get("act", robot, {"action": action})["result"]
+    def act(self, robot: str, action: Action | Mapping[str, Any]) -> ActionResult:
+        """Have ``robot`` do ``action`` (``pmk_net.wire.actions``); a plain map goes as it is,
+        for the world to judge. The world's reply as a record."""
+        sent = action.to_dict() if isinstance(action, Action) else dict(action)
+        try:
+            return ActionResult.from_dict(self._get("act", robot, {"action": sent})["result"])
+        except (KeyError, ProtocolError) as exc:
+            raise SimulationError(f"world {self.world}: malformed action result ({exc})") from None
 
     def robot_state(self, robot: str) -> dict[str, Any]:
         return self._get("state", robot)["state"]
 
     def catalogue(self) -> Catalogue:
         """What an agent may know before looking (``pmk_net.wire.world``): no object positions."""
-        from pmk_net.errors import ProtocolError
         try:
             return Catalogue.from_dict(self._get("catalogue")["catalogue"])
         except (KeyError, ProtocolError) as exc:

@@ -13,6 +13,7 @@ import pytest
 from pmk_net.perception import Sensor, TaggedObject, TagDetector, Tracker, observe
 from pmk_net.perception.observe import yaw_difference
 from pmk_net.vocab import IOC, individual
+from pmk_net.wire.actions import Look
 
 SCENE = """
 [world]
@@ -144,8 +145,8 @@ def test_moving_cameras_place_the_serving_table_from_the_robot_state(ioclab, rob
     scene, w = ioclab
     table = scene.object("servingTable")
     target = [table.position[0], table.position[1], table.position[2] + table.size[2]]
-    moved = w.act(robot, {"type": "look", "camera": camera, "target": target})
-    assert moved["ok"], moved
+    moved = w.act(robot, Look(camera=camera, target=target))
+    assert moved.ok, moved
     truth = w.ground_truth()["objects"]["servingTable"]
     frame = w.frame(camera)  # its camera2world comes from the robot's joint state
     sensor = Sensor(iri=frame.camera, algorithm=str(IOC.ArucoTagDetection), min_range=0.1,

@@ -18,6 +18,7 @@ from pmk_net.sim.scene import load_scene
 from pmk_net.transport import keys
 from pmk_net.transport.config import ZenohOptions, zenoh_config
 from pmk_net.transport.simlink import SimClient
+from pmk_net.wire.actions import ActionResult, Grasp
 from pmk_net.transport.config import free_port as _free_port
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -73,9 +74,10 @@ def test_actions_run_with_physics_in_the_world_process(served) -> None:
     truth = client.ground_truth()["objects"]
     start = np.array(truth["can01"]["position"])
     contact = start + [0.0275, 0.0, 0.05]
+    # a plain map, as any zenoh client sends it; the reply comes back as a record
     res = client.act("yumi", {"type": "push", "arm": "right", "contact": contact.tolist(), "direction": [-1, 0],
                               "distance": 0.06})
-    assert res["ok"], res
+    assert isinstance(res, ActionResult) and res.ok and res.action == "push" and res.arm == "right", res
     moved = np.array(client.ground_truth()["objects"]["can01"]["position"]) - start
     assert moved[0] < -0.03
 
@@ -111,13 +113,13 @@ def test_a_robots_state_does_not_wait_for_another_robots_action(served) -> None:
     before = client.robot_state("tiago")
     sent: list[float] = []
     ended: list[float] = []
-    result: dict = {}
+    result: list[ActionResult] = []
     other = SimClient(WORLD, opts).__enter__()
 
     def act() -> None:  # a grasp and its lift: seconds of simulation
         sent.append(time.monotonic())
-        result.update(other.act("yumi", {"type": "grasp", "arm": "right", "mode": "lateral", "width": 0.008,
-                                         "position": [*glass.position[:2], glass.position[2] + 0.08]}))
+        result.append(other.act("yumi", Grasp(arm="right", mode="lateral", width=0.008,
+                                              position=(*glass.position[:2], glass.position[2] + 0.08))))
         ended.append(time.monotonic())
 
     worker = threading.Thread(target=act)
@@ -131,9 +133,9 @@ def test_a_robots_state_does_not_wait_for_another_robots_action(served) -> None:
     finally:
         worker.join(120)
         other.close()
-    assert ended and result.get("ok"), result
+    assert ended and result and result[0].ok, result
     # answered while the action ran, not queued behind it
     during = [t for t in replies if sent[0] + 0.05 < t < ended[0] - 0.2]
-    assert during, (len(replies), result.get("sim_seconds"), ended[0] - sent[0])
+    assert during, (len(replies), result[0].sim_seconds, ended[0] - sent[0])
     # the acting robot's state, asked after its action, is the one that action left
-    assert client.robot_state("yumi")["arms"]["right"]["holding"] == result["holding"]
+    assert client.robot_state("yumi")["arms"]["right"]["holding"] == result[0].holding

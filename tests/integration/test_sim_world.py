@@ -13,6 +13,7 @@ from pmk_net.errors import BadArguments, SimulationError
 from pmk_net.sim import motion
 from pmk_net.sim.scene import load_scene
 from pmk_net.sim.world import World
+from pmk_net.wire.actions import Drive, Grasp, Handover, Home, Place, Push
 
 SCENES = Path(__file__).resolve().parents[2] / "scenes"
 
@@ -107,9 +108,8 @@ def test_a_push_moves_the_can_along_its_direction() -> None:
         r = can.size[0] / 2
         d = np.array([-1.0, 0.0])
         contact = start + [-d[0] * r, -d[1] * r, 0.05]
-        res = world.act("yumi", {"type": "push", "arm": "right", "contact": contact.tolist(),
-                                 "direction": d.tolist(), "distance": 0.08})
-        assert res["ok"], res
+        res = world.act("yumi", Push(arm="right", contact=contact, direction=d, distance=0.08))
+        assert res.ok, res
         end = world.ground_truth()["objects"]["can01"]
         moved = np.array(end["position"]) - start
         assert moved[0] < -0.05 and abs(moved[1]) < 0.02
@@ -120,18 +120,17 @@ def test_lateral_grasp_lifts_the_glass_and_place_puts_it_down() -> None:
     with _fresh() as world:
         glass = world.scene.object("wineglass01")
         start = np.array(world.ground_truth()["objects"]["wineglass01"]["position"])
-        grasp = {"type": "grasp", "arm": "right", "mode": "lateral", "position": (start + [0, 0, 0.08]).tolist(),
-                 "width": 0.008, "lift": 0.2}
-        res = world.act("yumi", grasp)
-        assert res["ok"] and res["holding"], res
+        res = world.act("yumi", Grasp(arm="right", mode="lateral", position=start + [0, 0, 0.08], width=0.008,
+                                      lift=0.2))
+        assert res.ok and res.holding, res
         held = np.array(world.ground_truth()["objects"]["wineglass01"]["position"])
         assert held[2] - start[2] > 0.15
         assert world.robot_state("yumi")["arms"]["right"]["holding"]
         # down onto the smallTable's free half, standing
         table = world.scene.object("smallTable")
         spot = np.array(table.position) + [0.0, -0.10, table.size[2]]
-        res = world.act("yumi", {"type": "place", "arm": "right", "position": (spot + [0, 0, 0.086]).tolist()})
-        assert res["ok"] and not res["holding"], res
+        res = world.act("yumi", Place(arm="right", position=spot + [0, 0, 0.086]))
+        assert res.ok and not res.holding, res
         end = world.ground_truth()["objects"]["wineglass01"]
         assert np.allclose(end["position"][:2], spot[:2], atol=0.02) and end["up"][2] > 0.99
         assert end["position"][2] == pytest.approx(spot[2], abs=0.005)
@@ -141,32 +140,32 @@ def test_lateral_grasp_lifts_the_glass_and_place_puts_it_down() -> None:
 def test_a_forced_slip_fails_visibly() -> None:
     with _fresh() as world:
         start = np.array(world.ground_truth()["objects"]["wineglass01"]["position"])
-        res = world.act("yumi", {"type": "grasp", "arm": "right", "mode": "lateral",
-                                 "position": (start + [0, 0, 0.08]).tolist(), "width": 0.008, "slip": True})
-        assert not res["ok"] and not res["holding"]
-        assert "slip" in res["reason"]
+        res = world.act("yumi", Grasp(arm="right", mode="lateral", position=start + [0, 0, 0.08], width=0.008,
+                                      slip=True))
+        assert not res.ok and not res.holding
+        assert "slip" in res.reason
         assert world.ground_truth()["objects"]["wineglass01"]["position"][2] < start[2] + 0.05
 
 
 def test_a_grasp_of_empty_air_misses() -> None:
     with _fresh() as world:
-        res = world.act("yumi", {"type": "grasp", "arm": "right", "mode": "top", "position": [0.3, 0.3, 0.86]})
-        assert not res["ok"] and "nothing" in res["reason"]
+        res = world.act("yumi", Grasp(arm="right", mode="top", position=(0.3, 0.3, 0.86)))
+        assert not res.ok and "nothing" in res.reason
 
 
 def test_tiago_drives_to_a_pose_and_stops_at_obstacles() -> None:
     with _fresh() as world:
         tiago = world.scene.robot("tiago")
         goal = [tiago.position[0] + 0.4, tiago.position[1] - 0.3, 0.5]
-        res = world.act("tiago", {"type": "drive", "pose": goal})
-        assert res["ok"], res
+        res = world.act("tiago", Drive(pose=goal))
+        assert res.ok, res
         base = world.ground_truth()["robots"]["tiago"]
         assert np.allclose(base["position"][:2], goal[:2], atol=0.01)
         assert math.isclose(base["yaw"], goal[2], abs_tol=0.01)
         # straight through the servingTable: it bumps, stops, and says so
         table = world.scene.object("servingTable")
-        res = world.act("tiago", {"type": "drive", "pose": [table.position[0], table.position[1], 0.0]})
-        assert not res["ok"] and "servingTable" in res["bumped"]
+        res = world.act("tiago", Drive(pose=(table.position[0], table.position[1], 0.0)))
+        assert not res.ok and "servingTable" in res.bumped
 
 
 def test_bad_actions_are_refused_before_anything_moves(lab: World) -> None:
@@ -177,7 +176,7 @@ def test_bad_actions_are_refused_before_anything_moves(lab: World) -> None:
         with pytest.raises(BadArguments):
             lab.act("yumi", action)  # type: ignore[arg-type]
     with pytest.raises(SimulationError):
-        lab.act("nobody", {"type": "home"})
+        lab.act("nobody", Home())
     with pytest.raises(SimulationError):
         lab.frame("no-such-camera")
     after = lab.robot("yumi").q()
@@ -189,20 +188,19 @@ def _top_grasp_of_the_cup(world: World, arm: str, lift: float) -> tuple:
     ontology's rim grasp: (the cup's scene entry, where it stood, the result)."""
     cup = world.scene.object("cup01")
     start = np.array(world.ground_truth()["objects"]["cup01"]["position"])
-    res = world.act("yumi", {"type": "grasp", "arm": arm, "mode": "top", "width": 0.005, "lift": lift,
-                             "position": (start + [0, 0, cup.size[2] - 0.02]).tolist()})
+    res = world.act("yumi", Grasp(arm=arm, mode="top", width=0.005, lift=lift,
+                                  position=start + [0, 0, cup.size[2] - 0.02]))
     return cup, start, res
 
 
 def test_top_grasp_takes_the_cup_by_its_rim_and_place_stands_it_where_asked() -> None:
     with _fresh("ioclab-coffee.toml") as world:
         cup, start, res = _top_grasp_of_the_cup(world, "right", 0.15)
-        assert res["ok"] and res["holding"], res
+        assert res.ok and res.holding, res
         table = world.scene.object("smallTable")
         spot = np.array(table.position) + [0.0, -0.10, table.size[2]]
-        res = world.act("yumi", {"type": "place", "arm": "right",
-                                 "position": (spot + [0, 0, cup.size[2] - 0.02 + 0.006]).tolist()})
-        assert res["ok"], res
+        res = world.act("yumi", Place(arm="right", position=spot + [0, 0, cup.size[2] - 0.02 + 0.006]))
+        assert res.ok, res
         end = world.ground_truth()["objects"]["cup01"]
         assert np.allclose(end["position"][:2], spot[:2], atol=0.01) and end["up"][2] > 0.99
 
@@ -216,18 +214,17 @@ def test_case_one_push_grasp_and_hand_over_through_the_small_table() -> None:
         can, table = world.scene.object("can01"), world.scene.object("smallTable")
         region = np.array(table.position) + [0.0, 0.10, table.size[2]]  # ST1 of ontology/ioclab.ttl
         start = truth("can01")
-        res = world.act("yumi", {"type": "push", "arm": "right", "direction": [-1, 0], "distance": 0.09,
-                                 "contact": (start + [can.size[0] / 2, 0, 0.05]).tolist()})
-        assert res["ok"], res
+        res = world.act("yumi", Push(arm="right", direction=(-1, 0), distance=0.09,
+                                     contact=start + [can.size[0] / 2, 0, 0.05]))
+        assert res.ok, res
         assert abs(truth("can01")[0] - region[0]) > 0.05 + can.size[0] / 2 - 0.01
         glass = truth("wineglass01")
-        res = world.act("yumi", {"type": "grasp", "arm": "right", "mode": "lateral", "width": 0.008,
-                                 "position": (glass + [0, 0, 0.08]).tolist()})
-        assert res["ok"], res
-        res = world.act("yumi", {"type": "handover", "position": (region + [0, 0, 0.086]).tolist(),
-                                 "grasp": {"mode": "lateral", "position": (region + [0, 0, 0.08]).tolist(),
-                                           "width": 0.008, "lift": 0.1}})
-        assert res["ok"] and res["arm"] == "left" and res["holding"], res
+        res = world.act("yumi", Grasp(arm="right", mode="lateral", width=0.008, position=glass + [0, 0, 0.08]))
+        assert res.ok, res
+        res = world.act("yumi", Handover(position=region + [0, 0, 0.086],
+                                         grasp=Grasp(mode="lateral", position=region + [0, 0, 0.08], width=0.008,
+                                                     lift=0.1)))
+        assert res.ok and res.arm == "left" and res.holding, res
         state = world.robot_state("yumi")["arms"]
         assert state["left"]["holding"] and not state["right"]["holding"]
         held = truth("wineglass01")
@@ -244,14 +241,14 @@ def test_tiago_picks_the_glass_from_the_serving_table_and_carries_it() -> None:
     objects = tuple(dataclasses.replace(o, position=spot) if o.id == "wineglass01" else o for o in scene.objects)
     with World(dataclasses.replace(scene, objects=objects)) as world:
         edge = table.position[0] - table.size[0] / 2
-        assert world.act("tiago", {"type": "drive", "pose": [edge - 0.32, spot[1] + 0.03, 0.0]})["ok"]
-        res = world.act("tiago", {"type": "grasp", "mode": "lateral", "width": 0.008, "lift": 0.1,
-                                  "position": [spot[0], spot[1], spot[2] + 0.08]})
-        assert res["ok"] and res["holding"], res
+        assert world.act("tiago", Drive(pose=(edge - 0.32, spot[1] + 0.03, 0.0))).ok
+        res = world.act("tiago", Grasp(mode="lateral", width=0.008, lift=0.1,
+                                       position=(spot[0], spot[1], spot[2] + 0.08)))
+        assert res.ok and res.holding, res
         glass = world.ground_truth()["objects"]["wineglass01"]
         assert glass["position"][2] > spot[2] + 0.05 and glass["up"][2] > 0.95
         cx, cy, _ = scene.customer
-        assert world.act("tiago", {"type": "drive", "pose": [cx, cy - 0.9, math.pi / 2]})["ok"]
+        assert world.act("tiago", Drive(pose=(cx, cy - 0.9, math.pi / 2))).ok
         carried = np.array(world.ground_truth()["objects"]["wineglass01"]["position"])
         assert np.linalg.norm(carried[:2] - [cx, cy]) < 0.9 and world.robot_state("tiago")["arms"]["arm"]["holding"]
 
@@ -272,10 +269,10 @@ def test_tiago_takes_the_cup_by_its_rim_whichever_way_the_handle_points(dx: floa
         cup = world.scene.object("cup01")
         start = np.array(world.ground_truth()["objects"]["cup01"]["position"])
         edge = table.position[0] - table.size[0] / 2
-        assert world.act("tiago", {"type": "drive", "pose": [edge - 0.32, spot[1] + 0.03, 0.0]})["ok"]
-        res = world.act("tiago", {"type": "grasp", "mode": "top", "width": cup.size[0], "lift": 0.1,
-                                  "position": [spot[0], spot[1], spot[2] + cup.size[2] - 0.02]})
-        assert res["ok"] and res["holding"], res
+        assert world.act("tiago", Drive(pose=(edge - 0.32, spot[1] + 0.03, 0.0))).ok
+        res = world.act("tiago", Grasp(mode="top", width=cup.size[0], lift=0.1,
+                                       position=(spot[0], spot[1], spot[2] + cup.size[2] - 0.02)))
+        assert res.ok and res.holding, res
         held = world.ground_truth()["objects"]["cup01"]
         assert held["position"][2] > start[2] + 0.07, held
         assert np.linalg.norm(np.array(held["position"][:2]) - start[:2]) < 0.015, (held, start)
@@ -288,7 +285,7 @@ def test_a_top_grasp_takes_the_cup_at_whichever_rim_point_the_arm_reaches() -> N
     reach; another point clear of the handle is not, and the cup rises upright."""
     with _fresh("test-kitchen.toml") as world:
         _, start, res = _top_grasp_of_the_cup(world, "left", 0.12)
-        assert res["ok"] and res["holding"], res
+        assert res.ok and res.holding, res
         held = world.ground_truth()["objects"]["cup01"]
         assert held["position"][2] > start[2] + 0.08 and held["up"][2] > 0.95, held
         assert np.linalg.norm(np.array(held["position"][:2]) - start[:2]) < 0.015, held

@@ -54,9 +54,9 @@ def test_grasp_and_place_heights_come_from_the_grasp_part() -> None:
     glass = box(0.3, 0.4, 0.025, 0.025, 0.775, 0.975)
     stem = {"part": "stem", "height": 0.08, "width": 0.008, "approach": ["lateral"]}
     g = grasp_action("right", glass, stem, "lateral")
-    assert g["position"] == [0.3, 0.4, pytest.approx(0.855)] and g["width"] == 0.008
+    assert g.position == (0.3, 0.4, pytest.approx(0.855)) and g.width == 0.008 and g.arm == "right"
     p = place_action("left", (-0.58, 0.22, 0.76), 0.76, stem, "lateral")
-    assert p["position"][2] == pytest.approx(0.76 + 0.08 + 0.006)  # the stem where it was held
+    assert p.position[2] == pytest.approx(0.76 + 0.08 + 0.006)  # the stem where it was held
 
 
 def test_a_station_faces_the_target_within_reach_and_clear_of_furniture() -> None:
