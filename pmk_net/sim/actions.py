@@ -24,7 +24,7 @@ from pmk_net.errors import BadArguments
 from pmk_net.geometry import look_at, rotation_z
 from pmk_net.sim import motion
 from pmk_net.sim.grasping import choose_grasp, grasp_frames, rim_points, shoulder, unit
-from pmk_net.sim.robots import Arm, Robot
+from pmk_net.sim.robots import FINGER_WALL, Arm, Robot
 from pmk_net.wire.actions import (
     Action, ActionResult, Drive, Grasp, Gripper, Handover, Home, Look, Move, Place, Push, action_from_dict,
 )
@@ -79,9 +79,9 @@ def _look(world: "World", robot: Robot, a: Look) -> Result:
         raise BadArguments(f"action 'look': robot {robot.id} has no camera {camera!r} "
                            f"(cameras: {', '.join(robot.cameras)})")
     target = np.array(a.target)
-    if robot.cls == "TIAGo":
+    if robot.model.look_arm is None:
         return _look_head(world, robot, a, camera, target)
-    arm = next(arm for arm in robot.arms.values() if arm.name == "left")
+    arm = robot.arm(robot.model.look_arm)
     link = robot.l(robot.cameras[camera].link)
     eyes = [np.array(a.eye)] if a.eye is not None else _eye_candidates(robot, arm, target)
     why = ""
@@ -159,9 +159,9 @@ def _attach(robot: Robot, arm: Arm, body: int) -> None:
 
 
 def _grasped_body(world: "World", robot: Robot, arm: Arm) -> int | None:
-    """The movable body the fingers really touch: both YuMi fingers, or two TIAGo hand links."""
-    # the YuMi's two parallel fingers must both touch; TIAGo's hand holds with its palm and fingers
-    need = 2 if robot.cls == "YuMi" else 1
+    """The movable body the fingers really touch: as many hand links as the model needs (both
+    YuMi fingers; any one of TIAGo's, which holds with its palm and fingers)."""
+    need = robot.model.grip_contacts
     touching = motion.finger_contacts(robot, arm)
     static = {world.floor} | {b for oid, b in world.bodies.items() if world.scene.object(oid).static}
     for body, links in sorted(touching.items(), key=lambda kv: -len(kv[1])):
@@ -210,7 +210,7 @@ def _grasp(world: "World", robot: Robot, a: Grasp) -> Result:
             break
     if not ok:
         return _result(False, why, a, robot, arm)
-    if robot.cls == "TIAGo":
+    if robot.model.hand == FINGER_WALL:
         # the Hey5's knuckles, driven into an object, throw it (seen at any force): TIAGo holds
         # by pressing its finger wall against the object, and holds only what that touches
         world.step(12)
@@ -293,7 +293,7 @@ def _place(world: "World", robot: Robot, a: Place) -> Result:
 
 def _handover(world: "World", robot: Robot, a: Handover) -> Result:
     """Right arm places on a surface, goes home; left arm grasps from there."""
-    if robot.cls != "YuMi":
+    if not robot.model.hands_over:
         raise BadArguments("action 'handover' needs a two-armed robot")
     placed = _place(world, robot, Place(arm=a.from_arm, position=a.position))
     if not placed.ok:
@@ -348,7 +348,7 @@ def _push(world: "World", robot: Robot, a: Push) -> Result:
 # -- the mobile base -----------------------------------------------------------------------------
 def _drive(world: "World", robot: Robot, a: Drive) -> Result:
     """Turn, drive straight, turn (a differential base), stopping on a collision."""
-    if robot.cls != "TIAGo":
+    if not robot.model.mobile:
         raise BadArguments(f"action 'drive': robot {robot.id} has no mobile base")
     gx, gy, gyaw = a.pose
     pos, yaw = robot.base_frame()

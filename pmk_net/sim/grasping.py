@@ -14,7 +14,7 @@ import numpy as np
 from pmk_net.errors import BadArguments
 from pmk_net.geometry import quat_to_matrix
 from pmk_net.sim import motion
-from pmk_net.sim.robots import Arm, Robot
+from pmk_net.sim.robots import FINGER_WALL, Arm, Robot
 from pmk_net.wire.actions import Grasp
 
 if TYPE_CHECKING:
@@ -41,12 +41,13 @@ def _horizontal_from(robot: Robot, arm: Arm, point: np.ndarray) -> np.ndarray:
 
 def grasp_frames(robot: Robot, arm: Arm, a: Grasp, g: np.ndarray) -> list[np.ndarray]:
     mode = a.mode
-    if mode == "top" and robot.cls == "TIAGo":
+    wall = robot.model.hand == FINGER_WALL
+    if mode == "top" and wall:
         return _claw_frames(robot, arm, a, g)
     if mode == "top":
         closing = np.array(a.closing) if a.closing is not None else _horizontal_from(robot, arm, g)
         return [motion.tool_rotation((0, 0, -1), closing), motion.tool_rotation((0, 0, -1), -closing)]
-    if robot.cls == "TIAGo":
+    if wall:
         return _palm_frames(robot, arm, a, g)
     if a.approach is not None:
         apps = [unit(np.array(a.approach), "approach")]
@@ -149,14 +150,15 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
                   lift: float, width: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]] | None:
     """The first grasp frame reachable through its whole approach (above, pre-grasp, grasp,
     lift) whose arm sweeps through no other object's box."""
+    wall = robot.model.hand == FINGER_WALL
     for R in frames:
         tcp, approach, back, rise = g, R[:, 0], 0.08, (0.0 if top else 0.18)
-        if robot.cls == "TIAGo" and top:  # down beside the rim, then in against the wall
+        if wall and top:  # down beside the rim, then in against the wall
             claw = _claw_point(world, R, g)
             if claw is None:
                 return None
             tcp, approach, back, rise = claw, R[:, 1], CLAW_GAP, 0.18
-        elif robot.cls == "TIAGo":
+        elif wall:
             tcp, approach = _palm_point(world, R, g, width), R[:, 1]
         pre = tcp - approach * back
         above = pre + np.array([0, 0, rise])

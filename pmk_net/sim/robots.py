@@ -2,14 +2,16 @@
 
 Each robot is loaded into the world's client and, as a kinematic twin, into its own DIRECT
 client for inverse kinematics (``pmk_net.sim.kinematics``). Motion is position control, stepped
-by the world.
+by the world. What a model has (a hand that closes or presses, a base that drives, a head or a
+wrist that looks) is data, a :class:`RobotModel` looked up once by the scene's class; the actions
+choose by its fields, never by the robot's name.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import pybullet
@@ -19,7 +21,8 @@ from pmk_net.geometry import matrix_to_quat, quat_to_matrix, rotation_z
 from pmk_net.sim.kinematics import IKResult, Kinematics
 from pmk_net.sim.scene import SceneRobot
 
-__all__ = ["Arm", "Robot", "YUMI_URDF", "tiago_urdf", "make_robot", "CameraMount"]
+__all__ = ["Arm", "Robot", "RobotModel", "MODELS", "PARALLEL", "FINGER_WALL", "YUMI_URDF", "tiago_urdf",
+           "make_robot", "CameraMount"]
 
 YUMI_URDF = Path(__file__).resolve().parent / "assets" / "yumi.urdf"
 
@@ -112,9 +115,9 @@ class Arm:
 class Robot:
     """One robot body in the world, its arms, cameras and kinematic twin."""
 
-    def __init__(self, client: Any, spec: SceneRobot, urdf: Path, *, search_path: str | None = None,
-                 flags: int = 0) -> None:
-        self.client, self.spec, self.id, self.cls = client, spec, spec.id, spec.cls
+    def __init__(self, client: Any, spec: SceneRobot, model: "RobotModel", urdf: Path, *,
+                 search_path: str | None = None, flags: int = 0) -> None:
+        self.client, self.spec, self.id, self.cls, self.model = client, spec, spec.id, spec.cls, model
         if search_path:
             client.setAdditionalSearchPath(search_path)
         self.base_z = spec.position[2]
@@ -223,8 +226,8 @@ class Robot:
         return max(abs(self.client.getJointState(self.body, j)[0] - t) for j, t in zip(joints, targets))
 
 
-def _yumi(client: Any, spec: SceneRobot) -> Robot:
-    r = Robot(client, spec, YUMI_URDF)
+def _yumi(client: Any, spec: SceneRobot, model: "RobotModel") -> Robot:
+    r = Robot(client, spec, model, YUMI_URDF)
     # tools beside the body, pointing forward-down: clear of the fixed camera's view of the table
     home = {"right": [-1.009, -0.777, 2.169, -2.002, -1.737, 2.059, 0.134],
             "left": [1.009, -0.777, -2.169, -2.002, 1.737, 2.059, -0.134]}
@@ -244,9 +247,9 @@ def _yumi(client: Any, spec: SceneRobot) -> Robot:
     return r
 
 
-def _tiago(client: Any, spec: SceneRobot) -> Robot:
+def _tiago(client: Any, spec: SceneRobot, model: "RobotModel") -> Robot:
     share = tiago_share()
-    r = Robot(client, spec, tiago_urdf(), search_path=str(share))
+    r = Robot(client, spec, model, tiago_urdf(), search_path=str(share))
     hand_j = [r.j(n) for n in TIAGO_FINGERS]
     closed = [r.kin.limits[j][1] for j in hand_j]
     finger_links = [r.link[n] for n in r.link if n.startswith("hand_") and n not in ("hand_grasping_frame", "hand_safety_box")]
@@ -259,7 +262,7 @@ def _tiago(client: Any, spec: SceneRobot) -> Robot:
                         elbow=r.l("arm_4_link"))
     r.arms["arm"].extra["torso"] = (r.j("torso_lift_joint"), r.kin.limits[r.j("torso_lift_joint")][1])
     # the links are thick meshes around their axes, the fingers reach past the grasping frame
-    r.arms["arm"].extra.update(radius=0.08, tip=0.06, spare_furniture=True)
+    r.arms["arm"].extra.update(radius=0.08, tip=0.06, spare_furniture=bool(model.spare_furniture))
     r.arms["arm"].extra["head"] = [r.j("head_1_joint"), r.j("head_2_joint")]
     opt = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
     r.cameras["tiago-head-camera"] = CameraMount(id="tiago-head-camera", link="xtion_rgb_optical_frame",
@@ -280,8 +283,47 @@ def _go_home(r: Robot) -> None:
     r.kin.set_joints(q)
 
 
+#: the hands: two fingers that close on the object (the YuMi's), or the wall the fingers form,
+#: pressed against the object's side with the knuckles left open (TIAGo's Hey5: a palm pocket
+#: for a lateral grasp, a claw down beside the rim for a top one; ``pmk_net.sim.grasping``)
+PARALLEL, FINGER_WALL = "parallel", "finger-wall"
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotModel:
+    """What a robot model has, as the world's actions need it (the scene names it by ``cls``)."""
+
+    cls: str
+    #: loads the model into a client: its arms, cameras and home pose
+    build: Callable[[Any, SceneRobot, "RobotModel"], Robot]
+    #: PARALLEL or FINGER_WALL
+    hand: str
+    #: how many of a hand's links must touch an object for it to be held (both parallel fingers)
+    grip_contacts: int
+    #: a base that drives (``drive``: turn, straight, turn)
+    mobile: bool = False
+    #: the arm whose wrist carries the camera a ``look`` points; None: a pan/tilt head does
+    look_arm: str | None = None
+    #: one arm places and another takes it from there (``handover``)
+    hands_over: bool = False
+    #: link-name prefixes that pass through fixed furniture (a simplification, docs/architecture.md)
+    spare_furniture: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.hand not in (PARALLEL, FINGER_WALL):
+            raise SimulationError(f"robot model {self.cls}: hand {self.hand!r} (expected {PARALLEL!r} or "
+                                  f"{FINGER_WALL!r})")
+
+
+MODELS: dict[str, RobotModel] = {m.cls: m for m in (
+    RobotModel(cls="YuMi", build=_yumi, hand=PARALLEL, grip_contacts=2, look_arm="left", hands_over=True),
+    RobotModel(cls="TIAGo", build=_tiago, hand=FINGER_WALL, grip_contacts=1, mobile=True,
+               spare_furniture=("arm_", "torso_", "wrist_")),
+)}
+
+
 def make_robot(client: Any, spec: SceneRobot) -> Robot:
-    builders = {"YuMi": _yumi, "TIAGo": _tiago}
-    if spec.cls not in builders:
-        raise SimulationError(f"no robot model for class {spec.cls!r} (known: {', '.join(builders)})")
-    return builders[spec.cls](client, spec)
+    model = MODELS.get(spec.cls)
+    if model is None:
+        raise SimulationError(f"no robot model for class {spec.cls!r} (known: {', '.join(MODELS)})")
+    return model.build(client, spec, model)

@@ -21,7 +21,7 @@ from pmk_net.geometry import Frame, look_at, quat_to_matrix, yaw_of
 from pmk_net.sim import actions
 from pmk_net.sim.bodies import build_object
 from pmk_net.sim.camera import enable_egl, link_camera2world, render
-from pmk_net.sim.robots import Robot, make_robot
+from pmk_net.sim.robots import PARALLEL, Robot, make_robot
 from pmk_net.sim.scene import Scene, SceneCamera
 from pmk_net.sim.validate import TOLERANCE, entry_name
 from pmk_net.vocab import individual
@@ -114,11 +114,11 @@ class World:
         """A simplification, documented in docs/architecture.md: TIAGo's arm links (not its hand)
         pass through fixed furniture. Without a full motion planner its 7-axis arm, reaching
         over a table edge from a mobile base, swept its elbow through the table top (seen)."""
-        if not robot.arms or "torso" not in next(iter(robot.arms.values())).extra:
+        if not robot.model.spare_furniture:
             return
         fixed = [b for oid, b in self.bodies.items() if self.scene.object(oid).static]
         for name, link in robot.link.items():
-            if name.startswith(("arm_", "torso_", "wrist_")):
+            if name.startswith(robot.model.spare_furniture):
                 for body in fixed:
                     self.client.setCollisionFilterPair(robot.body, body, link, -1, 0)
 
@@ -159,7 +159,7 @@ class World:
         arms = {}
         for name, arm in r.arms.items():
             tp, tR = r.tcp_pose(arm)
-            opening = float(sum(q[f] for f in arm.fingers)) if r.cls == "YuMi" else None
+            opening = float(sum(q[f] for f in arm.fingers)) if r.model.hand == PARALLEL else None
             arms[name] = {"tcp_position": tp.tolist(), "tcp_rotation": tR.tolist(),
                           "gripper_opening": opening, "holding": arm.held is not None}
         return {"robot": ident, "class": r.cls, "base_position": pos, "base_yaw": yaw,
