@@ -17,6 +17,7 @@ from typing import Any, Callable
 
 from rdflib import Literal, URIRef
 
+from pmk_net.robot import moves
 from pmk_net.robot.knowing import all_poses, pose_of, short
 from pmk_net.robot.perceiving import Eyes, WorldLink
 from pmk_net.errors import PmkError
@@ -31,11 +32,6 @@ from pmk_net.wire import actions as act
 __all__ = ["StepFailed", "Executor", "Body"]
 
 log = logging.getLogger(__name__)
-
-
-def _keeping(rot: list) -> dict[str, tuple[float, ...]]:
-    """A move's ``approach`` and ``closing`` that keep the hand as ``rot`` (its tool rotation) has it."""
-    return {"approach": tuple(r[0] for r in rot), "closing": tuple(r[1] for r in rot)}
 
 
 class StepFailed(PmkError):
@@ -106,7 +102,7 @@ class Executor:
         name = self.body.arm_names.get(arm)
         if name is None or arm in self.held:
             return
-        state = self.world.robot_state(self.body.robot)["arms"].get(name) or {}
+        state = self.arm_state(name)
         here, rot = state.get("tcp_position"), state.get("tcp_rotation")
         rest = self.rest.get(name)
         if not here or not rot or state.get("holding"):
@@ -116,27 +112,22 @@ class Executor:
             return
         if math.dist(here, rest) < 0.02:
             return
-        keep = _keeping(rot)
-        high = max(here[2], rest[2]) + 0.15
-        for p in ([here[0], here[1], high], [rest[0], rest[1], high]):
-            res = self.world.act(self.body.robot, act.Move(arm=name, position=p, **keep))
+        for move in moves.to_rest(name, here, rest, rot):
+            res = self.world.act(self.body.robot, move)
             if not res.ok:  # on to the next: an arm left low over what it placed
-                log.info("rest waypoint %s: %s", p, res.reason)  # sweeps it when it looks
+                log.info("rest waypoint %s: %s", list(move.position), res.reason)  # sweeps it when it looks
 
     def recover(self, name: str | None, lift: bool = True) -> None:
         """After a restart, where an arm rested at the start is not known: raise the tool
         when ``lift`` (an action the dead agent asked for may have left it low over a table),
         then the world's joint-space home, and rest there from now on, as at a first start."""
-        state = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
+        state = self.arm_state(name)
         here, rot = state.get("tcp_position"), state.get("tcp_rotation")
         if here and rot and lift:
-            keep = _keeping(rot)
-            self.world.act(self.body.robot, act.Move(arm=name, position=[here[0], here[1], here[2] + 0.15],
-                                                     **keep))
+            self.world.act(self.body.robot, moves.raised(name, here, rot))
         res = self.world.act(self.body.robot, act.Home(arm=name or None))
         log.info("home %s: %s", name, res.reason or "ok")
-        now = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
-        self.rest[name or "arm"] = now.get("tcp_position")
+        self.rest[name or "arm"] = self.arm_state(name).get("tcp_position")
 
     def low_over_a_table(self, arm: str, above: float = 0.15) -> bool:
         """Whether the arm's tool is less than ``above`` m over a perceived surface under it:
@@ -150,7 +141,11 @@ class Executor:
     # --- what the hands hold: proprioception ------------------------------------------------
     def hand(self, arm: str) -> dict:
         """The arm's own state: tool point, tool rotation, whether its fingers hold something."""
-        return self.world.robot_state(self.body.robot)["arms"].get(self.body.arm_names.get(arm) or "arm") or {}
+        return self.arm_state(self.body.arm_names.get(arm))
+
+    def arm_state(self, name: str | None) -> dict:
+        """:meth:`hand` by the world's arm name (None: the robot's only arm)."""
+        return self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
 
     def grip(self, arm: str, at) -> None:
         """Remember where the held object's reference point ``at`` (world) sits in the hand."""
@@ -268,41 +263,28 @@ class Executor:
     def _grasp(self, step: Step, action: act.Grasp, obj: ex.Pose) -> act.ActionResult:
         """The world's own grasp first; if the arm cannot get there, a few other headings around
         the line from the base to the object (refused before the fingers touch anything)."""
-        bx, by = self.body.base[0], self.body.base[1]
-        ahead = math.atan2(obj.position[1] - by, obj.position[0] - bx)
         res = self._act(step, action)
-        for turn in (0, 30, -30, 60, -60):
+        for turned in moves.turned_grasps(action, self.body.base, obj.position):
             if res.ok or not any(w in res.reason for w in ("reach", "no grasp pose")):
                 return res
-            h = ahead + math.radians(turn)
-            if action.mode == "lateral":
-                a = replace(action, approach=(math.cos(h), math.sin(h), 0.0))
-            else:
-                a = replace(action, closing=(-math.sin(h), math.cos(h), 0.0))
-            res = self._act(step, a)
+            res = self._act(step, turned)
         return res
 
     def carry(self, step: Step, to: list) -> None:
         """Lift the held object clear of everything and travel high, keeping the hand's
         orientation, before the place descends: the world's free moves avoid no obstacle."""
         name = self._arm(step)
-        state = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
+        state = self.arm_state(name)
         tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
         if not tcp or not rot:
             return
-        keep = _keeping(rot)
-        for lift in (0.12, 0.08, 0.05):  # the highest travel the arm reaches at both ends
-            high = max(to[2], tcp[2]) + lift
-            # straight lines only: a detour via home swings the held object over the table
-            res = self.world.act(self.body.robot, act.Move(arm=name, detour=False,
-                                                           position=[tcp[0], tcp[1], high], **keep))
-            if not res.ok:
+        for up, over in moves.carries(name, tcp, to, rot):
+            if not self.world.act(self.body.robot, up).ok:
                 continue
-            res = self.world.act(self.body.robot, act.Move(arm=name, detour=False,
-                                                           position=[to[0], to[1], high], **keep))
+            res = self.world.act(self.body.robot, over)
             if res.ok:
                 return
-            log.info("carry at %.2f m: %s", high, res.reason)
+            log.info("carry at %.2f m: %s", over.position[2], res.reason)
 
     def _place(self, step: Step, sv: Survey) -> str:
         o, loc = step.artifact or "", step.location or ""
@@ -400,22 +382,19 @@ class Executor:
         for arm, name in self.body.arm_names.items():
             if arm not in self.held:
                 continue
-            state = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
+            state = self.arm_state(name)
             tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
             if not tcp or not rot:
                 continue
-            x, y, yaw = self.body.base
-            keep = _keeping(rot)
-            for reach in (0.35, 0.45):
-                p = [x + reach * math.cos(yaw), y + reach * math.sin(yaw), tcp[2] + 0.08]
-                if self.world.act(self.body.robot, act.Move(arm=name, position=p, **keep)).ok:
+            for move in moves.tucks(name, self.body.base, tcp, rot):
+                if self.world.act(self.body.robot, move).ok:
                     break
 
     def _serve(self, step: Step, sv: Survey) -> str:
         """Hold the drink out to the customer where the base now stands, and see it there."""
         o = step.artifact or ""
         name = self._arm(step)
-        state = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
+        state = self.arm_state(name)
         tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
         if not tcp or not state.get("holding"):
             raise StepFailed(step, f"the gripper no longer holds {short(o)}")
@@ -432,7 +411,7 @@ class Executor:
         # The tag faces up and the head looks down at the hand from close by: a glass held out
         # at the customer is often seen edge-on or tilted past the detector's plausibility
         # check. The hand's own sense (fingers closed on the object, not on air) still tells.
-        now = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
+        now = self.arm_state(name)
         if not now.get("holding"):
             raise StepFailed(step, f"the gripper no longer holds {short(o)}")
         at = now.get("tcp_position") or tcp
@@ -446,16 +425,12 @@ class Executor:
         (a sagging arm carries it below the head's tilt range); yields where it now is."""
         if not rot:
             return
-        x, y, yaw = self.body.base
-        keep = _keeping(rot)
-        for reach, z in ((0.5, 0.85), (0.45, 0.8), (0.55, 0.85), (0.5, 0.75)):
-            p = [x + reach * math.cos(yaw), y + reach * math.sin(yaw), z]
-            res = self.world.act(self.body.robot, act.Move(arm=name, position=p, **keep))
-            if res.ok:
-                now = self.world.robot_state(self.body.robot)["arms"].get(name or "arm") or {}
+        for move in moves.presentations(name, self.body.base, rot):
+            if self.world.act(self.body.robot, move).ok:
+                now = self.arm_state(name)
                 if not now.get("holding"):
                     return
-                yield tuple(now.get("tcp_position") or p)
+                yield tuple(now.get("tcp_position") or move.position)
 
     def _moved_base(self) -> None:
         """Replace the robot's own pose facts by where its base now stands (odometry)."""

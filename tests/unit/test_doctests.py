@@ -10,7 +10,7 @@ import pytest
 
 import pmk_net
 
-PURE = ["pmk_net.vocab", "pmk_net.errors", "pmk_net.transport.keys"]
+PURE = ["pmk_net.vocab", "pmk_net.errors", "pmk_net.transport.keys", "pmk_net.robot.moves"]
 for pkg in ("pmk_net.knowledge", "pmk_net.wire", "pmk_net.reasoning", "pmk_net.planning"):
     module = importlib.import_module(pkg)
     PURE += [m.name for m in pkgutil.walk_packages(module.__path__, pkg + ".")]
