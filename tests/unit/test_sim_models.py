@@ -8,7 +8,7 @@ import dataclasses
 import pytest
 
 from pmk_net.errors import SimulationError
-from pmk_net.sim.robots import FINGER_WALL, MODELS, PARALLEL, RobotModel
+from pmk_net.sim.robots import FINGER_WALL, MODELS, PARALLEL
 from pmk_net.sim.scene import ROBOT_CLASSES
 
 
