@@ -6,6 +6,8 @@
 'https://w3id.org/pmk-net/world/ioclab/graph/yumi'
 >>> agent_of_graph("ioclab", "https://w3id.org/pmk-net/world/ioclab/graph/yumi")
 'yumi'
+>>> short(PMK.Artifact), short("https://w3id.org/pmk-net/world/ioclab/wineglass01")
+('Artifact', 'wineglass01')
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from pmk_net.errors import BadName
 __all__ = [
     "PMK", "IOC", "WORLD_BASE", "IEEE_SUMO", "IEEE_CORA", "IEEE_CORAX", "IEEE_RPARTS",
     "RDF", "RDFS", "OWL", "XSD", "NAME_RE", "PROTOCOL_VERSION",
-    "check_name", "individual", "graph_iri", "agent_of_graph", "world_ns", "local_id",
+    "check_name", "individual", "graph_iri", "agent_of_graph", "world_ns", "local_id", "short",
 ]
 
 PROTOCOL_VERSION = 1
@@ -60,6 +62,17 @@ def local_id(world: str, iri: str) -> str:
     """The id of an individual of ``world``, or the IRI unchanged when it is not one."""
     prefix = world_ns(world)
     return iri[len(prefix):] if iri.startswith(prefix) else iri
+
+
+def short(iri: object) -> str:
+    """The local name of an IRI, for people and for matching names: what follows its last
+    ``#`` or ``/`` (whichever comes later); text with neither is returned as it is.
+
+    >>> short("https://w3id.org/pmk-net/ioclab#WineGlass"), short("urn:x/a#b/c"), short("on")
+    ('WineGlass', 'c', 'on')
+    """
+    text = str(iri)
+    return text[max(text.rfind("#"), text.rfind("/")) + 1:]
 
 
 def graph_iri(world: str, agent: str) -> str:

@@ -69,12 +69,13 @@ def pictures(file: str, out_dir: str | None, renderer: str) -> None:
     from pmk_net.reasoning import Context, answer
     from pmk_net.sim.scene import load_scene
     from pmk_net.sim.world import World
+    from pmk_net.vocab import short
 
     onto = load_ontology()
     sc = load_scene(file, onto)
     out = Path(out_dir or f"logs/scene-{sc.world}")
     objects = tagged_objects(sc.catalogue())
-    names = {o.tag: o.iri.rsplit("/", 1)[-1] for o in objects}
+    names = {o.tag: short(o.iri) for o in objects}
     sensors = _sensors()
     world = World(sc, renderer=renderer)
     detector, best = TagDetector(), {}
@@ -105,4 +106,4 @@ def pictures(file: str, out_dir: str | None, renderer: str) -> None:
                     truth=boxes)
     click.echo(f"  top view, {len(rel)} relations -> {path}")
     for s, r, o in rel:
-        click.echo(f"    {s.rsplit('/', 1)[-1]} {r} {o.rsplit('/', 1)[-1]}")
+        click.echo(f"    {short(s)} {r} {short(o)}")

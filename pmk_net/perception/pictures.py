@@ -23,7 +23,7 @@ from pmk_net.perception.detect import TagDetector
 from pmk_net.perception.observe import (
     POSE_PREDICATES, Observation, Perception, Sensor, TaggedObject, observe,
 )
-from pmk_net.vocab import PMK, RDF
+from pmk_net.vocab import PMK, RDF, short
 
 __all__ = ["draw_detections", "save_png", "top_view", "footprints", "camera_picture"]
 
@@ -100,7 +100,7 @@ def top_view(path: str | Path, observations: Iterable[Observation],
     from matplotlib.patches import Rectangle
 
     obs = list(observations)
-    name = (lambda iri: (names or {}).get(iri, iri.rsplit("/", 1)[-1]))
+    name = (lambda iri: (names or {}).get(iri, short(iri)))
     fig, (ax, side) = plt.subplots(1, 2, figsize=(10, 6), gridspec_kw={"width_ratios": [3, 1]})
     for o in sorted(obs, key=lambda o: o.aabb_max[2] - o.aabb_min[2], reverse=True):
         (x0, y0, _), (x1, y1, z1) = o.aabb_min, o.aabb_max
@@ -137,7 +137,7 @@ def camera_picture(path: str | Path, frame: Frame, objects: Sequence[TaggedObjec
     """Perceive ``frame`` and write it with its detections drawn (object names from the
     catalogue); the path written."""
     result = observe(frame, detector or TagDetector(), objects, sensor)
-    names = {o.tag: o.iri.rsplit("/", 1)[-1] for o in objects}
+    names = {o.tag: short(o.iri) for o in objects}
     return save_png(path, draw_detections(frame, result, names))
 
 

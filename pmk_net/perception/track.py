@@ -21,7 +21,8 @@ replaces it like any other):
 >>> held = carried(o, (0.5, 0.0, 0.2), sensor="urn:x:gripper", time_ns=2)
 >>> held.aabb_max, held.sensor, held.distance
 ((0.6, 0.1, 0.3), 'urn:x:gripper', 0.0)
->>> sorted(str(p).rsplit("#", 1)[-1] for _, p, _ in t.update([held]).add)
+>>> from pmk_net.vocab import short
+>>> sorted(short(p) for _, p, _ in t.update([held]).add)
 ['aabbMaxX', 'aabbMaxZ', 'aabbMinX', 'aabbMinZ', 'lastSeenNs', 'perceivedBy', 'positionX', 'positionZ']
 """
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from pmk_net.errors import BadArguments
+from pmk_net.vocab import short
 
 __all__ = ["Exchange", "Inquiry", "term", "SPARQL_PREFIXES"]
 
@@ -36,13 +37,10 @@ class Exchange:
 
     @property
     def question(self) -> str:
-        shown = ", ".join(f"{k}={_short(v)}" for k, v in self.args.items() if k != "query")
+        # IRIs by their local names; other values (numbers, relation names) as they are
+        shown = ", ".join(f"{k}={short(v) if '://' in str(v) else v}" for k, v in self.args.items()
+                          if k != "query")
         return f"{self.predicate}({shown})"
-
-
-def _short(v: object) -> str:
-    text = str(v)
-    return text.rsplit("/", 1)[-1].rsplit("#", 1)[-1] if "://" in text else text
 
 
 def term(value: object) -> Any:

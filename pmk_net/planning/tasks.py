@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 from rdflib import Graph, Literal, URIRef
 
 from pmk_net.errors import MissingFact, UnknownIndividual
-from pmk_net.vocab import PMK, RDF, RDFS
+from pmk_net.vocab import PMK, RDF, RDFS, short
 
 __all__ = ["Function", "SubTask", "Task", "Scope", "load_task", "task_names", "KINDS", "attribute"]
 
@@ -103,13 +103,9 @@ class Task:
         return [f for st in self.subtasks for f in st.steps if f.kind == "perceive"]
 
 
-def _local(iri: object) -> str:
-    return str(iri).rsplit("#", 1)[-1].rsplit("/", 1)[-1]
-
-
 def _kind(g: Graph, f: URIRef) -> str | None:
     for c in [*g.objects(f, RDF.type), f]:
-        k = KINDS.get(_local(c).lower())
+        k = KINDS.get(short(c).lower())
         if k:
             return k
     return None
@@ -134,7 +130,7 @@ def task_names(g: Graph) -> list[str]:
     """Every task the ontology describes."""
     found = set(g.subjects(PMK.hasSubTask, None)) | set(g.subjects(RDF.type, PMK.Task))
     found |= {s for s in g.subjects(RDFS.subClassOf, PMK.Task) if (s, PMK.hasSubTask, None) in g}
-    return sorted(_local(s) for s in found if isinstance(s, URIRef))
+    return sorted(short(s) for s in found if isinstance(s, URIRef))
 
 
 def _resolve(g: Graph, name: str) -> URIRef:
@@ -142,7 +138,7 @@ def _resolve(g: Graph, name: str) -> URIRef:
         return URIRef(name)
     want = name.lower().replace("-", "")
     for s in set(g.subjects(PMK.hasSubTask, None)):
-        if _local(s).lower() == want:
+        if short(s).lower() == want:
             return s
     raise UnknownIndividual(name, f"no such task (tasks: {', '.join(task_names(g)) or 'none'})")
 
@@ -152,7 +148,7 @@ def _subtask(g: Graph, st: URIRef) -> SubTask:
     for f in g.objects(st, PMK.hasAtomicFunction):
         kind = _kind(g, f)
         if kind is None:
-            raise MissingFact(_local(f), "a kind of atomic function the planner knows "
+            raise MissingFact(short(f), "a kind of atomic function the planner knows "
                                          f"(one of {', '.join(sorted(set(KINDS)))})")
         steps.append(Function(iri=str(f), kind=kind, order=_int(g, f, PMK.order),
                               role=_one(g, f, PMK.objectRole),
@@ -160,7 +156,7 @@ def _subtask(g: Graph, st: URIRef) -> SubTask:
                               alternative=_one(g, f, PMK.alternative)))
     steps.sort(key=lambda f: (f.order, f.iri))
     return SubTask(iri=str(st), order=_int(g, st, PMK.order),
-                   label=str(g.value(st, RDFS.label) or _local(st)), steps=tuple(steps),
+                   label=str(g.value(st, RDFS.label) or short(st)), steps=tuple(steps),
                    performer=_one(g, st, PMK.performedBy),
                    goal_surface=_one(g, st, PMK.goalSurface), goal_place=_one(g, st, PMK.goalPlace))
 
@@ -181,11 +177,11 @@ def load_task(g: Graph, name: str) -> Task:
     iri = _resolve(g, name)
     target = _one(g, iri, PMK.targetClass)
     if target is None:
-        raise MissingFact(_local(iri), "pmk:targetClass (the class of artifact it serves)")
+        raise MissingFact(short(iri), "pmk:targetClass (the class of artifact it serves)")
     subs = sorted((_subtask(g, st) for st in g.objects(iri, PMK.hasSubTask)
                    if isinstance(st, URIRef)), key=lambda s: (s.order, s.iri))
     if not subs:
-        raise MissingFact(_local(iri), "sub-tasks (pmk:hasSubTask)")
+        raise MissingFact(short(iri), "sub-tasks (pmk:hasSubTask)")
     return Task(iri=str(iri), target_class=target, subtasks=tuple(_inherit_performers(subs)))
 
 

@@ -22,7 +22,7 @@ from pmk_net.reasoning.args import Arg
 from pmk_net.reasoning.context import Answer
 from pmk_net.reasoning.kb import Kb
 from pmk_net.reasoning.reach import RobotArm, find_arm, robot_arms
-from pmk_net.vocab import PMK
+from pmk_net.vocab import PMK, short
 
 __all__ = ["SPEC", "SPEC_MC", "ACTIONS", "run", "run_constraints", "grasp_parts", "body_width",
            "G"]
@@ -38,7 +38,7 @@ SPEC_MC = {"artifact": Arg("individual", required=True)}
 def _need(kb: Kb, x, prop: URIRef, what: str) -> float:
     v = kb.number(x, prop)
     if v is None:
-        raise MissingFact(kb.name(x), f"{what} (pmk:{str(prop).split('#')[1]}, "
+        raise MissingFact(kb.name(x), f"{what} (pmk:{short(prop)}, "
                                       f"on it or its classes)")
     return v
 
@@ -161,7 +161,7 @@ def run(ctx, kb: Kb, args: dict) -> Answer:
 def _sourced(kb: Kb, art, prop: URIRef, lines: list, label: str):
     found = kb.value_from(art, prop)
     if found is None:
-        lines.append(f"{label}: unknown (no pmk:{str(prop).split('#')[1]})")
+        lines.append(f"{label}: unknown (no pmk:{short(prop)})")
         return None
     v, holder = found
     lines.append(f"{label} {kb.name(v)} from {kb.name(holder)}")

@@ -32,7 +32,7 @@ from pmk_net.reasoning.kb import Kb
 from pmk_net.reasoning.regions import occupants, placed_regions
 from pmk_net.reasoning.scene import locate
 from pmk_net.reasoning.spatial import rows_of
-from pmk_net.vocab import PMK, local_id
+from pmk_net.vocab import PMK, local_id, short
 
 __all__ = ["RobotArm", "robot_arms", "reaches", "SPEC_GRASP", "SPEC_PLACE", "run_grasping",
            "run_placement", "find_arm"]
@@ -139,7 +139,7 @@ def find_arm(kb: Kb, arm: URIRef, robot=None) -> list[RobotArm]:
     hits = [ra for ra in arms if ra.arm == arm]
     raw = local_id(kb.world, str(arm)) if kb.world else str(arm)
     if not hits and raw != str(arm):
-        hits = [ra for ra in arms if str(ra.arm).rsplit("#", 1)[-1].rsplit("/", 1)[-1] == raw]
+        hits = [ra for ra in arms if short(ra.arm) == raw]
     if not hits:
         known = ", ".join(sorted({kb.name(ra.arm) for ra in arms})) or "none"
         raise UnknownIndividual(str(arm), f"argument 'arm': not an arm of a located robot "

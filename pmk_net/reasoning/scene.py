@@ -22,7 +22,7 @@ from rdflib import Literal, URIRef
 
 from pmk_net.reasoning.geometry import boxes_from_pose
 from pmk_net.reasoning.kb import Kb, to_float
-from pmk_net.vocab import PMK, RDF
+from pmk_net.vocab import PMK, RDF, short
 
 __all__ = ["Located", "locate", "AABB_PROPS", "POSE_PROPS"]
 
@@ -115,7 +115,7 @@ def locate(kb: Kb, only: set | None = None) -> Located:
             continue
         p = [to_float(col.get(x)) for col in pose]
         if any(v is None for v in p):
-            names = [str(n).split("#")[1] for n, v in zip(POSE_PROPS, p) if v is None]
+            names = [short(n) for n, v in zip(POSE_PROPS, p) if v is None]
             out.skipped[x] = "no pmk:" + ", pmk:".join(names) + " (and no complete pmk:aabb*)"
             continue
         size = _size_of(kb, x, own_size, size_cache, key)

@@ -17,7 +17,7 @@ from typing import Any, Callable
 
 from rdflib import Literal, URIRef
 
-from pmk_net.robot.knowing import all_poses, pose_of, short
+from pmk_net.robot.knowing import all_poses, pose_of
 from pmk_net.robot.perceiving import Eyes, WorldLink
 from pmk_net.errors import PmkError
 from pmk_net.perception import Observation
@@ -25,7 +25,7 @@ from pmk_net.perception.track import carried
 from pmk_net.planning import execute as ex
 from pmk_net.planning.model import Step
 from pmk_net.planning.situation import Survey
-from pmk_net.vocab import PMK, individual
+from pmk_net.vocab import PMK, individual, short
 
 __all__ = ["StepFailed", "Executor", "Body"]
 

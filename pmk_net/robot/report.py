@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from typing import Callable
 
-from pmk_net.robot.knowing import short
 from pmk_net.planning.inquiry import Exchange
 from pmk_net.planning.model import Plan, Step
+from pmk_net.vocab import short
 
 __all__ = ["answer_line", "print_transcript", "step_line", "print_plan"]
 
