@@ -17,23 +17,23 @@ class, else on its superclasses (nearest first). Facts come before the ontology.
 
 from __future__ import annotations
 
-from collections import deque
-
 from rdflib import Graph, Literal, URIRef
 from rdflib.term import Node
 
-from pmk_net.vocab import IOC, PMK, RDF, RDFS
+from pmk_net.knowledge.lineage import ancestors, descendants
+from pmk_net.vocab import IOC, PMK, RDF
 
-__all__ = ["Kb", "short"]
+__all__ = ["Kb", "readable"]
 
 _PREFIXES = ((str(PMK), "pmk:"), (str(IOC), "ioc:"))
 
 
-def short(term: object, world: str | None = None) -> str:
-    """A readable name for explanations: the local id of a world individual, or ``pmk:X``.
+def readable(term: object, world: str | None = None) -> str:
+    """A readable name for explanations: the local id of a world individual, or ``pmk:X``
+    (the prefix kept, unlike :func:`pmk_net.vocab.short`).
 
-    >>> short(PMK.Artifact)
-    'pmk:Artifact'
+    >>> readable(PMK.Artifact), readable(IOC.Cup)
+    ('pmk:Artifact', 'ioc:Cup')
     """
     text = str(term)
     if world:
@@ -56,7 +56,7 @@ class Kb:
         self._supers: dict[Node, tuple[Node, ...]] = {}
 
     def name(self, term: object) -> str:
-        return short(term, self.world)
+        return readable(term, self.world)
 
     def types(self, x: Node) -> list[Node]:
         seen: list[Node] = []
@@ -69,16 +69,7 @@ class Kb:
     def superclasses(self, c: Node) -> tuple[Node, ...]:
         """All superclasses of ``c``, nearest first (c itself excluded)."""
         if c not in self._supers:
-            order: list[Node] = []
-            queue = deque([c])
-            while queue:
-                cur = queue.popleft()
-                for g in self.graphs:
-                    for sup in g.objects(cur, RDFS.subClassOf):
-                        if isinstance(sup, URIRef) and sup != c and sup not in order:
-                            order.append(sup)
-                            queue.append(sup)
-            self._supers[c] = tuple(order)
+            self._supers[c] = tuple(ancestors(self.graphs, c))[1:]
         return self._supers[c]
 
     def lineage(self, x: Node) -> tuple[Node, ...]:
@@ -146,15 +137,7 @@ class Kb:
         return cls in self.lineage(x)[1:]
 
     def subclasses(self, cls: URIRef) -> set[Node]:
-        out, queue = {cls}, deque([cls])
-        while queue:
-            cur = queue.popleft()
-            for g in self.graphs:
-                for sub in g.subjects(RDFS.subClassOf, cur):
-                    if sub not in out:
-                        out.add(sub)
-                        queue.append(sub)
-        return out
+        return descendants(self.graphs, cls)
 
     def instances(self, cls: URIRef) -> list[Node]:
         """Individuals typed ``cls`` or a subclass of it, in a stable order."""

@@ -14,12 +14,12 @@ Pure: rdflib only. "The value of P for class C" is C's own value, else the neare
 
 from __future__ import annotations
 
-from collections import deque
-from typing import Any, Iterator
+from typing import Any
 
 from rdflib import Graph, Literal, URIRef
 
-from pmk_net.vocab import IOC, OWL, PMK, RDF, RDFS
+from pmk_net.knowledge import lineage
+from pmk_net.vocab import IOC, OWL, PMK, RDF, RDFS, short
 
 __all__ = ["ClassFacts", "default_ontology_graph"]
 
@@ -38,27 +38,16 @@ class ClassFacts:
                 return iri
         return None
 
-    def ancestors(self, iri: URIRef) -> Iterator[URIRef]:
-        """``iri`` itself, then its superclasses nearest first."""
-        seen, todo = {iri}, deque([iri])
-        while todo:
-            cls = todo.popleft()
-            yield cls
-            for sup in self.graph.objects(cls, RDFS.subClassOf):
-                if isinstance(sup, URIRef) and sup not in seen:
-                    seen.add(sup)
-                    todo.append(sup)
-
     def is_a(self, name: str, ancestor_local: str) -> bool:
         iri = self.class_iri(name)
-        return iri is not None and any(_local(a) == ancestor_local for a in self.ancestors(iri))
+        return iri is not None and any(short(a) == ancestor_local for a in lineage.ancestors(self.graph, iri))
 
     def value(self, name: str, prop: URIRef, default: Any = None) -> Any:
         """The nearest value of ``prop`` for class ``name`` as a Python value (IRIs as str)."""
         iri = self.class_iri(name)
         if iri is None:
             return default
-        for cls in self.ancestors(iri):
+        for cls in lineage.ancestors(self.graph, iri):
             for obj in self.graph.objects(cls, prop):
                 return obj.toPython() if isinstance(obj, Literal) else str(obj)
         return default
@@ -69,7 +58,7 @@ class ClassFacts:
         if iri is None:
             return []
         out: list[URIRef] = []
-        for cls in self.ancestors(iri):
+        for cls in lineage.ancestors(self.graph, iri):
             out += [o for o in self.graph.objects(cls, prop) if isinstance(o, URIRef) and o not in out]
         return out
 
@@ -80,14 +69,9 @@ class ClassFacts:
 
     def known_classes(self) -> list[str]:
         """Local names of the ``ioc:`` classes, to say what was expected."""
-        names = {_local(s) for s in self.graph.subjects(RDF.type, OWL.Class)
+        names = {short(s) for s in self.graph.subjects(RDF.type, OWL.Class)
                  if isinstance(s, URIRef) and str(s).startswith(str(IOC))}
         return sorted(names)
-
-
-def _local(iri: object) -> str:
-    text = str(iri)
-    return text.rsplit("#", 1)[-1].rsplit("/", 1)[-1]
 
 
 def default_ontology_graph() -> Graph:
