@@ -12,24 +12,27 @@ from rdflib import Graph, Literal, URIRef
 
 from pmk_net.errors import MissingFact
 from pmk_net.planning.execute import Pose
-from pmk_net.planning.inquiry import SPARQL_PREFIXES, term
+from pmk_net.planning.inquiry import Inquiry
 from pmk_net.reasoning import Context, answer
-from pmk_net.vocab import IOC, PMK, RDF, individual
+from pmk_net.vocab import IOC, PMK, RDF, individual, short
 
-__all__ = ["LocalKnowledge", "pose_of", "all_poses", "rows", "robot_facts", "status_facts", "short",
-           "own_values"]
+__all__ = ["LocalKnowledge", "pose_of", "all_poses", "rows", "robot_facts", "status_facts",
+           "task_ended", "own_values"]
 
 _POSE = ("positionX", "positionY", "positionZ", "yaw", "aabbMinX", "aabbMinY", "aabbMinZ",
          "aabbMaxX", "aabbMaxY", "aabbMaxZ")
 
 
-def short(iri: object) -> str:
-    return str(iri).rsplit("/", 1)[-1].rsplit("#", 1)[-1]
-
-
 def rows(knowledge: Any, body: str) -> list[dict[str, Any]]:
-    reply = knowledge.ask("sparql", {"query": SPARQL_PREFIXES + body})
-    return [{k: term(v) for k, v in r.items()} for r in reply.answers]
+    """:meth:`Inquiry.sparql` of ``knowledge`` (anything with ``ask``), its transcript not kept."""
+    return Inquiry(knowledge.ask).sparql(body)
+
+
+def task_ended(knowledge: Any, task: str) -> str | None:
+    """"failed" or "done" when any robot's knowledge says so of ``task``, "failed" first (each
+    robot writes the task's status in its own graph, so the merged view may hold several)."""
+    said = {str(r.get("s")) for r in rows(knowledge, "SELECT ?s WHERE { <%s> pmk:taskStatus ?s }" % task)}
+    return next((s for s in ("failed", "done") if s in said), None)
 
 
 def pose_of(knowledge: Any, iri: str) -> Pose:

@@ -15,13 +15,14 @@ from rdflib import Graph, URIRef
 
 from pmk_net.robot import resume
 from pmk_net.robot.execution import Executor, StepFailed
-from pmk_net.robot.knowing import all_poses, pose_of, rows, short, status_facts
+from pmk_net.robot.knowing import all_poses, pose_of, rows, status_facts, task_ended
 from pmk_net.robot.report import print_plan, print_transcript, step_line
 from pmk_net.errors import MissingFact, NoPlan, PmkError
 from pmk_net.planning import execute as ex
+from pmk_net.planning.inquiry import Inquiry
 from pmk_net.planning.session import Session, instances, prepare
 from pmk_net.planning.tasks import Task, attribute
-from pmk_net.vocab import IOC, PMK, individual
+from pmk_net.vocab import IOC, PMK, individual, short
 
 __all__ = ["Mission", "Outcome"]
 
@@ -83,8 +84,8 @@ class Mission:
             self.say(f"  PMK: pmk:taskStatus of {', '.join(short(st.iri) for st in before)} is done "
                      f"in the shared knowledge: {short(self.robot)}'s turn")
             return True
-        targets = instances(_Inq(self), self.world, self.task.target_class)
-        surfaces = instances(_Inq(self), self.world, cls)
+        targets = instances(Inquiry(self.k.ask), self.world, self.task.target_class)
+        surfaces = instances(Inquiry(self.k.ask), self.world, cls)
         for t in targets:
             for s in surfaces:
                 if self.ask("spatial", {"subject": t, "relation": "on", "object": s}).answers:
@@ -93,10 +94,9 @@ class Mission:
                     return True
         return False
 
-    def task_failed(self) -> bool:
-        """Whether any robot's knowledge says this task failed."""
-        rows_ = rows(self.k, 'SELECT ?s WHERE { <%s> pmk:taskStatus ?s }' % self.task.iri)
-        return any(str(r.get("s")) == "failed" for r in rows_)
+    def task_ended(self) -> str | None:
+        """"failed" or "done" when any robot's knowledge says so of this task."""
+        return task_ended(self.k, self.task.iri)
 
     # --- perception before planning -----------------------------------------------------------
     def perceive(self) -> None:
@@ -121,7 +121,7 @@ class Mission:
         for target in self.scan_targets():
             seen = self.x.look_at(target)
             # seen now, not only known: after a restart the knowledge already has it
-            if set(instances(_Inq(self), self.world, cls)) & set(seen):
+            if set(instances(Inquiry(self.k.ask), self.world, cls)) & set(seen):
                 return
         self.say(f"  ! {short(cls)} not seen by {cam}")
 
@@ -279,14 +279,4 @@ def pose_of_point(knowledge: Any, iri: str) -> tuple[float, float, float]:
         return found["positionX"], found["positionY"], found.get("positionZ", 0.0)
     except KeyError:
         raise MissingFact(short(iri), "position (pmk:positionX/Y)") from None
-
-
-class _Inq:
-    """The tiny part of :class:`~pmk_net.planning.inquiry.Inquiry` that ``instances`` uses."""
-
-    def __init__(self, m: Mission) -> None:
-        self.m = m
-
-    def sparql(self, body: str) -> list[dict]:
-        return rows(self.m.k, body)
 

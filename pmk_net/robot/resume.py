@@ -14,10 +14,12 @@ from typing import TYPE_CHECKING
 
 from rdflib import URIRef
 
-from pmk_net.robot.knowing import all_poses, own_values, pose_of, rows, short
 from pmk_net.errors import MissingFact, PmkError
+from pmk_net.knowledge.lineage import ancestors
+from pmk_net.planning.inquiry import Inquiry
 from pmk_net.planning.session import goal_of, instances
-from pmk_net.vocab import PMK, RDFS
+from pmk_net.robot.knowing import all_poses, own_values, pose_of, rows
+from pmk_net.vocab import PMK, short
 
 if TYPE_CHECKING:
     from pmk_net.robot.mission import Mission
@@ -84,7 +86,7 @@ def _movable(m: "Mission", iri: str) -> bool:
     """Whether an individual is an artifact a hand may hold: typed, and no class of it, up its
     lineage (pmk:isFixed is declared on ioc:Table, not on ioc:MainTable), is fixed."""
     cls = [URIRef(r["c"]) for r in rows(m.k, "SELECT ?c WHERE { <%s> a ?c }" % iri) if isinstance(r.get("c"), str)]
-    lineage = {a for c in cls for a in m.onto.transitive_objects(c, RDFS.subClassOf)}
+    lineage = {a for c in cls for a in ancestors(m.onto, c)}
     return bool(cls) and not any(str(m.onto.value(c, PMK.isFixed)).lower() == "true" for c in lineage)
 
 
@@ -173,26 +175,19 @@ def look_again(m: "Mission") -> None:
 
 def goal_reached(m: "Mission") -> str | None:
     """The goal of this robot's part, if it already holds in the shared knowledge."""
-    targets = instances(_Rows(m), m.world, m.task.target_class)
+    targets = instances(Inquiry(m.k.ask), m.world, m.task.target_class)
     if not targets:
         return None
     t = targets[0]
     if m.scope.served:
         at = [r["p"] for r in rows(m.k, "SELECT ?p WHERE { <%s> pmk:locatedAt ?p }" % t)]
-        places = set(instances(_Rows(m), m.world, m.scope.destination or "")) | {m.scope.destination}
+        places = set(instances(Inquiry(m.k.ask), m.world, m.scope.destination or "")) | {m.scope.destination}
         hit = next((p for p in at if p in places), None)
         return f"pmk:locatedAt({short(t)}, {short(hit)}) holds" if hit else None
     if t in m.x.held.values():
         return None
-    goal = goal_of(m.scope, lambda c: instances(_Rows(m), m.world, c), t)
+    goal = goal_of(m.scope, lambda c: instances(Inquiry(m.k.ask), m.world, c), t)
     if m.ask("spatial", {"subject": t, "relation": "on", "object": goal.surface}).answers:
         return f"spatial(subject={short(t)}, relation=on, object={short(goal.surface)}) holds"
     return None
 
-
-class _Rows:
-    def __init__(self, m: "Mission") -> None:
-        self.m = m
-
-    def sparql(self, body: str) -> list[dict]:
-        return rows(self.m.k, body)

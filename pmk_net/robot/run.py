@@ -58,19 +58,10 @@ def _wait_turn(mission: Any, agent: Any, timeout: float) -> bool:
     while time.monotonic() < deadline:
         if mission.turn_has_come():
             return True
-        if mission.task_failed():
+        if mission.task_ended() == "failed":
             return False
         _next_change(agent, deadline)
     return False
-
-
-def _task_ended(mission: Any) -> str | None:
-    """"failed" or "done" when any robot's knowledge says so of the task (each robot writes
-    the task's status in its own graph, so the merged view may hold several)."""
-    from pmk_net.robot.knowing import rows
-    said = {str(r.get("s")) for r in rows(mission.k, "SELECT ?s WHERE { <%s> pmk:taskStatus ?s }"
-                                          % mission.task.iri)}
-    return next((s for s in ("failed", "done") if s in said), None)
 
 
 def _linger(mission: Any, agent: Any, timeout: float) -> None:
@@ -79,7 +70,7 @@ def _linger(mission: Any, agent: Any, timeout: float) -> None:
     deadline = time.monotonic() + timeout
     said = False
     while time.monotonic() < deadline:
-        status = _task_ended(mission)
+        status = mission.task_ended()
         if status:
             if said:
                 _say(f"[{mission.robot}] the knowledge says the task is {status}")
@@ -143,7 +134,8 @@ def robot(name: str, world: str, zenoh_opts: Any, task: str, turn_timeout: float
             _idle(mission)
             return
         if not _wait_turn(mission, agent, turn_timeout):
-            why = ("another robot reported the task failed (pmk:taskStatus)" if mission.task_failed()
+            why = ("another robot reported the task failed (pmk:taskStatus)"
+                   if mission.task_ended() == "failed"
                    else f"{cfg.robot}'s turn never came within {turn_timeout:.0f} s")
             _say(f"RESULT failed: {why}")
             sys.exit(2)

@@ -84,11 +84,11 @@ def test_a_task_any_robot_says_failed_has_ended_whatever_the_others_say(ontology
     """Each robot writes the task's status in its own graph, so the merged view may hold
     "running" (the YuMi's) beside "failed" (the TIAGo's): a lingering robot must see the end
     (it waited 900 s for a TIAGo that had failed)."""
-    from pmk_net.robot.run import _task_ended
+    from pmk_net.robot.knowing import task_ended
 
     task = load_task(ontology, "ServeWine")
     for said in (["running", "failed"], ["failed", "running"], ["running", "done"], ["running"]):
         k = LocalKnowledge("w", ontology)
         k.assert_facts(add=[(URIRef(task.iri), PMK.taskStatus, Literal(s)) for s in said])
-        ended = _task_ended(SimpleNamespace(k=k, task=task))
+        ended = task_ended(k, task.iri)
         assert ended == next((s for s in ("failed", "done") if s in said), None), said
