@@ -10,10 +10,10 @@ import dataclasses
 import logging
 from typing import Any, Protocol
 
-from rdflib import Graph, URIRef
+from rdflib import Graph
 
 from pmk_net.perception import Observation, Sensor, TagDetector, TaggedObject, Tracker, observe
-from pmk_net.vocab import IOC, PMK
+from pmk_net.vocab import short
 
 __all__ = ["WorldLink", "Knowledge", "Eyes"]
 
@@ -34,24 +34,16 @@ class Knowledge(Protocol):
     def ask(self, predicate: str, args: dict | None = None) -> Any: ...
 
 
-def _sensor(ontology: Graph, iri: str) -> Sensor:
-    node = URIRef(iri)
-    lo, hi = ontology.value(node, PMK.minRange), ontology.value(node, PMK.maxRange)
-    alg = ontology.value(node, PMK.usesAlgorithm)
-    return Sensor(iri=iri, algorithm=str(alg or IOC.ArucoTagDetection),
-                  min_range=float(lo.toPython()) if lo is not None else 0.1,
-                  max_range=float(hi.toPython()) if hi is not None else 1.5)
-
-
 class Eyes:
-    """The cameras one agent uses: ``cameras`` maps a world camera id to its sensor IRI."""
+    """The cameras one agent uses: ``cameras`` maps a world camera id to its sensor IRI, whose
+    range and algorithm the ontology gives (:meth:`Sensor.from_graph`)."""
 
     def __init__(self, world: WorldLink, knowledge: Knowledge, ontology: Graph,
                  objects: list[TaggedObject], cameras: dict[str, str]) -> None:
         self.world, self.knowledge = world, knowledge
         self.objects = objects
         self.cameras = dict(cameras)
-        self.sensors = {cam: _sensor(ontology, iri) for cam, iri in cameras.items()}
+        self.sensors = {cam: Sensor.from_graph(ontology, iri) for cam, iri in cameras.items()}
         self.detector = TagDetector()
         self.tracker = Tracker()
         self.frames = 0
@@ -63,7 +55,7 @@ class Eyes:
         self.frames += 1
         seen = observe(frame, self.detector, self.objects, sensor)
         self.assert_observations(seen.observations)
-        log.info("%s saw %s", camera, ", ".join(f"{o.iri.rsplit('/', 1)[-1]} {tuple(round(v, 3) for v in o.position)}"
+        log.info("%s saw %s", camera, ", ".join(f"{short(o.iri)} {tuple(round(v, 3) for v in o.position)}"
                                               for o in seen.observations))
         return {o.iri: o for o in seen.observations}
 
