@@ -1,5 +1,5 @@
 """The flags every ``pmk`` command shares: ``--world``, ``--mode``, ``--listen``, ``--connect``,
-``--config``. Importing this loads no zenoh.
+``--config``; and how a long-running command is stopped. Importing this loads no zenoh.
 
     @click.command()
     @world_options
@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import functools
 import os
+import signal
+import threading
 from typing import Any, Callable
 
 import click
 
-__all__ = ["world_options", "DEFAULT_WORLD"]
+__all__ = ["world_options", "DEFAULT_WORLD", "stop_event"]
 
 DEFAULT_WORLD = os.environ.get("PMK_WORLD", "ioclab")
 
@@ -43,3 +45,11 @@ def world_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         return fn(*args, world=world, zenoh_opts=opts, **kwargs)
 
     return wrapper
+
+
+def stop_event() -> threading.Event:
+    """An event that SIGINT or SIGTERM sets: a long-running command runs until it is set."""
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    return stop

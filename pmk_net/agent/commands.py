@@ -9,14 +9,12 @@
 from __future__ import annotations
 
 import json
-import signal
 import sys
-import threading
 from typing import Any
 
 import click
 
-from pmk_net.cliopts import world_options
+from pmk_net.cliopts import stop_event, world_options
 from pmk_net.errors import PmkError
 
 __all__ = ["agent", "query", "world"]
@@ -36,9 +34,7 @@ def agent(name: str, world: str, zenoh_opts: Any, digest_period: float) -> None:
         check_name("agent", name)
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="NAME") from exc
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    stop = stop_event()
     try:
         with Agent(world, name, zenoh_opts, digest_period=digest_period) as a:
             click.echo(f"agent {name} joined world {world} (zenoh {a.link.zid}) at vv {a.vv()}", err=True)

@@ -28,7 +28,7 @@ import click
 from pmk_net.cliopts import world_options
 from pmk_net.transport.config import free_port
 
-__all__ = ["demo", "Supervisor", "DEMOS", "check_served"]
+__all__ = ["demo", "Supervisor", "DEMOS", "check_served", "peer_args", "start_lab"]
 
 #: demo name -> (task in the ontology, scene shipped with the package)
 DEMOS = {"serve-wine": ("ServeWine", "ioclab.toml"), "serve-coffee": ("ServeCoffee", "ioclab-coffee.toml")}
@@ -88,13 +88,10 @@ class Supervisor:
         """Relay lines until ``name`` prints one that ``test`` accepts."""
         deadline = time.monotonic() + timeout
         while True:
-            left = deadline - time.monotonic()
-            if left <= 0:
+            event = self._next_event(deadline)
+            if event is None:
                 raise click.ClickException(f"{name} did not get ready within {timeout:.0f} s")
-            try:
-                who, line = self.events.get(timeout=left)
-            except queue.Empty:
-                continue
+            who, line = event
             if line is None:
                 if who == name:
                     raise click.ClickException(f"{name} exited before it was ready")
@@ -113,18 +110,25 @@ class Supervisor:
                       and c.proc.poll() not in (None, 0)]
             if failed:
                 deadline = min(deadline, time.monotonic() + grace)
-            left = deadline - time.monotonic()
-            if left <= 0:
+            event = self._next_event(deadline)
+            if event is None:
                 return False
-            try:
-                who, line = self.events.get(timeout=left)
-            except queue.Empty:
-                continue
+            who, line = event
             if line is None:
                 open_.discard(who)
             else:
                 self.show(who, line)
         return True
+
+    def _next_event(self, deadline: float) -> tuple[str, str | None] | None:
+        """The next (child, line) before ``deadline`` (line None: the child's output ended),
+        or None once the deadline has passed."""
+        while (left := deadline - time.monotonic()) > 0:
+            try:
+                return self.events.get(timeout=left)
+            except queue.Empty:
+                continue
+        return None
 
     def show(self, who: str, line: str) -> None:
         self.echo(f"{who:>7} | {line}")
@@ -160,7 +164,8 @@ class Supervisor:
 def check_served(truth: dict[str, Any], target_class: str) -> tuple[bool, str]:
     """The final check, on the simulator's ground truth: a drink of the task's class is held up
     near the customer."""
-    cls = target_class.rsplit("#", 1)[-1]
+    from pmk_net.vocab import short
+    cls = short(target_class)
     cx, cy = truth["customer"][0], truth["customer"][1]
     best = None
     for oid, o in truth["objects"].items():
@@ -179,6 +184,12 @@ def check_served(truth: dict[str, Any], target_class: str) -> tuple[bool, str]:
 
 
 ROBOTS = ("yumi", "tiago")
+
+
+def peer_args(world: str, mode: str, seed: str) -> list[str]:
+    """The zenoh flags of every process of a lab but the world: connect to the world's
+    ``seed``, listen on a free loopback port of its own."""
+    return ["--world", world, "--mode", mode, "--listen", "tcp/127.0.0.1:0", "--connect", seed]
 
 
 def start_lab(sup: "Supervisor", *, scene: Path, world: str, seed: str, peer: list[str], mcap: Path,
@@ -204,7 +215,7 @@ def run_demo(name: str, scene: Path, world: str, zenoh_opts: Any, log_dir: Path,
     target_class = load_task(load_ontology(), task).target_class
     port = free_port()
     seed = f"tcp/127.0.0.1:{port}"
-    peer = ["--world", world, "--mode", zenoh_opts.mode, "--listen", "tcp/127.0.0.1:0", "--connect", seed]
+    peer = peer_args(world, zenoh_opts.mode, seed)
     log_dir.mkdir(parents=True, exist_ok=True)
     mcap = log_dir / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}-{port}.mcap"
     sup = Supervisor(echo)

@@ -1,23 +1,21 @@
 """``pmk up``: the world, both robot agents and the recorder, perceiving and answering until Ctrl-C.
 
-The same processes as ``pmk demo`` (pmk_net/agent/demo.py), but the robots only perceive the
+The same processes as ``pmk demo`` (pmk_net/lab/demo.py), but the robots only perceive the
 scene and answer queries: ask them with ``pmk query --connect <seed> '*' spatial``.
 """
 
 from __future__ import annotations
 
-import signal
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Any
 
 import click
 
-from pmk_net.lab.demo import Supervisor, shipped_scene, start_lab
+from pmk_net.lab.demo import Supervisor, peer_args, shipped_scene, start_lab
 from pmk_net.transport.config import free_port
-from pmk_net.cliopts import world_options
+from pmk_net.cliopts import stop_event, world_options
 
 __all__ = ["up"]
 
@@ -32,12 +30,10 @@ def up(scene_file: str | None, log_dir: str, port: int, world: str, zenoh_opts: 
     """Start the world, the agents and the recorder; perceive and answer until Ctrl-C."""
     scene = Path(scene_file) if scene_file else shipped_scene("ioclab.toml")
     seed = f"tcp/127.0.0.1:{port or free_port()}"
-    peer = ["--world", world, "--mode", zenoh_opts.mode, "--listen", "tcp/127.0.0.1:0", "--connect", seed]
+    peer = peer_args(world, zenoh_opts.mode, seed)
     Path(log_dir).mkdir(parents=True, exist_ok=True)
     mcap = Path(log_dir) / f"up-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    stop = stop_event()
     sup = Supervisor()
     try:
         start_lab(sup, scene=scene, world=world, seed=seed, peer=peer, mcap=mcap, robot_args=["--idle"])

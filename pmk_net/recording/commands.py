@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import signal
 import sys
 import threading
 from pathlib import Path
@@ -11,7 +10,7 @@ from typing import Any, Iterable
 
 import click
 
-from pmk_net.cliopts import world_options
+from pmk_net.cliopts import stop_event, world_options
 from pmk_net.errors import PmkError
 
 __all__ = ["record", "replay", "inspect"]
@@ -55,9 +54,7 @@ def record(world: str, zenoh_opts, output: str, flush_every: int, flush_interval
         Path(output).open("ab").close()
     except OSError as exc:
         raise click.ClickException(f"cannot write {output}: {exc.strerror}") from None
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    stop = stop_event()
     rec = Recorder(world, zenoh_opts, output, flush_every=flush_every, flush_interval=flush_interval)
 
     def ready() -> None:  # the line a supervisor waits for before it starts the agents

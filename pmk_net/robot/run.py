@@ -17,7 +17,7 @@ from typing import Any
 
 import click
 
-from pmk_net.cliopts import world_options
+from pmk_net.cliopts import stop_event, world_options
 
 __all__ = ["robot"]
 
@@ -82,11 +82,7 @@ def _linger(mission: Any, agent: Any, timeout: float) -> None:
 
 
 def _idle(mission: Any) -> None:
-    import signal
-    import threading
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    stop = stop_event()
     mission.perceive()
     _say(f"[{mission.robot}] perceived the scene; answering queries until stopped")
     stop.wait()

@@ -11,13 +11,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import signal
-import threading
 from typing import Any
 
 import click
 
-from pmk_net.cliopts import world_options
+from pmk_net.cliopts import stop_event, world_options
 from pmk_net.errors import BadArguments, SimulationError
 
 __all__ = ["WorldService", "server"]
@@ -94,9 +92,7 @@ def server(world: str, zenoh_opts: Any, scene_file: str, gui: bool, renderer: st
         scene = dataclasses.replace(load_scene(scene_file), world=world)
     except SceneError as exc:
         raise click.ClickException(str(exc)) from None
-    stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    stop = stop_event()
     with World(scene, gui=gui, renderer=renderer) as sim, SimServer(world, zenoh_opts, service := WorldService(sim),
                                                                        quick=service.quick) as srv:
         print(json.dumps({"ready": True, "world": world, "scene": scene_file, "zid": srv.zid}), flush=True)
