@@ -14,7 +14,7 @@ import logging
 import re
 import threading
 import time
-from typing import Any, Callable
+from typing import Any, Callable, Iterable
 
 import zenoh
 
@@ -24,7 +24,7 @@ from pmk_net.transport.config import ZenohOptions, zenoh_config
 from pmk_net.transport.events import Fetched, Presence, Request, Sample
 from pmk_net.vocab import check_name
 
-__all__ = ["Link", "settle", "open_session"]
+__all__ = ["Link", "settle", "open_session", "undeclare_all"]
 
 log = logging.getLogger(__name__)
 
@@ -67,6 +67,16 @@ def settle(session: zenoh.Session, quiet: float = 0.15, limit: float = 2.0) -> i
         elif now - since >= quiet or now >= deadline:
             return len(peers)
         time.sleep(0.01)  # zenoh has no event for "gossip is done"; poll briefly
+
+
+def undeclare_all(entities: Iterable[Any]) -> None:
+    """Undeclare each zenoh entity (None skipped), before its session closes."""
+    for entity in entities:
+        if entity is not None:
+            try:
+                entity.undeclare()
+            except Exception:  # already gone with the session; nothing left to release
+                pass
 
 
 class Link:
@@ -117,12 +127,7 @@ class Link:
             if self._closed:
                 return
             self._closed = True
-        for entity in [self._token, self._publisher, *self._entities]:
-            if entity is not None:
-                try:
-                    entity.undeclare()
-                except Exception:  # already gone with the session; nothing left to release
-                    pass
+        undeclare_all([self._token, self._publisher, *self._entities])
         self._entities.clear()
         if self.session is not None:
             self.session.close()

@@ -34,7 +34,7 @@ from pmk_net.errors import PmkError, SimulationError
 from pmk_net.geometry import Frame
 from pmk_net.transport import keys
 from pmk_net.transport.config import ZenohOptions, zenoh_config
-from pmk_net.transport.link import settle
+from pmk_net.transport.link import settle, undeclare_all
 from pmk_net.vocab import check_name
 from pmk_net.wire.world import Catalogue
 
@@ -127,11 +127,7 @@ class SimServer:
         return self
 
     def __exit__(self, *exc: object) -> None:
-        for entity in self._entities:
-            try:
-                entity.undeclare()
-            except Exception:  # gone with the session already
-                pass
+        undeclare_all(self._entities)
         self._entities.clear()
         if self.session is not None:
             self.session.close()
@@ -144,7 +140,7 @@ class SimServer:
     def _on_query(self, kind: str) -> Callable[[zenoh.Query], None]:
         def callback(query: zenoh.Query) -> None:
             key = str(query.key_expr)
-            target = key.rsplit("/", 1)[-1] if kind in _TARGETED else None
+            target = keys.last_chunk(key) if kind in _TARGETED else None
             raw = query.payload.to_bytes() if query.payload is not None else b""
             req = SimRequest(kind, target, {}, query)
             try:
