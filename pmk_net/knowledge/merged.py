@@ -51,15 +51,12 @@ class MergedView:
         s, p, o = triple
         if p in self.functional:
             self._candidates.setdefault((s, p), {})[(writer, o)] = time_ns
-            self._dirty.add((s, p))
-            if flush:
-                self.flush(time_ns)
+            self._touch((s, p), time_ns, flush)
             return
         n = self._count.get(triple, 0)
         self._count[triple] = n + 1
         if n == 0:
-            self._store_add(triple, self.graph)
-            self.history.began(triple, time_ns)
+            self._show(triple, time_ns)
 
     def remove(self, writer: str, triple: Triple, time_ns: int, flush: bool = True) -> None:
         s, p, o = triple
@@ -68,18 +65,30 @@ class MergedView:
             if cands is not None and cands.pop((writer, o), None) is not None:
                 if not cands:
                     del self._candidates[(s, p)]
-                self._dirty.add((s, p))
-                if flush:
-                    self.flush(time_ns)
+                self._touch((s, p), time_ns, flush)
             return
         n = self._count.get(triple, 0)
         if n <= 1:
             if n == 1:
                 del self._count[triple]
-                self._store_remove(triple, self.graph)
-                self.history.ended(triple, time_ns)
+                self._hide(triple, time_ns)
         else:
             self._count[triple] = n - 1
+
+    def _touch(self, key: tuple[URIRef, URIRef], time_ns: int, flush: bool) -> None:
+        """A functional (s, p) has other candidates: resolve it now or with the change."""
+        self._dirty.add(key)
+        if flush:
+            self.flush(time_ns)
+
+    def _show(self, triple: Triple, time_ns: int) -> None:
+        """A triple enters the merged graph: its history begins with it."""
+        self._store_add(triple, self.graph)
+        self.history.began(triple, time_ns)
+
+    def _hide(self, triple: Triple, time_ns: int) -> None:
+        self._store_remove(triple, self.graph)
+        self.history.ended(triple, time_ns)
 
     def _resolve(self, s: URIRef, p: URIRef, time_ns: int) -> None:
         cands = self._candidates.get((s, p))
@@ -94,13 +103,11 @@ class MergedView:
         if new == old:
             return
         if old is not None:
-            self._store_remove((s, p, old), self.graph)
-            self.history.ended((s, p, old), time_ns)
+            self._hide((s, p, old), time_ns)
             del self._winner[(s, p)]
         if new is not None:
-            self._store_add((s, p, new), self.graph)
+            self._show((s, p, new), time_ns)
             self._winner[(s, p)] = new
-            self.history.began((s, p, new), time_ns)
 
     def __len__(self) -> int:
         return len(self.graph)
