@@ -37,7 +37,7 @@ from rdflib import Graph
 from pmk_net.errors import SceneError
 from pmk_net.sim.facts import ClassFacts, default_ontology_graph
 from pmk_net.sim.validate import check_poses
-from pmk_net.vocab import PMK, check_name, individual
+from pmk_net.vocab import PMK, check_name, individual, short
 from pmk_net.wire.world import Catalogue, CatalogueObject, CatalogueRobot
 
 __all__ = ["Scene", "SceneObject", "SceneRobot", "SceneCamera", "Catalogue", "CatalogueObject",
@@ -244,6 +244,15 @@ def _ident(file: str, where: str, table: dict[str, Any]) -> str:
     return ident
 
 
+def _agent_id(file: str, where: str, table: dict[str, Any]) -> str:
+    """The id of a robot or a camera, which must be a valid agent name."""
+    ident = _require(file, where, table, "id")
+    try:
+        return check_name("agent", ident)
+    except ValueError as exc:
+        raise SceneError(file, where, str(exc)) from None
+
+
 def _object(file: str, i: int, e: dict[str, Any], facts: ClassFacts) -> SceneObject:
     where = _name(e, i, "object")
     _only_keys(file, where, e, _OBJECT_KEYS)
@@ -270,7 +279,7 @@ def _object(file: str, i: int, e: dict[str, Any], facts: ClassFacts) -> SceneObj
             kw[key] = _num(file, where, val, key)
     state = e.get("state", facts.value(cls, PMK.hasState))
     if state is not None:
-        state = str(state).rsplit("#", 1)[-1].lower()
+        state = short(state).lower()
         if state not in ("full", "empty"):
             raise SceneError(file, where, f'state "full" or "empty", got {e.get("state")!r}')
     tag_size = _num(file, where, facts.value(cls, PMK.tagSize, min(_DEFAULT_TAG, 0.8 * min(size[:2]))),
@@ -319,11 +328,7 @@ def _waist(facts: ClassFacts, cls: str) -> float | None:
 def _robot(file: str, i: int, e: dict[str, Any]) -> SceneRobot:
     where = _name(e, i, "robot")
     _only_keys(file, where, e, _ROBOT_KEYS)
-    ident = _require(file, where, e, "id")
-    try:
-        check_name("agent", ident)
-    except ValueError as exc:
-        raise SceneError(file, where, str(exc)) from None
+    ident = _agent_id(file, where, e)
     cls = _require(file, where, e, "class")
     if cls not in ROBOT_CLASSES:
         raise SceneError(file, where, f"class one of {', '.join(ROBOT_CLASSES)}, got {cls!r}")
@@ -334,11 +339,7 @@ def _robot(file: str, i: int, e: dict[str, Any]) -> SceneRobot:
 def _camera(file: str, i: int, e: dict[str, Any]) -> SceneCamera:
     where = _name(e, i, "camera")
     _only_keys(file, where, e, _CAMERA_KEYS)
-    ident = _require(file, where, e, "id")
-    try:
-        check_name("agent", ident)
-    except ValueError as exc:
-        raise SceneError(file, where, str(exc)) from None
+    ident = _agent_id(file, where, e)
     kw = {k: _num(file, where, e[k], k, positive=True) for k in ("fov", "near", "far") if k in e}
     for k in ("width", "height"):
         if k in e:
