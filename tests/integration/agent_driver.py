@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
+import os
 import sys
 import time
 
 from pmk_net.agent.runtime import Agent
+from pmk_net.cli import configure_logging
 from pmk_net.errors import PmkError
 from pmk_net.transport.config import ZenohOptions
 from pmk_net.vocab import PMK
@@ -86,8 +87,8 @@ def main() -> None:
     ap.add_argument("--digest-period", type=float, default=1.0)
     ap.add_argument("--secure", help="JSON {user, password}: authenticate to a router with access control")
     ns = ap.parse_args()
-    logging.basicConfig(level=logging.WARNING, stream=sys.stderr,
-                        format=f"%(asctime)s {ns.name} %(levelname).1s %(name)s: %(message)s")
+    os.environ.setdefault("PMK_LOG_TAG", ns.name)
+    configure_logging()
     opts = ZenohOptions(listen=tuple(ns.listen), connect=tuple(ns.connect))
     if ns.secure:
         from pmk_net.transport.access import client_options
