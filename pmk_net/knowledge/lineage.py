@@ -13,12 +13,15 @@ a superclass that is a blank node (an OWL restriction) is not a class of the lin
 ['MainTable', 'Table', 'Artifact']
 >>> sorted(short(c) for c in descendants(g, IOC.Table))
 ['MainTable', 'Table']
+>>> facts = Graph(); _ = facts.add((PMK.Artifact, RDFS.subClassOf, IOC.MainTable))  # a cycle
+>>> [short(c) for c in ancestors([facts, g], IOC.Table)]
+['Table', 'Artifact', 'MainTable']
 """
 
 from __future__ import annotations
 
 from collections import deque
-from typing import Iterable, Iterator
+from typing import Callable, Iterable, Iterator
 
 from rdflib import Graph, URIRef
 from rdflib.term import Node
@@ -28,33 +31,26 @@ from pmk_net.vocab import RDFS
 __all__ = ["ancestors", "descendants"]
 
 
-def _graphs(graphs: Graph | Iterable[Graph]) -> tuple[Graph, ...]:
-    return (graphs,) if isinstance(graphs, Graph) else tuple(graphs)
-
-
 def ancestors(graphs: Graph | Iterable[Graph], cls: Node) -> Iterator[Node]:
     """``cls`` itself, then each of its superclasses once, nearest first (breadth-first)."""
-    gs = _graphs(graphs)
-    seen, todo = {cls}, deque([cls])
-    while todo:
-        cur = todo.popleft()
-        yield cur
-        for g in gs:
-            for sup in g.objects(cur, RDFS.subClassOf):
-                if isinstance(sup, URIRef) and sup not in seen:
-                    seen.add(sup)
-                    todo.append(sup)
+    return _walk(graphs, cls, lambda g, c: (s for s in g.objects(c, RDFS.subClassOf)
+                                            if isinstance(s, URIRef)))
 
 
 def descendants(graphs: Graph | Iterable[Graph], cls: Node) -> set[Node]:
     """``cls`` and every class below it."""
-    gs = _graphs(graphs)
-    out, todo = {cls}, deque([cls])
+    return set(_walk(graphs, cls, lambda g, c: g.subjects(RDFS.subClassOf, c)))
+
+
+def _walk(graphs: Graph | Iterable[Graph], start: Node,
+          step: Callable[[Graph, Node], Iterable[Node]]) -> Iterator[Node]:
+    gs = (graphs,) if isinstance(graphs, Graph) else tuple(graphs)
+    seen, todo = {start}, deque([start])
     while todo:
         cur = todo.popleft()
+        yield cur
         for g in gs:
-            for sub in g.subjects(RDFS.subClassOf, cur):
-                if sub not in out:
-                    out.add(sub)
-                    todo.append(sub)
-    return out
+            for nxt in step(g, cur):
+                if nxt not in seen:
+                    seen.add(nxt)
+                    todo.append(nxt)
