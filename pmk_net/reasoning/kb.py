@@ -93,20 +93,19 @@ class Kb:
 
     def value_from(self, x: Node, p: URIRef) -> tuple[Node, Node] | None:
         """(value, where it was stated) of functional property ``p`` for ``x``, or None."""
-        for holder in self.lineage(x):
+        return self._nearest(self.lineage(x), p)
+
+    def class_value(self, x: Node, p: URIRef) -> Node | None:
+        """The value ``x`` inherits from its classes (its own value ignored)."""
+        found = self._nearest(self.lineage(x)[1:], p)
+        return None if found is None else found[0]
+
+    def _nearest(self, holders: tuple[Node, ...], p: URIRef) -> tuple[Node, Node] | None:
+        for holder in holders:
             for g in self.graphs:
                 v = g.value(holder, p)
                 if v is not None:
                     return v, holder
-        return None
-
-    def class_value(self, x: Node, p: URIRef) -> Node | None:
-        """The value ``x`` inherits from its classes (its own value ignored)."""
-        for holder in self.lineage(x)[1:]:
-            for g in self.graphs:
-                v = g.value(holder, p)
-                if v is not None:
-                    return v
         return None
 
     def value(self, x: Node, p: URIRef) -> Node | None:
