@@ -25,7 +25,7 @@ from pmk_net.perception.observe import (
 )
 from pmk_net.vocab import PMK, RDF, short
 
-__all__ = ["draw_detections", "save_png", "top_view", "footprints", "camera_picture"]
+__all__ = ["draw_detections", "save_png", "encode_jpeg", "top_view", "footprints", "camera_picture"]
 
 _GREEN, _RED, _BLUE, _YELLOW = (0, 220, 0), (230, 40, 40), (40, 90, 255), (250, 220, 0)
 
@@ -85,6 +85,17 @@ def save_png(path: str | Path, rgb: np.ndarray) -> Path:
     if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
         raise PerceptionError(f"save_png: OpenCV could not write {path}")
     return path
+
+
+def encode_jpeg(rgb: np.ndarray, quality: int = 80) -> bytes:
+    """An RGB uint8 image as JPEG bytes (what a viewer shows of a perceived frame)."""
+    if not isinstance(rgb, np.ndarray) or rgb.dtype != np.uint8 or rgb.ndim != 3:
+        raise PerceptionError(f"encode_jpeg: expected an RGB uint8 (H, W, 3) image, got "
+                              f"{getattr(rgb, 'shape', type(rgb).__name__)}")
+    ok, buf = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    if not ok:
+        raise PerceptionError("encode_jpeg: OpenCV could not encode the image")
+    return buf.tobytes()
 
 
 def top_view(path: str | Path, observations: Iterable[Observation],

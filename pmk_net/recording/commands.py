@@ -43,7 +43,8 @@ def _progress(label: str):
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="The MCAP file to write.")
 @click.option("--flush-every", default=100, show_default=True, help="Close and flush a chunk every N messages.")
 @click.option("--flush-interval", default=0.5, show_default=True, help="... or when the open chunk is this old (s).")
-def record(world: str, zenoh_opts, output: str, flush_every: int, flush_interval: float) -> None:
+@click.option("--frames", is_flag=True, help="Also record the camera frames the agents perceived (frames/AGENT).")
+def record(world: str, zenoh_opts, output: str, flush_every: int, flush_interval: float, frames: bool) -> None:
     """Record all knowledge traffic of a world (pmk/WORLD/**) until SIGINT or SIGTERM."""
     from pmk_net.recording.recorder import Recorder
 
@@ -55,7 +56,7 @@ def record(world: str, zenoh_opts, output: str, flush_every: int, flush_interval
     except OSError as exc:
         raise click.ClickException(f"cannot write {output}: {exc.strerror}") from None
     stop = stop_event()
-    rec = Recorder(world, zenoh_opts, output, flush_every=flush_every, flush_interval=flush_interval)
+    rec = Recorder(world, zenoh_opts, output, flush_every=flush_every, flush_interval=flush_interval, frames=frames)
 
     def ready() -> None:  # the line a supervisor waits for before it starts the agents
         click.echo(f"recording world {world} to {output}")
@@ -132,13 +133,16 @@ def _wait_for_agents(world: str, opts, pub, agents: tuple[str, ...], timeout: fl
 @click.option("--timeline", type=click.Path(dir_okay=False), help="Draw deltas, queries and membership to a PNG.")
 @click.option("--diff", nargs=2, metavar="A B", help="Knowledge difference: two times, or two agents (at --at).")
 @click.option("--turtle", type=click.Path(dir_okay=False), help="Write the state at --at (.ttl merged view, .trig graphs).")
-@click.option("--foxglove", type=click.Path(dir_okay=False), help="Write a JSON-encoded MCAP with JSON schemas.")
+@click.option("--foxglove", type=click.Path(dir_okay=False),
+              help="Write an MCAP for Foxglove/Lichtblick: beliefs in 3D, frames, images, log, plots.")
+@click.option("--triples-json", type=click.Path(dir_okay=False),
+              help="Write every message as JSON (triples as N-Triples terms) with JSON schemas.")
 @click.option("--digests", is_flag=True, help="Check every recorded digest against the rebuilt state at its vv.")
 @click.option("--recover", is_flag=True, help="Rewrite a torn recording as a complete file (needs -o).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), help="Output of --recover.")
 def inspect(file: str, request: tuple[str, ...], at: str | None, as_json: bool, timeline: str | None,
-            diff: tuple[str, str] | None, turtle: str | None, foxglove: str | None, digests: bool,
-            recover: bool, output: str | None) -> None:
+            diff: tuple[str, str] | None, turtle: str | None, foxglove: str | None, triples_json: str | None,
+            digests: bool, recover: bool, output: str | None) -> None:
     """Summarise, picture, diff, export or query a recording offline.
 
     \b
@@ -148,12 +152,12 @@ def inspect(file: str, request: tuple[str, ...], at: str | None, as_json: bool, 
     pmk inspect logs/run.mcap --diff yumi tiago    what yumi knew that tiago did not (at --at)
     """
     try:
-        _inspect(file, request, at, as_json, timeline, diff, turtle, foxglove, digests, recover, output)
+        _inspect(file, request, at, as_json, timeline, diff, turtle, (foxglove, triples_json), digests, recover, output)
     except PmkError as exc:
         raise click.ClickException(str(exc)) from None
 
 
-def _inspect(file, request, at, as_json, timeline, diff, turtle, foxglove, digests, recover, output) -> None:
+def _inspect(file, request, at, as_json, timeline, diff, turtle, exports, digests, recover, output) -> None:
     from rich.console import Console
 
     from pmk_net.recording import inspect as ops
@@ -189,10 +193,17 @@ def _inspect(file, request, at, as_json, timeline, diff, turtle, foxglove, diges
         draw(rec, timeline)
         click.echo(f"wrote the timeline to {timeline}")
         did = True
+    foxglove, triples_json = exports
     if foxglove:
-        from pmk_net.recording.foxglove import export
-        n = export(rec, foxglove)
-        click.echo(f"wrote {n} JSON messages to {foxglove}")
+        from pmk_net.recording.foxglove import export as fox
+        done = fox(rec, foxglove)
+        scenes = ", ".join(f"{topic} {len(b.things)} things" for topic, b in sorted(done.scenes.items()))
+        click.echo(f"wrote the Foxglove view to {foxglove} ({done.frames} camera frames; at the end: {scenes})")
+        did = True
+    if triples_json:
+        from pmk_net.recording.triples_json import export
+        n = export(rec, triples_json)
+        click.echo(f"wrote {n} JSON messages to {triples_json}")
         did = True
     if digests:
         _check_digests(rec, console)

@@ -44,8 +44,9 @@ class Recorder:
     """``Recorder(world, opts, "logs/run.mcap").run(stop_event)`` records until the event is set."""
 
     def __init__(self, world: str, opts: ZenohOptions, output: str | os.PathLike[str], *,
-                 flush_every: int = 100, flush_interval: float = 0.5) -> None:
+                 flush_every: int = 100, flush_interval: float = 0.5, frames: bool = False) -> None:
         self.world, self.opts, self.output = world, opts, output
+        self.frames = frames  # also the agents' camera frames (keys.frames), not only knowledge
         self.flush_every, self.flush_interval = flush_every, flush_interval
         self.stats = RecorderStats()
         self._inbox: queue.SimpleQueue[tuple[str, bytes, int, str]] = queue.SimpleQueue()
@@ -60,7 +61,7 @@ class Recorder:
                                  flush_interval=self.flush_interval)
         self.stats.started_ns = time.time_ns()
         try:
-            with Tap(self.world, self.opts, self._deliver):
+            with Tap(self.world, self.opts, self._deliver, frames=self.frames):
                 if ready is not None:
                     ready()
                 while not stop.wait(_BATCH):

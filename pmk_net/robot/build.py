@@ -11,6 +11,7 @@ from pmk_net.robot.execution import Body, Executor
 from pmk_net.robot.knowing import robot_facts
 from pmk_net.robot.mission import Mission
 from pmk_net.robot.perceiving import Eyes
+from pmk_net.robot.showing import FrameShow
 from pmk_net.perception import TaggedObject
 from pmk_net.planning.tasks import load_task
 from pmk_net.vocab import IOC, PMK, RDF, individual
@@ -50,7 +51,10 @@ def _reach(onto: Graph, arms: dict[str, str | None]) -> tuple[float, float]:
 
 def build_mission(cfg: RobotConfig, *, catalogue: Catalogue, world_link: Any, knowledge: Any,
                   ontology: Graph, task: str, say: Callable[[str], None],
-                  fault: Callable | None = None, max_replans: int = 2) -> Mission:
+                  fault: Callable | None = None, max_replans: int = 2,
+                  frames: Any = None) -> Mission:
+    """``frames``, when given, is a frames publisher (``wanted()``, ``put(bytes)``,
+    pmk_net.transport.frames): every perceived frame is shown on it (robot/showing.py)."""
     me = catalogue.robot(cfg.robot)
     mine = robot_facts(catalogue.world, cfg.robot, cfg.cls, me.position, me.yaw)
     the_task = load_task(ontology, task)
@@ -71,6 +75,8 @@ def build_mission(cfg: RobotConfig, *, catalogue: Catalogue, world_link: Any, kn
     mount = ontology.value(URIRef(look_sensor), PMK.mountedOn) if look_sensor else None
     body.look_arm = str(mount) if mount is not None and str(mount) in cfg.arms else None
     eyes = Eyes(world_link, knowledge, ontology, tagged_objects(catalogue), cfg.cameras)
+    if frames is not None:
+        eyes.on_frame = FrameShow(frames, cfg.robot, eyes.objects, {cfg.cameras[c] for c in cfg.fixed_cameras})
     ex = Executor(world_link, knowledge, eyes, body, say, fault=fault)
     ex.pose_facts = [t for t in mine if t[0] == URIRef(individual(catalogue.world, cfg.robot))]
     return Mission(world=catalogue.world, robot=cfg.robot, robot_class=cfg.cls,

@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-from typing import Any, Protocol
+from typing import Any, Callable, Protocol
 
 from rdflib import Graph
 
-from pmk_net.perception import Observation, Sensor, TagDetector, TaggedObject, Tracker, observe
+from pmk_net.geometry import Frame
+from pmk_net.perception import Observation, Perception, Sensor, TagDetector, TaggedObject, Tracker, observe
 from pmk_net.vocab import short
 from pmk_net.wire.actions import Action, ActionResult
 
@@ -48,6 +49,8 @@ class Eyes:
         self.detector = TagDetector()
         self.tracker = Tracker()
         self.frames = 0
+        #: called with (frame, perception) after each look, e.g. to show it (robot/showing.py)
+        self.on_frame: Callable[[Frame, Perception], None] | None = None
 
     def look(self, camera: str) -> dict[str, Observation]:
         """One frame of ``camera``: what it saw, asserted as this agent's facts."""
@@ -56,6 +59,8 @@ class Eyes:
         self.frames += 1
         seen = observe(frame, self.detector, self.objects, sensor)
         self.assert_observations(seen.observations)
+        if self.on_frame is not None:
+            self.on_frame(frame, seen)
         log.info("%s saw %s", camera, ", ".join(f"{short(o.iri)} {tuple(round(v, 3) for v in o.position)}"
                                               for o in seen.observations))
         return {o.iri: o for o in seen.observations}

@@ -99,8 +99,10 @@ def _idle(mission: Any) -> None:
 @click.option("--turn-timeout", default=900.0, show_default=True, help="How long to wait for this robot's turn (s).")
 @click.option("--fault", default=None, help="Inject a fault on purpose: 'slip' (every grasp slips).")
 @click.option("--idle", is_flag=True, help="Only perceive the scene, then answer queries until stopped.")
+@click.option("--frames/--no-frames", default=True, show_default=True,
+              help="Show each perceived frame on frames/NAME while someone listens (pmk view, record --frames).")
 def robot(name: str, world: str, zenoh_opts: Any, task: str, turn_timeout: float,
-          fault: str | None, idle: bool) -> None:
+          fault: str | None, idle: bool, frames: bool) -> None:
     """Run robot NAME's agent: its replica, its eyes and its part of the task.
 
     The world process tells it the catalogue (tags, classes, sizes, its own base; never where
@@ -111,6 +113,7 @@ def robot(name: str, world: str, zenoh_opts: Any, task: str, turn_timeout: float
     from pmk_net.planning.tasks import load_task
     from pmk_net.robot.build import build_mission
     from pmk_net.robot.registry import robot_config
+    from pmk_net.transport.frames import FramePublisher
     from pmk_net.transport.simlink import SimClient
 
     try:
@@ -124,8 +127,10 @@ def robot(name: str, world: str, zenoh_opts: Any, task: str, turn_timeout: float
             raise click.ClickException(f"world {world}: no simulated world answers")
         try:
             catalogue = sim.catalogue()
+            shown = FramePublisher(agent.link.session, world, cfg.robot) if frames else None
             mission = build_mission(cfg, catalogue=catalogue, world_link=sim, knowledge=agent, ontology=onto,
-                                    task=task, say=_say, fault=_fault(fault, the_task.target_class))
+                                    task=task, say=_say, fault=_fault(fault, the_task.target_class),
+                                    frames=shown)
         except PmkError as exc:
             raise click.ClickException(str(exc)) from None
         _say(f"[{cfg.robot}] joined world {world}; task {task}: "

@@ -5,7 +5,8 @@ The topology is a router that every agent and client connects to (no gossip mesh
 user/password authentication identifies the side that opens a link to the side that accepts
 it, so only links accepted by one place carry a trusted user name. The router holds the
 dictionary of users and an allow-list (``default_permission: deny``) of what each user may send
-it: a put on ``pmk/<world>/delta/<b>`` only from user ``b``; users that are not agents (query
+it: a put on ``pmk/<world>/delta/<b>`` (and on ``frames/<b>``, the camera images it perceived)
+only from user ``b``; users that are not agents (query
 clients, recorders) no delta at all; queryables and replies only on the user's own
 ``snapshot/<user>`` and ``query/<user>/*`` (and ``log/*``, which every holder serves); a
 liveliness token only on ``agents/<user>``. Everything may be received. An allow-list, because
@@ -20,7 +21,7 @@ written, and with deny rules alone an agent could invent a writer name no agent 
 >>> acl["default_permission"], [p["rules"][-1] for p in acl["policies"]]
 ('deny', ['own-a-token', 'own-b-token', 'own-rec-token'])
 >>> own = {r["id"]: r["key_exprs"] for r in acl["rules"]}
->>> own["own-a-delta"] == [keys.delta("lab", "a")], "own-rec-delta" in own
+>>> own["own-a-delta"] == [keys.delta("lab", "a"), keys.frames("lab", "a")], "own-rec-delta" in own
 (True, False)
 """
 
@@ -50,7 +51,8 @@ def _own_rules(world: str, user: str, agent: bool) -> list[dict[str, Any]]:
     """What ``user`` alone may send: its delta key (agents only), its queryables, its token."""
     rules = []
     if agent:
-        rules.append(_rule(f"own-{user}-delta", ["ingress"], ("put", "delete"), [keys.delta(world, user)]))
+        rules.append(_rule(f"own-{user}-delta", ["ingress"], ("put", "delete"),
+                           [keys.delta(world, user), keys.frames(world, user)]))
     serve = [keys.snapshot(world, user), keys.query(world, user, "*")] if agent else []
     if serve:
         rules.append(_rule(f"own-{user}-serve", ["ingress"], ("declare_queryable", "reply"),

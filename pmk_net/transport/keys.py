@@ -18,14 +18,16 @@ from pmk_net.vocab import check_name
 __all__ = [
     "KeyInfo", "ROOT", "SIM_ROOT", "world_all", "agent_token", "agents_all", "delta", "delta_all",
     "digest", "digest_all", "log", "snapshot", "query", "answers", "answers_all", "parse",
-    "sim", "sim_all", "PREDICATE_RE", "last_chunk", "chunk",
+    "sim", "sim_all", "PREDICATE_RE", "last_chunk", "chunk", "frames", "frames_all", "FRAMES",
 ]
 
 ROOT = "pmk"
 #: the simulated world's own interface lives outside the knowledge keys (docs/architecture.md)
 SIM_ROOT = "pmksim"
 PREDICATE_RE = re.compile(r"[a-z][a-z0-9-]*\Z")
-_KINDS_WITH_AGENT = {"agents", "delta", "digest", "log", "snapshot"}
+#: the kind of the perceived-frames extension (docs/protocol.md): camera images, not knowledge
+FRAMES = "frames"
+_KINDS_WITH_AGENT = {"agents", "delta", "digest", "log", "snapshot", FRAMES}
 
 
 class KeyInfo(NamedTuple):
@@ -96,6 +98,20 @@ def answers(world: str, agent: str, predicate: str) -> str:
 
 def answers_all(world: str) -> str:
     return f"{_base(world)}/answers/**"
+
+
+def frames(world: str, agent: str) -> str:
+    """The frames ``agent`` perceived, JPEG with their detections (an extension: no replica
+    subscribes to it, and ``pmk record`` keeps it only with ``--frames``).
+
+    >>> frames("ioclab", "yumi")
+    'pmk/ioclab/frames/yumi'
+    """
+    return f"{_base(world)}/{FRAMES}/{_agent_or_star(agent)}"
+
+
+def frames_all(world: str) -> str:
+    return frames(world, "*")
 
 
 def parse(key: str) -> KeyInfo | None:

@@ -24,15 +24,18 @@ Deliver = Callable[[str, bytes, int, str], None]
 
 
 class Tap:
-    """Subscribe to ``pmk/<world>/**`` and to the world's liveliness tokens.
+    """Subscribe to ``pmk/<world>/**`` and to the world's liveliness tokens (the agents'
+    camera frames only with ``frames=True``).
 
     ``with Tap(world, opts, deliver): ...`` — everything seen is handed to ``deliver``.
     """
 
     def __init__(self, world: str, opts: ZenohOptions, deliver: Deliver, *,
-                 session: zenoh.Session | None = None) -> None:
+                 session: zenoh.Session | None = None, frames: bool = False) -> None:
         self.world = world
         self._deliver = deliver
+        #: camera frames (keys.frames) are passed on only when asked for: they are not knowledge
+        self._skip = None if frames else keys.frames_all(world).rstrip("*")
         self._own = session is None
         self.session = zenoh.open(zenoh_config(opts)) if session is None else session
         try:
@@ -44,8 +47,11 @@ class Tap:
             raise
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        if self._skip is not None and key.startswith(self._skip):
+            return
         kind = "put" if sample.kind == zenoh.SampleKind.PUT else "delete"
-        self._deliver(str(sample.key_expr), sample.payload.to_bytes(), time.time_ns(), kind)
+        self._deliver(key, sample.payload.to_bytes(), time.time_ns(), kind)
 
     def _on_token(self, sample: zenoh.Sample) -> None:
         kind = "alive" if sample.kind == zenoh.SampleKind.PUT else "gone"

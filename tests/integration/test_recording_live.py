@@ -145,7 +145,7 @@ def _check_inspect_commands(out: Path, rec: Recording, world: str, t1: int, tmp_
     bad = inspect(str(out), "--at", "yesterday", "query", "sparql", q)
     assert bad.returncode != 0 and "cannot read the time" in bad.stderr
     fox = tmp_path / "fox.mcap"
-    assert inspect(str(out), "--foxglove", str(fox)).returncode == 0
+    assert inspect(str(out), "--triples-json", str(fox)).returncode == 0
     with open(fox, "rb") as f:
         n = 0
         for schema, _, message in make_reader(f).iter_messages():

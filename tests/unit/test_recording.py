@@ -17,7 +17,7 @@ from rdflib.namespace import XSD
 from pmk_net.errors import BadArguments, ProtocolError
 from pmk_net.knowledge.replica import Replica
 from pmk_net.recording import inspect as ops
-from pmk_net.recording.foxglove import export
+from pmk_net.recording.triples_json import export
 from pmk_net.recording.format import PROTOCOL, channel_metadata, pack_liveliness, unpack_liveliness
 from pmk_net.recording.load import Recording
 from pmk_net.recording.wiredelta import WireDecoder
@@ -289,7 +289,7 @@ def test_foxglove_export_validates_against_its_schemas(tmp_path):
     assert kinds == {"pmk.Delta", "pmk.AnswerRecord", "pmk.Rejected", "pmk.Liveliness"}
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate({"agent": "a", "seq": 0}, json.loads(json.dumps(
-            __import__("pmk_net.recording.foxglove", fromlist=["SCHEMAS"]).SCHEMAS["delta"])))
+            __import__("pmk_net.recording.triples_json", fromlist=["SCHEMAS"]).SCHEMAS["delta"])))
 
 
 def test_timeline_is_a_picture(tmp_path):

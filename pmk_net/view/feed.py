@@ -1,0 +1,287 @@
+"""Knowledge traffic in, views out: the one pipeline behind ``pmk inspect --foxglove`` (entries of
+a recording, in receive order) and ``pmk view`` (the same entries, live from zenoh).
+
+It keeps every delta seen, a replica of everything (``/beliefs``) and, for each agent that sends
+digests, a replica at that digest's version vector: what that agent's own replica held
+(``/beliefs/<agent>``). Call :meth:`Feed.take` for each entry and :meth:`Feed.tick` every
+``period`` of (recorded or wall) time; one thread only.
+
+    feed = Feed("ioclab", views, ontology=load_ontology())
+    for e in rec.entries:
+        feed.advance(e.log_time)
+        feed.take(e)
+    feed.tick(rec.end)
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+from rdflib import URIRef
+
+from pmk_net.errors import PmkError
+from pmk_net.geometry import invert, rotation_z, transform
+from pmk_net.knowledge.ontology import functional_properties
+from pmk_net.knowledge.replica import Replica
+from pmk_net.recording.format import LIVELINESS, Entry, unpack_liveliness
+from pmk_net.transport import keys
+from pmk_net.view.channels import WORLD, Views
+from pmk_net.view.model import Beliefs, beliefs
+from pmk_net.vocab import PMK, short
+from pmk_net.wire import Delta, Digest
+from pmk_net.wire.frames import PerceivedFrame
+from pmk_net.wire.messages import AnswerRecord
+
+__all__ = ["Feed", "VIEWER", "ALL"]
+
+log = logging.getLogger(__name__)
+
+#: the agent name of the viewer's replicas (never a writer: it only reads)
+VIEWER = "pmk-view"
+#: the topic of everything the traffic held
+ALL = "/beliefs"
+_POSE = {PMK.positionX, PMK.positionY, PMK.positionZ, PMK.yaw}
+_STORY = {PMK.taskStatus: "status", PMK.holds: "holds", PMK.locatedAt: "located at"}
+
+#: fetch(writer, first seq, last seq) -> the deltas it could get (a live viewer's gap repair)
+Fetch = Callable[[str, int, int], list[Delta]]
+
+
+@dataclass
+class _Held:
+    """One topic's replica and what was last drawn of it."""
+
+    replica: Replica
+    dirty: bool = True
+    beliefs: Beliefs | None = None
+    drawn_at: int = 0
+
+
+@dataclass
+class Feed:
+    world: str
+    views: Views
+    ontology: Any
+    fetch: Fetch | None = None
+    period_ns: int = 500_000_000
+    refresh_ns: int = 2_000_000_000
+    deltas: dict[str, dict[int, Delta]] = field(default_factory=dict)
+    digests: dict[str, Digest] = field(default_factory=dict)
+    topics: dict[str, _Held] = field(default_factory=dict)
+    counts: Counter = field(default_factory=Counter)
+    rejected: int = 0
+    next_tick: int | None = None
+    _bases: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
+    _asked: dict[str, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.functional = functional_properties(self.ontology)
+        self.topics[ALL] = _Held(self._replica())
+
+    def _replica(self) -> Replica:
+        return Replica(self.world, VIEWER, functional=self.functional)
+
+    # --- time ------------------------------------------------------------------------------
+    def advance(self, t: int) -> None:
+        """Tick for every period boundary up to ``t``."""
+        if self.next_tick is None:
+            self.next_tick = t + self.period_ns
+        while t >= self.next_tick:
+            self.tick(self.next_tick)
+            self.next_tick += self.period_ns
+
+    def tick(self, t: int) -> None:
+        """Draw every changed (or long undrawn) scene at ``t``, and the rates of the last period."""
+        for topic, held in self.topics.items():
+            if held.dirty or t - held.drawn_at >= self.refresh_ns:
+                self.draw(topic, t)
+        if self.counts or self.deltas:
+            secs = self.period_ns / 1e9
+            self.views.json("/stats/rate", "pmk.Rates", {w: self.counts.get(w, 0) / secs for w in sorted(self.deltas)}, t)
+            self.counts.clear()
+
+    def draw(self, topic: str, t: int) -> Beliefs:
+        held = self.topics[topic]
+        if held.dirty or held.beliefs is None:
+            held.beliefs = beliefs(held.replica, self.ontology, world=self.world)
+            held.dirty = False
+        self.views.scene(topic, held.beliefs, t)
+        held.drawn_at = t
+        if topic == ALL:
+            self._transforms(held.beliefs, t, force=True)
+        return held.beliefs
+
+    # --- traffic -----------------------------------------------------------------------------
+    def take(self, e: Entry) -> None:
+        """One message of the world (a bad one is logged and changes nothing)."""
+        try:
+            if e.kind == "delta":
+                self._delta(Delta.from_msgpack(e.payload), e.log_time, e.agent)
+            elif e.kind == "digest":
+                self._digest(Digest.from_msgpack(e.payload), e.log_time)
+            elif e.kind == "answers":
+                self._answer(AnswerRecord.from_msgpack(e.payload), e.log_time)
+            elif e.kind == LIVELINESS:
+                r = unpack_liveliness(e.payload)
+                self.views.log(e.log_time, str(r["agent"]), "joined the world" if r["alive"] else "left the world")
+            elif e.kind == keys.FRAMES:
+                self._frame(PerceivedFrame.from_msgpack(e.payload), e.log_time)
+        except PmkError as exc:
+            self.rejected += 1
+            self.views.log(e.log_time, e.agent or "?", f"rejected a message on {e.key}: {exc}", "warning")
+
+    def _delta(self, d: Delta, t: int, on_key: str | None = None, fetched: bool = False) -> None:
+        if on_key is not None and d.agent != on_key:
+            raise PmkError(f"delta of {d.agent} on the key of {on_key}")
+        self.topics[ALL].replica.check(d)
+        mine = self.deltas.setdefault(d.agent, {})
+        if d.seq in mine:
+            return
+        mine[d.seq] = d
+        if not fetched:  # a fetched delta's age says nothing of the network
+            self.counts[d.agent] += 1
+            self.views.json(f"/stats/deltas/{d.agent}", "pmk.DeltaStat",
+                            {"agent": d.agent, "seq": d.seq, "latency_ms": (t - d.time_ns) / 1e6,
+                             "triples": len(d.add) + len(d.remove)}, t)
+        offer = self.topics[ALL].replica.offer(d)
+        for applied in offer.applied:
+            self._story(applied)
+        if offer.applied:
+            self.topics[ALL].dirty = True
+            if any(p in _POSE for x in offer.applied for _, p, _ in x.add):
+                self._transforms(beliefs_robots(self.topics[ALL].replica, self.ontology, self.world),
+                                 max(x.time_ns for x in offer.applied))
+        if offer.gap is not None:
+            self._ask(d.agent, *offer.gap, t)
+        for agent in list(self.digests):  # a digest may have waited for this delta
+            self._catch_up(agent)
+
+    def _story(self, d: Delta) -> None:
+        """The plan's progress as it is knowledge: task and step status, what is held, where."""
+        for s, p, o in d.add:
+            what = _STORY.get(p)
+            if what == "status":
+                level = "error" if str(o) == "failed" else "info"
+                self.views.log(d.time_ns, d.agent, f"{short(s)}: {o}", level)
+            elif what == "holds":
+                self.views.log(d.time_ns, d.agent, f"{short(s)} holds {short(o)}")
+            elif what:
+                self.views.log(d.time_ns, d.agent, f"{short(s)} {what} {short(o)}")
+        still = {(s, p) for s, p, _ in d.add}
+        for s, p, o in d.remove:
+            if p == PMK.holds and (s, p) not in still:
+                self.views.log(d.time_ns, d.agent, f"{short(s)} released {short(o)}")
+
+    def _digest(self, g: Digest, t: int) -> None:
+        self.digests[g.agent] = g
+        topic = f"{ALL}/{g.agent}"
+        if topic not in self.topics:
+            self.topics[topic] = _Held(self._replica())
+        self._catch_up(g.agent)
+        for w, seq in g.vv.items():
+            have = max(self.deltas.get(w, {0: None}))
+            if seq > have:
+                self._ask(w, have + 1, seq, t)
+        last = {a: (x.vv, x.hashes) for a, x in self.digests.items()}
+        same = len({repr(sorted(v.items())) + repr(sorted(h.items())) for v, h in last.values()}) == 1
+        held = {a: int(self.topics[f"{ALL}/{a}"].replica.hashes() == x.hashes) for a, x in sorted(self.digests.items())}
+        self.views.json("/stats/digests", "pmk.Digests", {"agree": int(same), "agents": held}, t)
+
+    def _catch_up(self, agent: str) -> None:
+        """Bring ``agent``'s replica to its last digest's vv with the deltas held."""
+        g, held = self.digests[agent], self.topics[f"{ALL}/{agent}"]
+        r = held.replica
+        if any(r.seq(w) > seq for w, seq in g.vv.items()) or any(w not in g.vv for w in r.vv()):
+            held.replica = r = self._replica()  # it went back (a restart): live it again from the start
+            held.dirty = True
+        for w, seq in g.vv.items():
+            mine = self.deltas.get(w, {})
+            while r.seq(w) < seq and (r.seq(w) + 1) in mine:
+                r.offer(mine[r.seq(w) + 1])
+                held.dirty = True
+
+    def _ask(self, writer: str, start: int, end: int, t: int) -> None:
+        if self.fetch is None or self._asked.get(writer, -10**19) > t - 2_000_000_000:
+            return
+        self._asked[writer] = t
+        try:
+            got = self.fetch(writer, start, end)
+        except PmkError as exc:
+            log.warning("could not fetch deltas %d..%d of %s: %s", start, end, writer, exc)
+            return
+        for d in got:
+            if d.agent == writer:
+                self._delta(d, t, fetched=True)
+
+    def _answer(self, a: AnswerRecord, t: int) -> None:
+        reply, error = a.reply or {}, a.error
+        msg: dict[str, Any] = {"agent": a.agent, "predicate": a.predicate, "args": _plain(a.args),
+                               "duration_ms": a.duration_ns / 1e6}
+        if isinstance(error, dict):
+            msg["error"] = _plain(error)
+            self.views.log(t, a.agent, f"asked {a.predicate}({_args(a.args)}): {error.get('error')}: "
+                                       f"{error.get('message')}", "warning")
+        else:
+            answers = reply.get("answers") if isinstance(reply, dict) else None
+            msg["answers"] = _plain(answers or [])
+            msg["explanation"] = [str(x) for x in (reply.get("explanation") or [])] if isinstance(reply, dict) else []
+            self.views.log(t, a.agent, f"asked {a.predicate}({_args(a.args)}): {len(answers or [])} answer(s) "
+                                       f"in {a.duration_ns / 1e6:.1f} ms")
+        self.views.json("/answers", "pmk.Answer", msg, t)
+
+    # --- frames -----------------------------------------------------------------------------
+    def _frame(self, f: PerceivedFrame, t: int) -> None:
+        c2w = np.array(f.camera2world).reshape(4, 4)
+        base = self._bases.get(f.mount)
+        if f.mount != WORLD and base is not None:
+            parent, T = f.mount, invert(_base_pose(base)) @ c2w
+        else:
+            parent, T = WORLD, c2w
+        self.views.transforms([(parent, f.camera, T)], f.time_ns, log_time=t)
+        self.views.frame(f, f.camera, t)
+
+    def _transforms(self, b: Beliefs, t: int, force: bool = False) -> None:
+        items = []
+        for r in b.robots:
+            pose = (*r.position, r.yaw)
+            if force or self._bases.get(r.name) != pose:
+                self._bases[r.name] = pose
+                items.append((WORLD, r.name, _base_pose(pose)))
+        self.views.transforms(items, t)
+
+
+def beliefs_robots(replica: Replica, ontology: Any, world: str) -> Beliefs:
+    """Only the robots' bases of a replica (cheap: for the frames when a base moves)."""
+    from pmk_net.reasoning.kb import Kb
+    from pmk_net.view.model import robots
+    return Beliefs(robots=robots(Kb(replica.merged.graph, ontology, world)))
+
+
+def _base_pose(pose: tuple[float, float, float, float]) -> np.ndarray:
+    x, y, z, yaw = pose
+    return transform(rotation_z(yaw), [x, y, z])
+
+
+def _args(args: dict[str, Any]) -> str:
+    return ", ".join(f"{k}={short(v) if isinstance(v, str) and ('#' in v or '/' in v) and ' ' not in v else v}"
+                     for k, v in args.items())[:200]
+
+
+def _plain(value: Any) -> Any:
+    """A msgpack value as JSON can carry it (bytes as hex, non-finite floats as strings)."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, (bytes, bytearray)):
+        return bytes(value).hex()
+    if isinstance(value, float) and not math.isfinite(value):
+        return repr(value)
+    if isinstance(value, URIRef):
+        return str(value)
+    return value
