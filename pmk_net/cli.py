@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "record": ("pmk_net.recording.commands", "record", "Record all knowledge traffic of a world to an MCAP file."),
     "replay": ("pmk_net.recording.commands", "replay", "Re-publish a recording onto a world."),
     "inspect": ("pmk_net.recording.commands", "inspect", "Summarise, picture, diff, export or query a recording offline."),
+    "view": ("pmk_net.view.commands", "view", "Serve what every robot knows on Foxglove's WebSocket (live)."),
     "ontology": ("pmk_net.knowledge.commands", "ontology", "Check the PMK ontology with HermiT, or export it."),
     "scene": ("pmk_net.lab.scene", "scene", "Validate a scene file, or draw its camera frames and top view."),
     "robot": ("pmk_net.robot.run", "robot", "Run one robot's agent (pmk_net.robots entry points: yumi, tiago)."),
