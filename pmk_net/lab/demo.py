@@ -193,19 +193,23 @@ def peer_args(world: str, mode: str, seed: str) -> list[str]:
 
 
 def start_lab(sup: "Supervisor", *, scene: Path, world: str, seed: str, peer: list[str], mcap: Path,
-              robot_args: list[str]) -> None:
-    """The world process on ``seed``, then the recorder, then each robot's agent, every one
+              robot_args: list[str], frames: bool = False, view: int | None = None) -> None:
+    """The world process on ``seed``, then the recorder (``frames``: with the perceived camera
+    frames), then ``pmk view`` on port ``view`` if asked, then each robot's agent, every one
     waited for before the next (the recorder must hear the agents' first deltas)."""
     sup.start("world", ["sim", "--scene", str(scene), "--world", world, "--listen", seed])
     sup.wait_line("world", lambda l: l.startswith("{") and json.loads(l).get("ready"), 120)
-    sup.start("record", ["record", *peer, "-o", str(mcap)])
+    sup.start("record", ["record", *peer, "-o", str(mcap), *(["--frames"] if frames else [])])
     sup.wait_line("record", lambda l: l.startswith("recording world"), 60)
+    if view is not None:
+        sup.start("view", ["view", *peer, "--port", str(view)])
+        sup.wait_line("view", lambda l: l.startswith("{") and json.loads(l).get("view"), 60)
     for robot in ROBOTS:
         sup.start(robot, ["robot", robot, *peer, *robot_args])
 
 
 def run_demo(name: str, scene: Path, world: str, zenoh_opts: Any, log_dir: Path, timeout: float,
-             fault: str | None = None, echo=click.echo) -> int:
+             fault: str | None = None, echo=click.echo, frames: bool = False, view: int | None = None) -> int:
     from pmk_net.knowledge.ontology import load_ontology
     from pmk_net.planning.tasks import load_task
     from pmk_net.transport.config import ZenohOptions
@@ -225,7 +229,7 @@ def run_demo(name: str, scene: Path, world: str, zenoh_opts: Any, log_dir: Path,
     try:
         extra = ["--fault", fault] if fault else []
         start_lab(sup, scene=scene, world=world, seed=seed, peer=peer, mcap=mcap,
-                  robot_args=["--task", task, *extra])
+                  robot_args=["--task", task, *extra], frames=frames, view=view)
         finished = sup.relay_until_exit(set(ROBOTS), timeout)
         codes = {r: sup.code(r) for r in ROBOTS}
         with SimClient(world, ZenohOptions(connect=(seed,))) as sim:
@@ -250,9 +254,12 @@ def run_demo(name: str, scene: Path, world: str, zenoh_opts: Any, log_dir: Path,
               help="Where the MCAP recording goes.")
 @click.option("--timeout", default=900.0, show_default=True, help="Give up after this many seconds.")
 @click.option("--fault", default=None, help="Inject a fault on purpose (tests): 'slip' makes every grasp slip.")
+@click.option("--frames", is_flag=True, help="Also record the camera frames the agents perceived.")
+@click.option("--foxglove", "view", type=int, is_flag=False, flag_value=8765, default=None, metavar="[PORT]",
+              help="Also serve the live view on Foxglove's WebSocket (pmk view; port 8765 by default).")
 @world_options
-def demo(name: str, scene_file: str | None, log_dir: str, timeout: float, fault: str | None,
-         world: str, zenoh_opts: Any) -> None:
+def demo(name: str, scene_file: str | None, log_dir: str, timeout: float, fault: str | None, frames: bool,
+         view: int | None, world: str, zenoh_opts: Any) -> None:
     """Run a serve task end to end: world, YuMi, TIAGo and recorder, each its own process."""
     scene = Path(scene_file) if scene_file else shipped_scene(DEMOS[name][1])
-    sys.exit(run_demo(name, scene, world, zenoh_opts, Path(log_dir), timeout, fault))
+    sys.exit(run_demo(name, scene, world, zenoh_opts, Path(log_dir), timeout, fault, frames=frames, view=view))

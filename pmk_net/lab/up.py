@@ -25,8 +25,12 @@ __all__ = ["up"]
               help="The scene file (scenes/ioclab.toml by default).")
 @click.option("--logs", "log_dir", type=click.Path(file_okay=False), default="logs", show_default=True)
 @click.option("--port", default=0, help="The seed port on 127.0.0.1 (a free one by default).")
+@click.option("--frames", is_flag=True, help="Also record the camera frames the agents perceived.")
+@click.option("--foxglove", "view", type=int, is_flag=False, flag_value=8765, default=None, metavar="[PORT]",
+              help="Also serve the live view on Foxglove's WebSocket (pmk view; port 8765 by default).")
 @world_options
-def up(scene_file: str | None, log_dir: str, port: int, world: str, zenoh_opts: Any) -> None:
+def up(scene_file: str | None, log_dir: str, port: int, frames: bool, view: int | None, world: str,
+       zenoh_opts: Any) -> None:
     """Start the world, the agents and the recorder; perceive and answer until Ctrl-C."""
     scene = Path(scene_file) if scene_file else shipped_scene("ioclab.toml")
     seed = f"tcp/127.0.0.1:{port or free_port()}"
@@ -36,7 +40,8 @@ def up(scene_file: str | None, log_dir: str, port: int, world: str, zenoh_opts: 
     stop = stop_event()
     sup = Supervisor()
     try:
-        start_lab(sup, scene=scene, world=world, seed=seed, peer=peer, mcap=mcap, robot_args=["--idle"])
+        start_lab(sup, scene=scene, world=world, seed=seed, peer=peer, mcap=mcap, robot_args=["--idle"],
+                  frames=frames, view=view)
         click.echo(f"world {world} is up; seed {seed}; recording to {mcap}. Try:\n"
                    f"  pmk query --world {world} --connect {seed} '*' spatial\nCtrl-C stops.")
         while not stop.is_set():

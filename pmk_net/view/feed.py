@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -46,6 +47,7 @@ VIEWER = "pmk-view"
 #: the topic of everything the traffic held
 ALL = "/beliefs"
 _POSE = {PMK.positionX, PMK.positionY, PMK.positionZ, PMK.yaw}
+_PREFIX = re.compile(r"PREFIX\s+[^\s:]*:\s*<[^>]*>", re.IGNORECASE)
 _STORY = {PMK.taskStatus: "status", PMK.holds: "holds", PMK.locatedAt: "located at"}
 
 #: fetch(writer, first seq, last seq) -> the deltas it could get (a live viewer's gap repair)
@@ -230,8 +232,9 @@ class Feed:
             answers = reply.get("answers") if isinstance(reply, dict) else None
             msg["answers"] = _plain(answers or [])
             msg["explanation"] = [str(x) for x in (reply.get("explanation") or [])] if isinstance(reply, dict) else []
+            # the robots poll with SPARQL all the time: those lines are debug, the predicates info
             self.views.log(t, a.agent, f"asked {a.predicate}({_args(a.args)}): {len(answers or [])} answer(s) "
-                                       f"in {a.duration_ns / 1e6:.1f} ms")
+                                       f"in {a.duration_ns / 1e6:.1f} ms", "debug" if a.predicate == "sparql" else "info")
         self.views.json("/answers", "pmk.Answer", msg, t)
 
     # --- frames -----------------------------------------------------------------------------
@@ -268,8 +271,16 @@ def _base_pose(pose: tuple[float, float, float, float]) -> np.ndarray:
 
 
 def _args(args: dict[str, Any]) -> str:
-    return ", ".join(f"{k}={short(v) if isinstance(v, str) and ('#' in v or '/' in v) and ' ' not in v else v}"
-                     for k, v in args.items())[:200]
+    """Arguments for a reader: IRIs by their names, a SPARQL query without its prefixes."""
+    out = []
+    for k, v in args.items():
+        if isinstance(v, str) and " " not in v and ("#" in v or "/" in v):
+            v = short(v)
+        elif isinstance(v, str):
+            v = " ".join(_PREFIX.sub("", v).split())
+        out.append(f"{k}={v}")
+    text = ", ".join(out)
+    return text if len(text) <= 160 else text[:157] + "..."
 
 
 def _plain(value: Any) -> Any:

@@ -16,6 +16,8 @@ import pytest
 
 from pmk_net.lab.demo import shipped_scene
 
+LOGS = Path(__file__).resolve().parents[2] / "logs"
+
 pytestmark = pytest.mark.slow
 
 ORDER = ["perception(", "spatial(", "robot-reachability-grasping(", "placement-region(",
@@ -53,13 +55,85 @@ def assert_both_agents_recorded(mcap: Path) -> None:
     assert any(t.endswith("/delta/tiago") for t in topics), topics
 
 
-def test_serve_wine(tmp_path: Path) -> None:
-    res = run_demo(tmp_path, "serve-wine")
+@pytest.fixture(scope="module")
+def serve_wine(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess]:
+    """One serve-wine run for the tests that read it (recorded with the perceived frames)."""
+    logs = tmp_path_factory.mktemp("serve-wine")
+    return logs, run_demo(logs, "serve-wine", "--frames")
+
+
+def test_serve_wine(serve_wine) -> None:
+    tmp_path, res = serve_wine
     assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-2000:]
     assert "RESULT: SUCCESS" in res.stdout
     assert "push can01" in res.stdout  # the can is too wide and heavy to pick: PMK says push
     assert_paper_order(res.stdout)
     assert_both_agents_recorded(recorded(tmp_path))
+
+
+def test_serve_wine_seen_in_foxglove(serve_wine) -> None:
+    """The run exported for Foxglove: every channel decodes through its embedded schema; each
+    entity's and image's frame reaches the world at its own timestamp; each image has its
+    annotations at the same timestamp; at the end, TIAGo's scene holds exactly the individuals
+    it knows were perceived, and the wineglass where TIAGo's knowledge puts it: at the customer."""
+    import cv2
+    import numpy as np
+    from rdflib import URIRef
+
+    from pmk_net.knowledge.ontology import functional_properties
+    from pmk_net.lab.demo import SERVED_WITHIN
+    from pmk_net.recording.inspect import knowledge_of
+    from pmk_net.recording.load import Recording
+    from pmk_net.sim.scene import load_scene
+    from pmk_net.vocab import PMK, individual, short
+    from tests.foxglove_read import ns, read_export, top_view
+
+    tmp_path, res = serve_wine
+    assert res.returncode == 0, res.stdout[-2000:]
+    mcap, out = recorded(tmp_path), tmp_path / "fox.mcap"
+    done = subprocess.run([sys.executable, "-m", "pmk_net.cli", "inspect", str(mcap), "--foxglove", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    fx = read_export(out)
+    assert {"foxglove.SceneUpdate", "foxglove.FrameTransforms", "foxglove.CompressedImage",
+            "foxglove.ImageAnnotations", "foxglove.Log", "foxglove.CameraCalibration"} <= fx.schemas()
+    images = [(topic, m) for topic, items in fx.topics.items() for _, s, m in items if s == "foxglove.CompressedImage"]
+    assert len(images) >= 3 and {t.split("/")[2] for t, _ in images} == {"yumi", "tiago"}
+    notes = {(topic.rsplit("/", 1)[0], ns(m.timestamp)) for topic, items in fx.topics.items()
+             for _, s, m in items if s == "foxglove.ImageAnnotations"}
+    for topic, m in images:
+        assert (topic.rsplit("/", 1)[0], ns(m.timestamp)) in notes, topic
+        assert fx.reaches_world(m.frame_id, ns(m.timestamp)), (topic, m.frame_id)
+        assert cv2.imdecode(np.frombuffer(m.data, np.uint8), cv2.IMREAD_COLOR).shape[2] == 3
+    for topic, items in fx.topics.items():
+        for _, s, m in items:
+            if s == "foxglove.SceneUpdate":
+                for e in m.entities:
+                    assert fx.reaches_world(e.frame_id, ns(e.timestamp)), (topic, e.id, e.frame_id)
+    # the end, as TIAGo's own replica held it (its last digest), rebuilt here independently
+    rec = Recording.load(mcap)
+    tiago = knowledge_of(rec, "tiago", rec.end).replica(functional_properties()).merged.graph
+    perceived = {short(s) for s in set(tiago.subjects(PMK.perceivedBy, None))}
+    scene = fx.last("/beliefs/tiago")
+    things = {e.id: e for e in scene.entities if "/" not in e.id and e.id != "customer"}
+    assert set(things) == perceived and "wineglass01" in perceived
+    glass = URIRef(individual(rec.world, "wineglass01"))
+    believed = [float(tiago.value(glass, p).toPython()) for p in (PMK.positionX, PMK.positionY)]
+    drawn = (things["wineglass01"].cylinders or things["wineglass01"].cubes)[0].pose.position
+    assert (drawn.x, drawn.y) == pytest.approx(believed, abs=1e-6)
+    customer = load_scene(shipped_scene("ioclab.toml")).customer
+    assert np.hypot(drawn.x - customer[0], drawn.y - customer[1]) <= SERVED_WITHIN
+    import json
+
+    from pmk_net.view import LAYOUT
+    panels = json.loads(LAYOUT.read_text())["configById"].values()
+    shown = {p["imageMode"]["imageTopic"] for p in panels if p.get("imageMode", {}).get("imageTopic")}
+    shown |= {t for p in panels for t in p.get("topics", {}) if t != "/truth"}  # no ground truth in a file
+    shown |= {p.get("topicToRender") for p in panels} - {None}
+    shown |= {s["value"].split(".")[0] for p in panels for s in p.get("paths", [])}
+    assert shown <= set(fx.topics), shown - set(fx.topics)  # the shipped layout opens this run's topics
+    LOGS.mkdir(exist_ok=True)
+    top_view(scene, LOGS / "foxglove-serve-wine-tiago.png", "serve-wine: TIAGo's beliefs at the end")
 
 
 def test_serve_coffee(tmp_path: Path) -> None:
@@ -73,6 +147,9 @@ def test_serve_coffee(tmp_path: Path) -> None:
     assert any("TIAGo_Arm" in l for l in cup_picks) and any("YuMi" in l for l in cup_picks), cup_picks
     assert all("(top grasp)" in l for l in cup_picks), cup_picks
     assert_both_agents_recorded(recorded(tmp_path))
+    from mcap.reader import make_reader
+    with open(recorded(tmp_path), "rb") as f:  # without --frames the recorder keeps knowledge only
+        assert not [c.topic for c in make_reader(f).get_summary().channels.values() if "/frames/" in c.topic]
 
 
 def third_scene(tmp_path: Path) -> Path:
