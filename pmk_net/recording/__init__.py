@@ -7,7 +7,9 @@
     load.py      a recording sorted into deltas, digests, answers, membership, rejected
     rebuild.py   the knowledge state at any time or version vector
     inspect.py   times, diffs, RDF export, predicates asked of a rebuilt state
-    summary.py, timeline.py, foxglove.py   what ``pmk inspect`` prints, draws and exports
+    summary.py, timeline.py   what ``pmk inspect`` prints and draws
+    foxglove.py  the export for Foxglove (built by pmk_net/view/ from the traffic)
+    triples_json.py  the export of every message as JSON triples
     replay.py    putting a recording back on a world
     synthetic.py a load generator for benchmarks
     commands.py  ``pmk record``, ``pmk replay``, ``pmk inspect``
