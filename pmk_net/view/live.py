@@ -14,6 +14,8 @@ import threading
 import time
 from typing import Any, Callable
 
+from foxglove.websocket import ServerListener
+
 from pmk_net.recording.format import LIVELINESS, Entry, pack_liveliness
 from pmk_net.transport import keys
 from pmk_net.transport.config import ZenohOptions
@@ -38,8 +40,9 @@ def entry_of(key: str, payload: bytes, t: int, how: str) -> Entry | None:
     return Entry(t, key, info.kind, info.agent, info.predicate, payload)
 
 
-class _Listener:
-    """Foxglove's server listener: a new subscriber gets the current scene at once."""
+class _Listener(ServerListener):
+    """Foxglove's server listener (its other callbacks do nothing): a new subscriber gets the
+    current scene at once."""
 
     def __init__(self, inbox: queue.SimpleQueue) -> None:
         self.inbox = inbox

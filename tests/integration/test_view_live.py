@@ -28,7 +28,7 @@ pytestmark = pytest.mark.slow
 def _start_view(world: str, seed: str) -> tuple[subprocess.Popen, int]:
     proc = subprocess.Popen([sys.executable, "-m", "pmk_net.cli", "view", "--world", world, "--connect", seed,
                              "--listen", "tcp/127.0.0.1:0", "--port", "0", "--no-truth"],
-                            stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True,
+                            stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
     line = proc.stdout.readline()
     assert line.startswith("{"), line
@@ -108,5 +108,9 @@ def test_a_foxglove_client_sees_what_the_agent_believes(world, seed_endpoint, sp
         assert asyncio.run(until_moved()) == pytest.approx(shifted.centre[0], abs=1e-6)
     finally:
         view.terminate()
-        assert view.wait(15) == 0
+        code = view.wait(15)
+        err = view.stderr.read()
         view.stdout.close()
+        view.stderr.close()
+    assert code == 0, err[-3000:]
+    assert "Callback failed" not in err and "Traceback" not in err, err[-3000:]  # clients came and went cleanly
