@@ -23,6 +23,7 @@ import foxglove
 from foxglove import channels as fc
 from foxglove import messages as fm
 
+from pmk_net.geometry import matrix_to_quat
 from pmk_net.view.model import Beliefs, Thing
 from pmk_net.wire.frames import PerceivedFrame
 
@@ -69,7 +70,6 @@ def _quat_z(yaw: float) -> fm.Quaternion:
 
 
 def _quat(R: Any) -> fm.Quaternion:
-    from pmk_net.geometry import matrix_to_quat
     x, y, z, w = (float(v) for v in matrix_to_quat(R))
     return fm.Quaternion(x=x, y=y, z=z, w=w)
 
