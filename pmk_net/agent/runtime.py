@@ -22,13 +22,14 @@ from typing import Any, Callable, Iterable, TypeVar
 from rdflib import Graph
 
 from pmk_net.agent import heap
-from pmk_net.agent.answering import Answerer
+from pmk_net.agent.answering import Answerer, Limits, Outcome
 from pmk_net.agent.loading import load_knowledge_base
 from pmk_net.agent.membership import Membership
 from pmk_net.agent.receiving import Receiver
 from pmk_net.agent.serving import Server
 from pmk_net.agent.stats import Stats
 from pmk_net.agent.sync import Sync
+from pmk_net.agent.worker import Jobs, LoopClock, SparqlWorker
 from pmk_net.errors import BadArguments, PmkError
 from pmk_net.knowledge.history import FactHistory
 from pmk_net.knowledge.replica import Replica
@@ -84,7 +85,8 @@ class Agent:
     def __init__(self, world: str, name: str, opts: ZenohOptions | None = None, *,
                  ontology: Graph | None = None, ontology_hash: str | None = None,
                  digest_period: float = 1.0, join_timeout: float = 10.0, join_wait: float = 1.0,
-                 max_log: int | None = None, max_history: int | None = None) -> None:
+                 max_log: int | None = None, max_history: int | None = None,
+                 limits: Limits | None = None, query_process: bool = True) -> None:
         self.world, self.name = check_name("world", world), check_name("agent", name)
         for cap, value in (("max_log", max_log), ("max_history", max_history)):
             if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
@@ -98,7 +100,15 @@ class Agent:
                                max_log=max_log if max_log is not None else LOG_KEEP, history=history)
         self.membership = Membership(name, time.time_ns())
         self.peers: dict[str, Digest] = {}
-        self.answerer = Answerer(world, name, self.replica, onto, self.membership, self.stats, self.peers)
+        self.answerer = Answerer(world, name, self.replica, onto, self.membership, self.stats, self.peers,
+                                 limits=limits or Limits())
+        # the query path off the loop: sparql in a query process, long predicates on threads
+        self.loop_clock = self.answerer.loop_clock = LoopClock()
+        self.jobs = self.answerer.jobs = Jobs(self._post, name=name)
+        self.answerer.on_loop = self.call
+        self.sparql = self.answerer.sparql = (
+            SparqlWorker(self.replica.merged, _ntriples(onto, self.ontology_hash), self._post, name)
+            if query_process else None)
         self.digest_period, self.join_timeout, self.join_wait = digest_period, join_timeout, join_wait
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
         self.link = Link(world, name, self.opts, self._inbox.put)
@@ -119,6 +129,8 @@ class Agent:
     # --- lifecycle ---------------------------------------------------------------------
     def start(self) -> "Agent":
         """Subscribe, take a snapshot from the most advanced peers, then announce this agent."""
+        if self.sparql is not None:
+            self.sparql.start()
         self.link.open()
         self._thread = threading.Thread(target=self._run, name=f"pmk-agent-{self.name}", daemon=True)
         self._thread.start()
@@ -167,6 +179,9 @@ class Agent:
             self._inbox.put(_STOP)
             self._thread.join(timeout=10.0)
         self.link.close()
+        if self.sparql is not None:
+            self.sparql.close()
+        self.jobs.close()
         self._drain_after_stop()
         if self._heap_held:
             self._heap_held = False
@@ -214,8 +229,20 @@ class Agent:
 
     def ask(self, predicate: str, args: dict[str, Any] | None = None, *, record: bool = True,
             timeout: float = 60.0) -> QueryReply:
-        """Answer a predicate from the local replica; raises the PmkError of a bad question."""
-        return self.call(lambda: self.server.ask(predicate, dict(args or {}), record), timeout)
+        """Answer a predicate from the local replica, as a query from the network is answered
+        (``sparql`` in the query process, long work off the loop); raises the PmkError of a bad
+        question. Asked on the loop thread itself, it is answered there and then."""
+        if threading.current_thread() is self._thread:
+            return self.server.ask(predicate, dict(args or {}), record)
+        fut: Future = Future()
+        self.call(lambda: self.server.ask_later(predicate, dict(args or {}), record, fut.set_result), timeout)
+        try:
+            outcome: Outcome = fut.result(timeout)
+        except TimeoutError:
+            raise AgentTimeout(f"agent {self.name}: no answer to {predicate} within {timeout} s") from None
+        if outcome.exc is not None:
+            raise outcome.exc
+        return outcome.reply
 
     def wait_for(self, condition: Callable[[Replica], bool], timeout: float = 10.0) -> None:
         """Block until ``condition(replica)`` holds (checked on the loop thread after each change)."""
@@ -268,6 +295,7 @@ class Agent:
                 ev = None
             if ev is _STOP:
                 return
+            t0 = time.perf_counter()
             if ev is not None:
                 self._dispatch(ev)
                 if self._waiters:
@@ -275,6 +303,9 @@ class Agent:
             if time.monotonic() >= next_tick:
                 next_tick = time.monotonic() + self.digest_period
                 self._tick()
+            if self.sparql is not None:
+                self.sparql.pump()
+            self.loop_clock.held(time.perf_counter() - t0)
 
     def _dispatch(self, ev: object) -> None:
         try:
@@ -314,6 +345,11 @@ class Agent:
                 self._waiters.remove(w)
                 w.done.set()
 
+    def _post(self, fn: Callable[[], Any]) -> None:
+        """Run ``fn`` on the loop thread soon (completions of work done off the loop)."""
+        if not self._stopping:
+            self._inbox.put(_Call(fn, Future()))
+
     def _tick(self) -> None:
         self._put_digest()
         self.sync.tick()
@@ -343,3 +379,14 @@ class Agent:
 
     def _fetch_snapshot(self, holder: str, ctx: Any) -> None:
         self.link.fetch_snapshot(holder, timeout=20.0, context=ctx)
+
+
+_NT: dict[str, str] = {}
+
+
+def _ntriples(ontology: Graph, release: str) -> str:
+    """The ontology as N-Triples for the query process (made once per release and process)."""
+    text = _NT.get(release)
+    if text is None:
+        text = _NT[release] = ontology.serialize(format="nt")
+    return text

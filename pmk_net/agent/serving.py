@@ -8,9 +8,9 @@ whole timeout (NOTES.md).
 from __future__ import annotations
 
 import logging
-from typing import Any
+from typing import Any, Callable
 
-from pmk_net.agent.answering import Answerer, args_of
+from pmk_net.agent.answering import Answerer, Outcome, args_of, reply_wire
 from pmk_net.agent.stats import Stats
 from pmk_net.errors import BadArguments, PmkError, ProtocolError
 from pmk_net.knowledge.replica import Replica
@@ -38,13 +38,13 @@ class Server:
         self.answerer, self.stats, self.link = answerer, stats, link
 
     def handle(self, req: Request) -> None:
+        if req.kind in ("query", "snapshot"):
+            # each closes ``req`` once answered, which may be later, from another thread
+            (self._query if req.kind == "query" else self._snapshot)(req)
+            return
         try:
-            if req.kind == "query":
-                self._query(req)
-            elif req.kind == "log":
+            if req.kind == "log":
                 self._log(req)
-            elif req.kind == "snapshot":
-                self._snapshot(req)
         finally:
             req.close()
 
@@ -66,22 +66,43 @@ class Server:
                 error = exc
         if error is not None:
             self.stats.reject("query", error)
-        reply, err, record, _ = self.answerer.handle(predicate, args, error)
-        if reply is not None:
-            req.reply(keys.query(self.world, self.name, predicate), reply.to_msgpack())
-        else:
-            req.reply_err(error_payload(self.name, err))
-        if keys.PREDICATE_RE.match(predicate):
-            self.link.put_answer(predicate, record.to_msgpack())
+
+        def done(o: Outcome) -> None:
+            try:
+                if o.reply is not None:
+                    req.reply(keys.query(self.world, self.name, predicate), pack(reply_wire(o.reply, o.partial)))
+                else:
+                    req.reply_err(error_payload(self.name, o.error))
+            finally:
+                req.close()
+            if keys.PREDICATE_RE.match(predicate):
+                self.link.put_answer(predicate, o.record.to_msgpack())
+
+        try:
+            self.answerer.start(predicate, args, error, done)
+        except BaseException:
+            req.close()
+            raise
 
     def ask(self, predicate: str, args: dict[str, Any], record: bool) -> QueryReply:
-        """A local question from robot code: answered like a query, recorded like one."""
-        reply, _err, rec, exc = self.answerer.handle(predicate, args)
-        if record and keys.PREDICATE_RE.match(predicate):
-            self.link.put_answer(predicate, rec.to_msgpack())
-        if exc is not None:
-            raise exc
-        return reply
+        """A local question from robot code, answered here and now (on the loop thread, the
+        replica's own engines): answered like a query, recorded like one."""
+        box: list[Outcome] = []
+        self.ask_later(predicate, args, record, box.append, defer=False)
+        if box[0].exc is not None:
+            raise box[0].exc
+        return box[0].reply
+
+    def ask_later(self, predicate: str, args: dict[str, Any], record: bool, done: Callable[[Outcome], None],
+                  *, defer: bool = True) -> None:
+        """A local question from robot code, answered as a query is (``sparql`` in the query
+        process, long work on a thread); ``done(outcome)`` runs on the loop thread."""
+        def recorded(o: Outcome) -> None:
+            if record and keys.PREDICATE_RE.match(predicate):
+                self.link.put_answer(predicate, o.record.to_msgpack())
+            done(o)
+
+        self.answerer.start(predicate, args, None, recorded, defer=defer)
 
     # --- log and snapshot --------------------------------------------------------------------
     def _log(self, req: Request) -> None:
@@ -111,9 +132,25 @@ class Server:
                 raise ProtocolError(f"malformed selector parameters {req.params[chr(0)]!r}")
         except PmkError as exc:
             self._error(req, "snapshot", exc)
+            req.close()
             return
         self.stats.count("snapshot.served")
-        req.reply(keys.snapshot(self.world, self.name), self.replica.snapshot().to_msgpack())
+        build, key = self.replica.snapshot_later(), keys.snapshot(self.world, self.name)
+
+        def send() -> None:
+            try:
+                req.reply(key, build().to_msgpack())
+            finally:
+                req.close()
+
+        if self.answerer.jobs is None:
+            send()
+        else:  # encoding 100k triples takes ~0.3 s: on a job thread, from the copy taken here
+            self.answerer.jobs.run(send, self._sent)
+
+    def _sent(self, _result: object, exc: BaseException | None) -> None:
+        if exc is not None:
+            log.error("agent %s: a snapshot reply failed", self.name, exc_info=exc)
 
 
 def error_payload(agent: str, err: QueryError) -> bytes:

@@ -32,6 +32,9 @@ class MergedView:
         self._candidates: dict[tuple[URIRef, URIRef], dict[tuple[str, Term], int]] = {}
         self._winner: dict[tuple[URIRef, URIRef], Term] = {}
         self._dirty: set[tuple[URIRef, URIRef]] = set()
+        #: when not None, every triple that enters (+1) or leaves (-1) the merged graph, in
+        #: order, for a copy of the view kept elsewhere (the agent's query process)
+        self.changes: list[tuple[int, Triple]] | None = None
 
     def apply(self, writer: str, remove: Iterable[Triple], add: Iterable[tuple[Triple, int]], time_ns: int) -> None:
         """Apply one writer's change: removals first, then additions (with their times); a
@@ -85,10 +88,14 @@ class MergedView:
         """A triple enters the merged graph: its history begins with it."""
         self._store_add(triple, self.graph)
         self.history.began(triple, time_ns)
+        if self.changes is not None:
+            self.changes.append((1, triple))
 
     def _hide(self, triple: Triple, time_ns: int) -> None:
         self._store_remove(triple, self.graph)
         self.history.ended(triple, time_ns)
+        if self.changes is not None:
+            self.changes.append((-1, triple))
 
     def _resolve(self, s: URIRef, p: URIRef, time_ns: int) -> None:
         cands = self._candidates.get((s, p))
@@ -108,6 +115,12 @@ class MergedView:
         if new is not None:
             self._show((s, p, new), time_ns)
             self._winner[(s, p)] = new
+
+    def triples(self) -> list[Triple]:
+        """Every triple of the merged graph, copied (C-level list copies: ~1 ms for 100k)."""
+        out = list(self._count)
+        out += [(s, p, o) for (s, p), o in self._winner.items()]
+        return out
 
     def __len__(self) -> int:
         return len(self.graph)

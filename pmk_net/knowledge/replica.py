@@ -210,15 +210,22 @@ class Replica:
         return [_as_delta(ws.log[s]) for s in range(max(start, 1), end + 1) if s in ws.log]
 
     def snapshot(self) -> Snapshot:
-        graphs, times = {}, {}
-        for writer, ws in sorted(self.writers.items()):
-            if ws.seq == 0:
-                continue
-            g = graph_iri(self.world, writer)
-            items = list(ws.triples.items())
-            graphs[g] = tuple(t for t, _ in items)
-            times[g] = tuple(ti for _, ti in items)
-        return Snapshot(agent=self.agent, vv=self.vv(), graphs=graphs, times=times)
+        return self.snapshot_later()()
+
+    def snapshot_later(self) -> Callable[[], Snapshot]:
+        """A consistent copy of every writer's graph now (a C-level dict copy each, ~3 ms for
+        100k triples); the :class:`Snapshot` is built when the returned function is called, on
+        any thread, while this replica moves on."""
+        copies = [(graph_iri(self.world, w), dict(ws.triples)) for w, ws in sorted(self.writers.items())
+                  if ws.seq > 0]
+        agent, vv = self.agent, self.vv()
+
+        def build() -> Snapshot:
+            graphs = {g: tuple(triples) for g, triples in copies}
+            times = {g: tuple(triples.values()) for g, triples in copies}
+            return Snapshot(agent=agent, vv=vv, graphs=graphs, times=times)
+
+        return build
 
     def load_snapshot(self, snap: Snapshot) -> list[Delta]:
         """Take every writer's graph that the snapshot has newer than this replica; return the

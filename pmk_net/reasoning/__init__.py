@@ -20,7 +20,7 @@ from pmk_net.reasoning.args import check
 from pmk_net.reasoning.context import Answer, Context, FactHistory
 from pmk_net.reasoning.kb import Kb
 
-__all__ = ["Context", "Answer", "FactHistory", "PREDICATES", "answer"]
+__all__ = ["Context", "Answer", "FactHistory", "PREDICATES", "answer", "prepare"]
 
 _TABLE = {
     "spatial": (spatial.SPEC, spatial.run),
@@ -57,3 +57,17 @@ def answer(ctx: Context, predicate: str, args: dict) -> Answer:
     if fn is None:
         raise UnknownPredicate(str(predicate), tuple(PREDICATES))
     return fn(ctx, args)
+
+
+#: predicates whose work can leave the caller's thread: ``prepare(ctx, kb, args)`` reads what
+#: it needs now and returns ``job(budget, on_loop) -> Answer`` (docs/architecture.md)
+_PREPARE = {"temporal": (temporal.SPEC, temporal.prepare)}
+
+
+def prepare(ctx: Context, predicate: str, args: dict) -> Callable | None:
+    """The deferred work of an answer, or None when ``predicate`` answers in one go."""
+    if predicate not in _PREPARE:
+        return None
+    spec, prep = _PREPARE[predicate]
+    kb = Kb(ctx.facts, ctx.ontology, ctx.world)
+    return prep(ctx, kb, check(predicate, spec, args, ctx.world, kb))

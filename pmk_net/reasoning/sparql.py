@@ -14,11 +14,11 @@ from rdflib.plugins.sparql.parserutils import CompValue
 from rdflib.store import Store
 
 from pmk_net.errors import BadArguments
-from pmk_net.reasoning.args import Arg
+from pmk_net.reasoning.args import Arg, check
 from pmk_net.reasoning.context import Answer
 from pmk_net.vocab import IOC, OWL, PMK, RDF, RDFS, XSD, world_ns
 
-__all__ = ["SPEC", "run", "run_query", "encode_term", "union"]
+__all__ = ["SPEC", "run", "run_query", "encode_term", "union", "checked", "prefixes", "shaped"]
 
 SPEC = {"query": Arg("string", required=True), "limit": Arg("number", default=10000)}
 MAX_QUERY_CHARS = 20000
@@ -156,3 +156,35 @@ def run_query(ctx, text: str, limit: int = 10000) -> Answer:
 
 def run(ctx, kb, args: dict) -> Answer:
     return run_query(ctx, args["query"], int(args["limit"]))
+
+
+def checked(args: dict, world: str) -> tuple[str, int]:
+    """The query text and row limit of ``args``, checked as :func:`run` checks them (the same
+    BadArguments for a bad query), for a query answered elsewhere (the agent's query process).
+
+    >>> checked({"query": "ASK { ?s ?p ?o }"}, "w")
+    ('ASK { ?s ?p ?o }', 10000)
+    """
+    args = check("sparql", SPEC, args, world, None)
+    text = args["query"]
+    if len(text) > MAX_QUERY_CHARS:
+        raise BadArguments(f"sparql: query of {len(text)} characters exceeds {MAX_QUERY_CHARS}")
+    _prepare(text, world)
+    return text, int(args["limit"])
+
+
+def prefixes(world: str) -> dict[str, str]:
+    """The prefixes every query may use without declaring them (as strings)."""
+    return {k: str(v) for k, v in _namespaces(world).items()}
+
+
+def shaped(result: dict, facts: int, ontology: int, limit: int) -> tuple[list, list[str], bool]:
+    """(answers, explanation, partial) of a query process's result, worded as :func:`run_query`."""
+    if result["kind"] == "ask":
+        return ([{"boolean": bool(result["boolean"])}],
+                [f"ASK over {facts} facts and {ontology} ontology triples: {bool(result['boolean'])}"], False)
+    rows = result["rows"]
+    cut = result.get("partial", False)
+    lines = [f"SELECT over {facts} facts and {ontology} ontology triples: {len(rows)} rows"
+             + (f" (limited to {limit})" if cut and len(rows) >= limit else "")]
+    return rows, lines, cut

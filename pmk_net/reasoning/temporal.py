@@ -13,11 +13,13 @@ asserted it, else recomputed by replaying both artifacts' pose facts through tim
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 from rdflib import Literal, URIRef
 
 from pmk_net.errors import BadArguments, MissingFact
+from pmk_net.knowledge.budget import Budget
 from pmk_net.reasoning.args import Arg, resolve
 from pmk_net.reasoning.context import Answer
 from pmk_net.reasoning.geometry import RELATIONS, Tolerances, boxes_from_pose, relation_matrices
@@ -26,7 +28,7 @@ from pmk_net.reasoning.scene import AABB_PROPS, POSE_PROPS, size_of
 from pmk_net.reasoning.spatial import between
 from pmk_net.vocab import IOC, OWL, PMK, RDF, RDFS, XSD
 
-__all__ = ["SPEC", "ALLEN", "allen", "run", "fact_intervals", "relation_intervals"]
+__all__ = ["SPEC", "ALLEN", "allen", "run", "prepare", "fact_intervals", "relation_intervals", "sizes_of"]
 
 ALLEN = ("before", "after", "meets", "overlaps")
 SPEC = {"a": Arg("spec", required=True), "b": Arg("spec", required=True),
@@ -54,57 +56,79 @@ def allen(a: tuple, b: tuple, tol: float) -> list[str]:
 
 
 def fact_intervals(history, s, p, o) -> list[tuple]:
-    """(triple, start_ns, end_ns) of every fact matching (s, p, o), None a wildcard."""
+    """(triple, start_ns, end_ns) of every fact matching (s, p, o), None a wildcard; ``history``
+    is a FactHistory or its :meth:`~FactHistory.snapshot`."""
     if history is None:
         raise MissingFact("this replica", "fact history (Context.history) for temporal "
                                           "reasoning")
-    out = [(f, a, b) for f, a, b in history.all()
+    items = history.snapshot() if hasattr(history, "snapshot") else history
+    out = [(f, a, b) for f, a, b in items
            if (s is None or f[0] == s) and (p is None or f[1] == p) and (o is None or f[2] == o)]
     return sorted(out, key=lambda t: (t[1], str(t[0])))
 
 
-def _box_at(kb: Kb, x, state: dict, cache: dict):
+def _now(fn: Callable):
+    return fn()
+
+
+def sizes_of(kb: Kb, subjects) -> dict:
+    """Each artifact's size, or the sentence saying what is missing (an artifact's size does
+    not change through time): what the sweep reads of the knowledge base, read once."""
+    cache: dict = {}
+    return {x: size_of(kb, x, [{} for _ in range(4)], cache) for x in subjects}
+
+
+def _box_at(kb: Kb, x, state: dict, sizes: dict):
     box = [to_float(state.get(p)) for p in AABB_PROPS]
     if all(v is not None for v in box):
         return np.array(box)
     pos = [to_float(state.get(p)) for p in POSE_PROPS]
     if any(v is None for v in pos):
         return None
-    if ("size", x) not in cache:  # an artifact's size does not change through time
-        cache[("size", x)] = size_of(kb, x, [{} for _ in range(4)], cache)
-    size = cache[("size", x)]
+    size = sizes[x]
     if isinstance(size, str):
         raise MissingFact(kb.name(x), size)
     return boxes_from_pose([pos], [to_float(state.get(PMK.yaw)) or 0.0], [size[0]],
                            [size[1]])[0]
 
 
-def _other_box(kb: Kb, x, state: dict, cache: dict):
+def _other_box(kb: Kb, x, state: dict, sizes: dict):
     """A third artifact's box, or None when its pose or size is not known (then it is not
     between anything)."""
     try:
-        return _box_at(kb, x, state, cache)
+        return _box_at(kb, x, state, sizes)
     except MissingFact:
         return None
 
 
-def relation_intervals(kb: Kb, history, s, rel: str, o, tol: Tolerances) -> list[tuple]:
+def relation_intervals(kb: Kb, history, s, rel: str, o, tol: Tolerances, budget: Budget | None = None,
+                       on_loop: Callable | None = None) -> list[tuple]:
     """When ``s rel o`` held, replaying the artifacts' pose facts through time (for ``on``,
     every located artifact's: one standing between them, e.g. a box, makes it not hold, as
     in the spatial answer). One sweep over the pose facts' starts and ends in time order; a
-    box is recomputed only when its artifact's pose changed."""
+    box is recomputed only when its artifact's pose changed. ``history`` is a FactHistory or
+    its snapshot; ``budget`` is checked as the sweep goes; ``on_loop(fn)`` runs ``fn`` where
+    the knowledge base may be read (the sizes, read once)."""
     props = set(POSE_PROPS + AABB_PROPS + (PMK.yaw,))
     events = []  # (time, 0 = an end / 1 = a start, subject, predicate, object)
-    for (x, p, v), a, b in history.all():
+    items = history.snapshot() if hasattr(history, "snapshot") else history
+    for (x, p, v), a, b in items:
         if p in props and (rel == "on" or x in (s, o)):
             events.append((a, 1, x, p, v))
             if b is not None:
                 events.append((b, 0, x, p, v))
+    if budget is not None:
+        budget.check()
     events.sort(key=lambda e: (e[0], e[1]))  # at one instant, what ends goes before what starts
+    subjects = {e[2] for e in events}
+    sizes = (on_loop or _now)(lambda: sizes_of(kb, subjects))
     state: dict = {}
     boxes: dict = {}
-    out, start, cache, i = [], None, {}, 0
+    out, start, i, steps = [], None, 0, 0
     while i < len(events):
+        steps += 1
+        if budget is not None and steps % 512 == 0:
+            budget.check()
         t, changed = events[i][0], set()
         while i < len(events) and events[i][0] == t:
             _, starts, x, p, v = events[i]
@@ -116,7 +140,7 @@ def relation_intervals(kb: Kb, history, s, rel: str, o, tol: Tolerances) -> list
             changed.add(x)
             i += 1
         for x in changed:
-            boxes[x] = (_box_at if x in (s, o) else _other_box)(kb, x, state[x], cache)
+            boxes[x] = (_box_at if x in (s, o) else _other_box)(kb, x, state[x], sizes)
         pair = [boxes.get(s), boxes.get(o)]
         holds = all(b is not None for b in pair) and bool(
             relation_matrices(pair[0][None, :], pair[1][None, :], tol)[rel][0, 0])
@@ -153,7 +177,8 @@ def _term(kb: Kb, world: str, v, name: str):
     return resolve(v, world, kb, name, must_exist=False)
 
 
-def _intervals_of(ctx, kb: Kb, spec: object, name: str) -> list[tuple]:
+def _spec_of(ctx, kb: Kb, spec: object, name: str) -> tuple:
+    """``("fact", s, p, o)`` or ``("relation", s, rel, o)``: what ``spec`` names, resolved."""
     if not isinstance(spec, dict) or "subject" not in spec:
         raise BadArguments(f"temporal: {name!r} must be a map with 'subject' and 'predicate' "
                            f"(a fact) or 'relation' and 'object' (a spatial relation)")
@@ -165,15 +190,20 @@ def _intervals_of(ctx, kb: Kb, spec: object, name: str) -> list[tuple]:
         if spec["relation"] not in RELATIONS or "object" not in spec:
             raise BadArguments(f"temporal: {name!r}.relation must be one of "
                                f"{', '.join(RELATIONS)}, with an 'object'")
-        o = resolve(spec["object"], ctx.world, kb, f"{name}.object")
-        asserted = fact_intervals(ctx.history, s, REL_IRI[spec["relation"]], o)
-        return asserted or relation_intervals(kb, ctx.history, s, spec["relation"], o,
-                                              Tolerances())
+        return "relation", s, spec["relation"], resolve(spec["object"], ctx.world, kb, f"{name}.object")
     if "predicate" not in spec:
         raise BadArguments(f"temporal: {name!r} needs 'predicate' or 'relation'")
     p = _term(kb, ctx.world, spec["predicate"], f"{name}.predicate")
     o = _term(kb, ctx.world, spec["object"], f"{name}.object") if "object" in spec else None
-    return fact_intervals(ctx.history, s, p, o)
+    return "fact", s, p, o
+
+
+def _intervals(kb: Kb, items: list, spec: tuple, budget: Budget | None, on_loop: Callable | None) -> list[tuple]:
+    kind, s, x, o = spec
+    if kind == "fact":
+        return fact_intervals(items, s, x, o)
+    asserted = fact_intervals(items, s, REL_IRI[x], o)
+    return asserted or relation_intervals(kb, items, s, x, o, Tolerances(), budget, on_loop)
 
 
 def _show(kb: Kb, iv: tuple) -> str:
@@ -181,12 +211,29 @@ def _show(kb: Kb, iv: tuple) -> str:
     return f"{kb.name(s)} {kb.name(p)} {kb.name(o)} [{a}, {'now' if b is None else b})"
 
 
+def prepare(ctx, kb: Kb, args: dict) -> Callable[[Budget | None, Callable | None], Answer]:
+    """Read what the answer needs now (the specs, a snapshot of the history) and return the
+    work, ``job(budget, on_loop)``, which may run on another thread while the replica moves on."""
+    if ctx.history is None:
+        fact_intervals(None, None, None, None)  # raises MissingFact
+    spec_a, spec_b = _spec_of(ctx, kb, args["a"], "a"), _spec_of(ctx, kb, args["b"], "b")
+    items = ctx.history.snapshot()
+    return lambda budget, on_loop: _answer(kb, args, items, spec_a, spec_b, budget, on_loop)
+
+
 def run(ctx, kb: Kb, args: dict) -> Answer:
-    a = _intervals_of(ctx, kb, args["a"], "a")
-    b = _intervals_of(ctx, kb, args["b"], "b")
+    return prepare(ctx, kb, args)(None, None)
+
+
+def _answer(kb: Kb, args: dict, items: list, spec_a: tuple, spec_b: tuple, budget: Budget | None,
+            on_loop: Callable | None) -> Answer:
+    a = _intervals(kb, items, spec_a, budget, on_loop)
+    b = _intervals(kb, items, spec_b, budget, on_loop)
     wanted = [args["relation"]] if args["relation"] else list(ALLEN)
     answers, lines = [], []
     for ia in a:
+        if budget is not None:
+            budget.check()
         for ib in b:
             for rel in allen(ia[1:], ib[1:], args["tol_ns"]):
                 if rel in wanted:
