@@ -169,6 +169,12 @@ def _inspect(file, request, at, as_json, timeline, diff, turtle, foxglove, diges
         click.echo(f"recovered {report.messages} messages of {file} to {output}"
                    + (f" (torn tail: {report.error})" if report.error else " (the file was whole)"))
         return
+    if request and request[0] == "query" and len(request) >= 2 and not (timeline or diff or turtle or foxglove
+                                                                        or digests):
+        fast = ops.ask_from_checkpoint(file, at, request[1], ops.parse_args(request[2:]))
+        if fast is not None:  # from the last checkpoint before --at (docs/recording.md)
+            _show_answer(fast[0], (fast[1] - fast[2]) / 1e9, request, console, as_json)
+            return
     rec = Recording.load(file, progress=_progress("reading"))
     t = ops.parse_at(at, rec)
     did = False
@@ -237,7 +243,11 @@ def _query(rec, t: int, request: tuple[str, ...], console, as_json: bool) -> Non
     if request[0] != "query" or len(request) < 2:
         raise click.UsageError("expected: query PREDICATE key=value ...")
     result = ops.ask(state_at(rec, t), request[1], ops.parse_args(request[2:]))
-    result["at_s"] = (t - rec.start) / 1e9
+    _show_answer(result, (t - rec.start) / 1e9, request, console, as_json)
+
+
+def _show_answer(result: dict, at_s: float, request: tuple[str, ...], console, as_json: bool) -> None:
+    result["at_s"] = at_s
     if as_json:
         click.echo(json.dumps(result, indent=1, default=str))
         return

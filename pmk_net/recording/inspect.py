@@ -14,14 +14,15 @@ from pmk_net.recording.load import Recording
 from pmk_net.recording.rebuild import State, state_at, state_at_vv
 from pmk_net.wire.codec import Triple, canonical_line
 
-__all__ = ["parse_at", "knowledge_of", "diff", "Diff", "write_rdf", "ask", "parse_args"]
+__all__ = ["parse_at", "knowledge_of", "diff", "Diff", "write_rdf", "ask", "parse_args", "ask_from_checkpoint"]
 
 _REL = re.compile(r"(start|end)?\s*([+-]\s*[0-9.]+(?:e[+-]?[0-9]+)?)?\s*s?\Z")
 
 
-def parse_at(text: str | None, rec: Recording) -> int:
+def parse_at(text: str | None, rec: Any) -> int:
     """A receive time (ns) from ``end``, ``start``, seconds since the start (``12.5``),
-    ``end-2`` (seconds before the end), or absolute nanoseconds (``…ns``, or 16 digits or more)."""
+    ``end-2`` (seconds before the end), or absolute nanoseconds (``…ns``, or 16 digits or more);
+    ``rec`` is anything with ``start`` and ``end`` (a Recording, a checkpoint Scan)."""
     if text is None or text.strip() == "":
         return rec.end
     text = text.strip().lower()
@@ -129,3 +130,23 @@ def ask(state: State, predicate: str, args: dict[str, Any]) -> dict[str, Any]:
     result = answer(ctx, predicate, args)
     return {"predicate": predicate, "vv": replica.vv(), "answers": result.answers,
             "explanation": result.explanation}
+
+
+def ask_from_checkpoint(path: str | Path, at: str | None, predicate: str, args: dict[str, Any]
+                        ) -> tuple[dict[str, Any], int, int] | None:
+    """``ask`` at the time ``at`` names, rebuilt from the last checkpoint before it without
+    reading the file's earlier chunks; (result, t, start of the recording), or None when the
+    file has no checkpoint at or before that time (then the whole file is read)."""
+    from pmk_net.recording.checkpoint import scan, state_near
+
+    sc = scan(path)
+    if not sc.checkpoints:
+        return None
+    t = parse_at(at, sc)
+    got = state_near(sc, t)
+    if got is None:
+        return None
+    state, info = got
+    result = ask(state, predicate, args)
+    result["rebuilt_from"] = info
+    return result, t, sc.start

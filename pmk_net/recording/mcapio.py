@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass, field
 from io import BytesIO
 from pathlib import Path
-from typing import IO, Iterator
+from typing import IO, Any, Iterator
 
 import zstandard
 from mcap.data_stream import ReadDataStream
@@ -31,7 +31,8 @@ from pmk_net.recording.format import (
 )
 from pmk_net.transport import keys
 
-__all__ = ["RecordingWriter", "ReadReport", "read_entries", "read_all", "recover", "RecordingError"]
+__all__ = ["RecordingWriter", "ReadReport", "read_entries", "read_all", "recover", "RecordingError",
+           "chunk_entries"]
 
 LIBRARY = f"pmk_net {pmk_net.__version__}"
 
@@ -51,7 +52,7 @@ class RecordingWriter:
 
     def __init__(self, output: str | os.PathLike[str] | IO[bytes], *, world: str,
                  flush_every: int = 100, flush_interval: float = 0.5,
-                 metadata: dict[str, str] | None = None) -> None:
+                 metadata: dict[str, str] | None = None, checkpoints: Any = None) -> None:
         self._file = open(output, "wb") if isinstance(output, (str, os.PathLike)) else output
         self._own = isinstance(output, (str, os.PathLike))
         self._writer = Writer(self._file, compression=CompressionType.ZSTD)
@@ -65,6 +66,9 @@ class RecordingWriter:
         self._unflushed = 0
         self._last_flush = time.monotonic()
         self.count = 0
+        #: a :class:`~pmk_net.recording.checkpoint.Checkpointer` fed every delta, or None
+        self.checkpoints = checkpoints
+        self._kinds: dict[str, tuple[str, str | None]] = {}
         self._writer.flush()
 
     def _channel(self, key: str) -> int:
@@ -97,8 +101,22 @@ class RecordingWriter:
                                  publish_time=log_time, sequence=seq)
         self.count += 1
         self._unflushed += 1
+        if self.checkpoints is not None:
+            self._checkpoint(key, payload, log_time)
         if self._unflushed >= self.flush_every:
             self.flush()
+
+    def _checkpoint(self, key: str, payload: bytes, log_time: int) -> None:
+        kind = self._kinds.get(key)
+        if kind is None:
+            meta = channel_metadata(key)
+            kind = self._kinds[key] = (meta.get("kind", "other"), meta.get("agent") or None)
+        if kind[0] == "delta":
+            self.checkpoints.take(kind[1], payload, log_time)
+        if self.checkpoints.due(log_time):
+            self.flush()  # the messages it covers go in chunks before it: a rebuild skips them
+            at, name, media_type, data = self.checkpoints.attachment({c: k for k, c in self._channels.items()})
+            self._writer.add_attachment(create_time=at, log_time=at, name=name, media_type=media_type, data=data)
 
     def tick(self) -> None:
         """Flush if the open chunk is older than ``flush_interval`` (call when idle)."""
@@ -184,6 +202,11 @@ def _record(opcode: int, body: memoryview, report: ReadReport) -> list[Entry]:
 _MESSAGE, _CHANNEL = 0x05, 0x04
 _HEAD = struct.Struct("<BQ")
 _MSG = struct.Struct("<HIQQ")
+
+
+def chunk_entries(chunk: Chunk, report: ReadReport) -> Iterator[Entry]:
+    """The messages of one chunk (channels it defines go to ``report.channels``)."""
+    return _chunk_messages(chunk, report)
 
 
 def _chunk_messages(chunk: Chunk, report: ReadReport) -> Iterator[Entry]:

@@ -21,8 +21,9 @@ from pmk_net.recording.load import Recording
 from pmk_net.recording.wiredelta import Key, WireDecoder, WireDelta
 from pmk_net.vocab import graph_iri
 from pmk_net.wire.codec import MOD, Triple, hex256
+from pmk_net.wire.messages import Snapshot
 
-__all__ = ["State", "WriterGraph", "state_at", "state_at_vv", "INSPECTOR", "MissingDeltas"]
+__all__ = ["State", "WriterGraph", "state_at", "state_at_vv", "build_from", "INSPECTOR", "MissingDeltas"]
 
 #: the agent name of an offline replica (never a writer: it only reads)
 INSPECTOR = "pmk-inspect"
@@ -53,6 +54,8 @@ class State:
     deltas: dict[str, list[WireDelta]]  # each writer's applied deltas, in seq order
     decoder: WireDecoder
     hash_memo: dict[Key, int]
+    #: each writer's graph at the checkpoint ``deltas`` follow (None: they start at seq 1)
+    base: dict[str, WriterGraph] | None = None
 
     def vv(self) -> dict[str, int]:
         return {w: g.seq for w, g in sorted(self.writers.items()) if g.seq > 0}
@@ -90,6 +93,11 @@ class State:
         """A replica that lived these deltas in time order: its merged view resolves functional
         properties and its history holds when each fact began and ended."""
         r = Replica(self.world, INSPECTOR, functional=functional)
+        if self.base:  # loaded in bulk; the history then starts at the checkpoint
+            graphs = {graph_iri(self.world, w): g for w, g in self.base.items() if g.seq > 0}
+            r.load_snapshot(Snapshot(agent=INSPECTOR, vv={w: g.seq for w, g in self.base.items() if g.seq > 0},
+                                     graphs={i: tuple(map(self.decoder.triple, g.triples)) for i, g in graphs.items()},
+                                     times={i: tuple(g.triples.values()) for i, g in graphs.items()}))
         for d in sorted((d for ds in self.deltas.values() for d in ds), key=lambda d: (d.time_ns, d.agent, d.seq)):
             r.offer(self.decoder.to_delta(d))  # a writer's deltas keep seq order: its time_ns grows
         return r
@@ -110,9 +118,19 @@ def state_at_vv(rec: Recording, vv: Mapping[str, int]) -> State:
 
 
 def _build(rec: Recording, t: int, offered: dict[str, list[WireDelta]], vv: Mapping[str, int] | None) -> State:
+    return build_from(rec.world, t, None, offered, rec.decoder, vv, rec.hash_memo)
+
+
+def build_from(world: str, t: int, base: dict[str, WriterGraph] | None, offered: dict[str, list[WireDelta]],
+               decoder: WireDecoder, vv: Mapping[str, int] | None = None,
+               hash_memo: dict[Key, int] | None = None) -> State:
+    """Each writer's graph from ``base`` (a checkpoint's, else empty) and the deltas offered
+    after it, applied as a replica applies them."""
     writers, applied = {}, {}
-    for writer, deltas in offered.items():
-        g = writers[writer] = WriterGraph()
+    for writer in sorted(set(offered) | set(base or {})):
+        deltas = offered.get(writer, [])
+        b = (base or {}).get(writer)
+        g = writers[writer] = WriterGraph(b.seq, dict(b.triples)) if b is not None else WriterGraph()
         by_seq: dict[int, WireDelta] = {}
         for d in deltas:
             by_seq.setdefault(d.seq, d)  # a replica keeps the first of a seq and drops the rest
@@ -121,10 +139,10 @@ def _build(rec: Recording, t: int, offered: dict[str, list[WireDelta]], vv: Mapp
             d = by_seq[g.seq + 1]
             _apply(g, d)
             chain.append(d)
-        g.held = len(by_seq) - g.seq
-        if vv is not None and g.seq < vv[writer]:
+        g.held = sum(1 for seq in by_seq if seq > g.seq)
+        if vv is not None and g.seq < vv.get(writer, 0):
             raise MissingDeltas(writer, g.seq, vv[writer])
-    return State(rec.world, t, writers, applied, rec.decoder, rec.hash_memo)
+    return State(world, t, writers, applied, decoder, hash_memo if hash_memo is not None else {}, base)
 
 
 def _apply(g: WriterGraph, d: WireDelta) -> None:

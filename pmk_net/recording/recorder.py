@@ -14,6 +14,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
+from pmk_net.recording.checkpoint import Checkpointer
 from pmk_net.recording.mcapio import RecordingWriter
 from pmk_net.transport.config import ZenohOptions
 
@@ -23,6 +24,8 @@ log = logging.getLogger(__name__)
 #: the writer wakes this often and takes whatever queued meanwhile: one wake-up per batch
 #: rather than per message (a wake-up per message cost ~0.1 ms of CPU each, measured)
 _BATCH = 0.02
+#: seconds of receive time between two checkpoints (docs/recording.md, "Checkpoints")
+CHECKPOINT_EVERY = 30.0
 
 
 @dataclass
@@ -44,9 +47,11 @@ class Recorder:
     """``Recorder(world, opts, "logs/run.mcap").run(stop_event)`` records until the event is set."""
 
     def __init__(self, world: str, opts: ZenohOptions, output: str | os.PathLike[str], *,
-                 flush_every: int = 100, flush_interval: float = 0.5) -> None:
+                 flush_every: int = 100, flush_interval: float = 0.5,
+                 checkpoint_every: float | None = CHECKPOINT_EVERY) -> None:
         self.world, self.opts, self.output = world, opts, output
         self.flush_every, self.flush_interval = flush_every, flush_interval
+        self.checkpoint_every = checkpoint_every
         self.stats = RecorderStats()
         self._inbox: queue.SimpleQueue[tuple[str, bytes, int, str]] = queue.SimpleQueue()
 
@@ -56,8 +61,9 @@ class Recorder:
     def run(self, stop: threading.Event, ready: Callable[[], None] | None = None) -> RecorderStats:
         from pmk_net.transport.tap import Tap  # zenoh loads only when a recording starts
 
+        checkpoints = Checkpointer(self.world, self.checkpoint_every) if self.checkpoint_every else None
         writer = RecordingWriter(self.output, world=self.world, flush_every=self.flush_every,
-                                 flush_interval=self.flush_interval)
+                                 flush_interval=self.flush_interval, checkpoints=checkpoints)
         self.stats.started_ns = time.time_ns()
         try:
             with Tap(self.world, self.opts, self._deliver):

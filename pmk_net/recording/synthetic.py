@@ -135,3 +135,58 @@ class SyntheticWriter:
                 self.digests[info.agent] = Digest.from_msgpack(payload)
         except PmkError:
             self.rejected += 1
+
+
+def write_run(path: str, world: str, *, seconds: float, rate: float = 200.0, writers: tuple[str, ...] = ("a", "b"),
+              objects: int = 50, checkpoint_every: float | None = 30.0, start_ns: int = 1_800_000_000_000_000_000,
+              seed: int = 0) -> dict[str, dict[str, str]]:
+    """Write a recording of ``seconds`` of made-up traffic without zenoh: ``rate`` pose updates a
+    second in all (a delta retracts an object's three functional positions and asserts new ones;
+    the first sight of an object adds its type), each writer's digest every second. Returns
+    each writer's last digest hashes, computed here independently of any rebuild (§6)."""
+    from pmk_net.recording.checkpoint import Checkpointer
+    from pmk_net.recording.mcapio import RecordingWriter
+    from pmk_net.recording.wiredelta import WireDecoder
+    from pmk_net.vocab import PROTOCOL_VERSION, graph_iri
+    from pmk_net.wire.codec import MOD, hex256, pack
+
+    rng = random.Random(seed)
+    dec = WireDecoder()
+    props = [str(PMK.positionX), str(PMK.positionY), str(PMK.positionZ)]
+    state = {w: {"seq": 0, "pose": {}, "hash": 0} for w in writers}
+    graphs = {w: graph_iri(world, w) for w in writers}
+    things = {w: [individual(world, f"{w}-obj{k}") for k in range(objects)] for w in writers}
+    delta_keys = {w: keys.delta(world, w) for w in writers}
+    cps = Checkpointer(world, checkpoint_every) if checkpoint_every else None
+    out = RecordingWriter(path, world=world, flush_every=1000, checkpoints=cps)
+    n, step, next_digest = int(seconds * rate), int(1e9 / rate), start_ns + 1_000_000_000
+
+    def hashed(triple: list) -> int:
+        return dec.hash(dec.keys([triple], "synthetic")[0])
+
+    for i in range(n):
+        t = start_ns + i * step
+        w = writers[i % len(writers)]
+        st = state[w]
+        obj = things[w][rng.randrange(objects)]
+        old = st["pose"].get(obj)  # (the three triples, their hash)
+        add = [[obj, p, round(rng.uniform(-1.0, 1.0), 6)] for p in props]
+        h = sum(hashed(a) for a in add)
+        st["hash"] += h - (old[1] if old else -hashed([obj, str(RDF.type), str(PMK.Artifact)]))
+        remove = old[0] if old else []
+        if old is None:
+            add.append([obj, str(RDF.type), str(PMK.Artifact)])
+        st["pose"][obj] = (add[:3], h)
+        st["seq"] += 1
+        msg = {"v": PROTOCOL_VERSION, "agent": w, "seq": st["seq"], "time_ns": t - 100_000,
+               "graph": graphs[w], "add": add, "remove": remove}
+        out.write(delta_keys[w], pack(msg), t)
+        if t >= next_digest:
+            next_digest += 1_000_000_000
+            vv = {x: s["seq"] for x, s in sorted(state.items()) if s["seq"]}
+            hashes = {x: hex256(s["hash"] % MOD) for x, s in sorted(state.items()) if s["seq"]}
+            for x in writers:
+                out.write(keys.digest(world, x), Digest(agent=x, time_ns=t, ontology=ONTOLOGY, vv=vv,
+                                                         hashes=hashes).to_msgpack(), t + 1)
+    out.finish()
+    return {w: hex256(s["hash"] % MOD) for w, s in state.items() if s["seq"]}

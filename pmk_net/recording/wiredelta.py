@@ -32,7 +32,7 @@ from pmk_net.wire.codec import (
 )
 from pmk_net.wire.messages import Delta, Source
 
-__all__ = ["WireDelta", "WireDecoder", "Key"]
+__all__ = ["WireDelta", "WireDecoder", "Key", "wire_triple"]
 
 #: (subject, predicate, tag, *object): tag is the object's wire type (float, int, bool, str, list)
 Key = tuple
@@ -59,6 +59,11 @@ def _native_key(o: Any) -> tuple | None:
     if t is int or t is bool or t is str:
         return (t, o)
     return None
+
+
+def wire_triple(key: Key) -> list[Any]:
+    """The §3 wire form ``[s, p, o]`` of a triple key (what :meth:`WireDecoder.keys` reads back)."""
+    return [key[0], key[1], _wire_object(key[2:])]
 
 
 def _wire_object(tail: tuple) -> Any:
