@@ -51,7 +51,7 @@ class Limits:
     """The most a query may spend on this agent; a query asks for less with ``budget_ms`` and
     ``max_rows`` (docs/protocol.md, "Query budget")."""
 
-    budget_ms: float = 2000.0
+    budget_ms: float = 5000.0
     max_rows: int = 10_000
 
 
@@ -202,7 +202,7 @@ class Answerer:
             rest = dict(args or {})
             budget = budget_of(rest, self.limits)
             if defer and predicate == "sparql" and self.sparql is not None and predicate not in self.builtins:
-                self._start_sparql(rest, budget, vv, finish)
+                self._start_sparql(rest, budget, finish)
                 return
             job = self._prepare(predicate, rest) if defer and self.jobs is not None else None
             if job is not None:
@@ -222,22 +222,37 @@ class Answerer:
                       history=self.replica.history)
         return prepare(ctx, predicate, args)
 
-    def _start_sparql(self, args: dict[str, Any], budget: Budget, vv: dict[str, int], finish: Callable) -> None:
+    def _start_sparql(self, args: dict[str, Any], budget: Budget, finish: Callable) -> None:
         from pmk_net.reasoning import sparql
-        text, limit = sparql.checked(args, self.world)  # a bad query is refused here, as before
-        facts, onto = len(self.replica.merged.graph), len(self.ontology)
 
-        def done(result: dict[str, Any] | None, exc: BaseException | None) -> None:
-            if exc is not None or result is None:
+        def submit(checked: tuple[str, int] | None, exc: BaseException | None) -> None:  # on the loop
+            if exc is not None or checked is None:
                 finish(None, exc)
-            elif "error" in result:
-                finish(None, BadArguments(result.get("message", "sparql: the query failed")))
-            else:
-                answers, lines, partial = sparql.shaped(result, facts, onto, limit)
-                reply, cut = self._cut("sparql", vv, (answers, lines), budget)
-                finish(reply, None, partial or cut)
+                return
+            text, limit = checked
+            vv, facts, onto = self.replica.vv(), len(self.replica.merged.graph), len(self.ontology)
 
-        self.sparql.submit(text, sparql.prefixes(self.world), min(limit, budget.max_rows), budget, done)
+            def done(result: dict[str, Any] | None, exc: BaseException | None) -> None:
+                if exc is not None or result is None:
+                    finish(None, exc)
+                elif "error" in result:
+                    finish(None, BadArguments(result.get("message", "sparql: the query failed")))
+                else:
+                    answers, lines, partial = sparql.shaped(result, facts, onto, limit)
+                    reply, cut = self._cut("sparql", vv, (answers, lines), budget)
+                    finish(reply, None, partial or cut)
+
+            self.sparql.submit(text, sparql.prefixes(self.world), min(limit, budget.max_rows), budget, done)
+
+        if sparql.parsed(args.get("query"), self.world) or self.jobs is None:
+            try:
+                checked = sparql.checked(args, self.world)
+            except Exception as exc:
+                finish(None, exc)
+                return
+            submit(checked, None)
+        else:  # parsing a new query (rdflib's parser: 2 ms, 0.4 s the first time) off the loop
+            self.jobs.run(lambda: sparql.checked(args, self.world), submit)
 
     def _cut(self, predicate: str, vv: dict[str, int], found: tuple, budget: Budget | None
              ) -> tuple[QueryReply, bool]:

@@ -129,9 +129,9 @@ class Agent:
     # --- lifecycle ---------------------------------------------------------------------
     def start(self) -> "Agent":
         """Subscribe, take a snapshot from the most advanced peers, then announce this agent."""
+        self.link.open()
         if self.sparql is not None:
             self.sparql.start()
-        self.link.open()
         self._thread = threading.Thread(target=self._run, name=f"pmk-agent-{self.name}", daemon=True)
         self._thread.start()
         try:

@@ -151,14 +151,23 @@ def write_frame(stream: BinaryIO, message: dict[str, Any]) -> None:
 
 
 def serve(stdin: BinaryIO | None = None, stdout: BinaryIO | None = None) -> None:
-    """The query process: apply changes in order, answer each query on its own thread."""
-    stdin = stdin or sys.stdin.buffer
-    stdout = stdout or sys.stdout.buffer
+    """The query process: apply changes in order, answer each query on its own thread; it ends
+    when its agent closes the pipe (or dies)."""
+    try:
+        _serve(stdin or sys.stdin.buffer, stdout or sys.stdout.buffer)
+    except (OSError, ValueError):
+        pass  # the agent went away: nobody to answer
+
+
+def _serve(stdin: BinaryIO, stdout: BinaryIO) -> None:
     store, lock = FactStore(), threading.Lock()
 
     def reply(message: dict[str, Any]) -> None:
         with lock:
-            write_frame(stdout, message)
+            try:
+                write_frame(stdout, message)
+            except (OSError, ValueError):
+                pass  # the agent went away (or killed this process's pipe) mid-query
 
     def answer(qid: int, text: str, prefixes: dict[str, str], max_rows: int) -> None:
         try:

@@ -18,7 +18,7 @@ from pmk_net.reasoning.args import Arg, check
 from pmk_net.reasoning.context import Answer
 from pmk_net.vocab import IOC, OWL, PMK, RDF, RDFS, XSD, world_ns
 
-__all__ = ["SPEC", "run", "run_query", "encode_term", "union", "checked", "prefixes", "shaped"]
+__all__ = ["SPEC", "run", "run_query", "encode_term", "union", "checked", "parsed", "prefixes", "shaped"]
 
 SPEC = {"query": Arg("string", required=True), "limit": Arg("number", default=10000)}
 MAX_QUERY_CHARS = 20000
@@ -171,6 +171,11 @@ def checked(args: dict, world: str) -> tuple[str, int]:
         raise BadArguments(f"sparql: query of {len(text)} characters exceeds {MAX_QUERY_CHARS}")
     _prepare(text, world)
     return text, int(args["limit"])
+
+
+def parsed(text: object, world: str) -> bool:
+    """Whether ``text`` was parsed and found good already (then checking it costs nothing)."""
+    return isinstance(text, str) and (text, world) in _PREPARED
 
 
 def prefixes(world: str) -> dict[str, str]:
