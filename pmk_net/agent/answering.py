@@ -208,7 +208,7 @@ class Answerer:
             if job is not None:
                 self.jobs.run(lambda: job(budget, self.on_loop),
                               lambda ans, exc: finish(None, exc) if exc is not None
-                              else found(ans.answers, ans.explanation))
+                              else found(ans.answers, ans.explanation), budget)
                 return
             found(*self._found(predicate, rest))
         except Exception as exc:  # a bad question, or this agent's bug: _outcome tells which

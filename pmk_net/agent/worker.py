@@ -231,23 +231,37 @@ class SparqlWorker:
 
 class Jobs:
     """A small thread pool for Python work off the loop: ``run(fn, done)`` calls ``fn()`` there
-    and ``done(result, error)`` on the loop (through ``post``)."""
+    and ``done(result, error)`` on the loop (through ``post``). A job's ``budget`` is cancelled
+    when the pool closes, so a stopping agent does not wait for it."""
 
     def __init__(self, post: Callable[[Callable[[], None]], None], threads: int = 2, name: str = "agent") -> None:
         self.post = post
         self._pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix=f"pmk-jobs-{name}")
+        self._budgets: set[Budget] = set()
+        self._lock = threading.Lock()
 
-    def run(self, fn: Callable[[], Any], done: Callable[[Any, BaseException | None], None]) -> None:
+    def run(self, fn: Callable[[], Any], done: Callable[[Any, BaseException | None], None],
+            budget: Budget | None = None) -> None:
         def work() -> None:
             try:
                 result, error = fn(), None
             except BaseException as exc:  # handed to ``done``, which replies with it
                 result, error = None, exc
+            finally:
+                if budget is not None:
+                    with self._lock:
+                        self._budgets.discard(budget)
             self.post(lambda: done(result, error))
 
+        if budget is not None:
+            with self._lock:
+                self._budgets.add(budget)
         self._pool.submit(work)
 
     def close(self) -> None:
+        with self._lock:
+            for b in self._budgets:
+                b.cancel()
         self._pool.shutdown(wait=False, cancel_futures=True)
 
 

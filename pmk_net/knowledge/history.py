@@ -6,6 +6,8 @@
 [(10, 20)]
 >>> h.began(("s", "p", "o2"), 20); h.snapshot()
 [(('s', 'p', 'o'), 10, 20), (('s', 'p', 'o2'), 20, None)]
+>>> h.of("s", "p") == h.snapshot(), h.of("s", "q")
+(True, [])
 """
 
 from __future__ import annotations
@@ -25,9 +27,16 @@ class FactHistory:
         self._closed: dict[Any, list[tuple[int, int]]] = {}
         self._order: deque[Any] = deque()
         self._max_closed = max_closed
+        #: (subject, predicate) -> the facts with intervals: what a temporal question of one
+        #: fact reads without scanning the whole history
+        self._by_sp: dict[tuple, dict[Any, None]] = {}
 
     def began(self, fact: Any, time_ns: int) -> None:
-        self._open.setdefault(fact, time_ns)
+        if fact in self._open:
+            return
+        self._open[fact] = time_ns
+        if fact not in self._closed:
+            self._by_sp.setdefault((fact[0], fact[1]), {})[fact] = None
 
     def ended(self, fact: Any, time_ns: int) -> None:
         start = self._open.pop(fact, None)
@@ -42,6 +51,12 @@ class FactHistory:
             spans.pop(0)
             if not spans:
                 del self._closed[old]
+                if old not in self._open:
+                    key = (old[0], old[1])
+                    facts = self._by_sp[key]
+                    del facts[old]
+                    if not facts:
+                        del self._by_sp[key]
 
     def intervals(self, fact: Any) -> list[tuple[int, int | None]]:
         out: list[tuple[int, int | None]] = list(self._closed.get(fact, ()))
@@ -66,6 +81,16 @@ class FactHistory:
         a consistent view that another thread may read while this history moves on."""
         out: list[tuple[Any, int, int | None]] = list(self._order)
         out += [(fact, start, None) for fact, start in self._open.items()]
+        return out
+
+    def of(self, subject: Any, predicate: Any) -> list[tuple[Any, int, int | None]]:
+        """The intervals of the facts ``(subject, predicate, *)``, copied (as :meth:`snapshot`,
+        but only those: no scan of the rest of the history)."""
+        out: list[tuple[Any, int, int | None]] = []
+        for fact in self._by_sp.get((subject, predicate), ()):
+            out += [(fact, a, b) for a, b in self._closed.get(fact, ())]
+            if fact in self._open:
+                out.append((fact, self._open[fact], None))
         return out
 
     def __len__(self) -> int:

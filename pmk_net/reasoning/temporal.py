@@ -220,7 +220,11 @@ def prepare(ctx, kb: Kb, args: dict) -> Callable[[Budget | None, Callable | None
     if ctx.history is None:
         fact_intervals(None, None, None, None)  # raises MissingFact
     spec_a, spec_b = _spec_of(ctx, kb, args["a"], "a"), _spec_of(ctx, kb, args["b"], "b")
-    items = ctx.history.snapshot()
+    h = ctx.history
+    if spec_a[0] == spec_b[0] == "fact" and hasattr(h, "of"):  # two facts: their intervals only
+        items = (h.of(spec_a[1], spec_a[2]), h.of(spec_b[1], spec_b[2]))
+    else:
+        items = (h.snapshot(),) * 2
     return lambda budget, on_loop: _answer(kb, args, items, spec_a, spec_b, budget, on_loop)
 
 
@@ -228,10 +232,10 @@ def run(ctx, kb: Kb, args: dict) -> Answer:
     return prepare(ctx, kb, args)(None, None)
 
 
-def _answer(kb: Kb, args: dict, items: list, spec_a: tuple, spec_b: tuple, budget: Budget | None,
+def _answer(kb: Kb, args: dict, items: tuple, spec_a: tuple, spec_b: tuple, budget: Budget | None,
             on_loop: Callable | None) -> Answer:
-    a = _intervals(kb, items, spec_a, budget, on_loop)
-    b = _intervals(kb, items, spec_b, budget, on_loop)
+    a = _intervals(kb, items[0], spec_a, budget, on_loop)
+    b = _intervals(kb, items[1], spec_b, budget, on_loop)
     wanted = [args["relation"]] if args["relation"] else list(ALLEN)
     answers, lines = [], []
     for ia in a:

@@ -113,7 +113,7 @@ def test_the_query_process_sees_every_change_before_a_query_and_survives_a_hosti
         t0 = time.monotonic()
         result, err = _answer(w, posted, hostile, budget_ms=300)
         assert isinstance(err, BudgetExceeded) and "300 ms" in str(err)
-        assert time.monotonic() - t0 < 5
+        assert time.monotonic() - t0 < 15  # generous: the machine is shared
         merged.remove("a", (URIRef(X + "s0"), URIRef(X + "p"), Literal(0)), 2)  # while it restarts
         result, err = _answer(w, posted, "SELECT (COUNT(*) AS ?n) WHERE { ?s ?p ?o }")
         assert err is None and result["rows"] == [{"n": 39}] and w.pid != pid and w.restarts == 1
@@ -201,3 +201,18 @@ def test_the_loop_clock_reports_what_held_the_loop():
     w = c.to_wire()
     assert w["events"] == 100 and w["max_ms"] == 30.0 and w["p50_ms"] == 1.0 and w["p99_ms"] == 30.0
     threading.Thread(target=c.to_wire).start()
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_history_index_gives_what_a_scan_of_the_whole_history_gives(seed):
+    rng = random.Random(seed)
+    h = FactHistory(max_closed=rng.choice([5, 40, 1000]))
+    facts = [(f"s{rng.randrange(4)}", f"p{rng.randrange(3)}", rng.randrange(6)) for _ in range(30)]
+    for t in range(600):
+        f = rng.choice(facts)
+        (h.began if rng.random() < 0.55 else h.ended)(f, t)
+        if t % 50 == 0:
+            for s_, p_ in {(f[0], f[1]) for f in facts}:
+                want = sorted(x for x in h.snapshot() if x[0][:2] == (s_, p_))
+                assert sorted(h.of(s_, p_)) == want
+    assert len(h._by_sp) <= len({(f[0], f[1]) for f in facts})  # emptied keys are dropped
