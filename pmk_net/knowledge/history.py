@@ -32,10 +32,11 @@ class FactHistory:
         self._by_sp: dict[tuple, dict[Any, None]] = {}
 
     def began(self, fact: Any, time_ns: int) -> None:
-        if fact in self._open:
-            return
-        self._open[fact] = time_ns
-        if fact not in self._closed:
+        # two lookups keyed by the fact: a Literal's hash runs in Python (~1 µs), and this is
+        # on the path of every triple that enters the merged view
+        n = len(self._open)
+        self._open.setdefault(fact, time_ns)
+        if len(self._open) != n:
             self._by_sp.setdefault((fact[0], fact[1]), {})[fact] = None
 
     def ended(self, fact: Any, time_ns: int) -> None:

@@ -41,8 +41,24 @@ class MergedView:
         functional property is resolved once per change, so a replaced value never flickers."""
         for triple in remove:
             self.remove(writer, triple, time_ns, flush=False)
+        # ``add`` inlined: a snapshot of 100k triples comes through here in one call
+        functional, candidates, dirty, count, show = (self.functional, self._candidates, self._dirty,
+                                                      self._count, self._show)
         for triple, t in add:
-            self.add(writer, triple, t, flush=False)
+            s, p, o = triple
+            if p in functional:
+                key = (s, p)
+                cands = candidates.get(key)
+                if cands is None:
+                    candidates[key] = {(writer, o): t}
+                else:
+                    cands[(writer, o)] = t
+                dirty.add(key)
+                continue
+            n = count.get(triple, 0)
+            count[triple] = n + 1
+            if n == 0:
+                show(triple, t)
         self.flush(time_ns)
 
     def flush(self, time_ns: int) -> None:
