@@ -346,9 +346,17 @@ class Agent:
                 w.done.set()
 
     def _post(self, fn: Callable[[], Any]) -> None:
-        """Run ``fn`` on the loop thread soon (completions of work done off the loop)."""
+        """Run ``fn`` on the loop thread soon (completions of work done off the loop); nobody
+        waits for its result, so a failure is logged and counted here."""
+        def run() -> None:
+            try:
+                fn()
+            except Exception:
+                log.exception("agent %s: a completion failed", self.name)
+                self.stats.count("loop.errors")
+
         if not self._stopping:
-            self._inbox.put(_Call(fn, Future()))
+            self._inbox.put(_Call(run, Future()))
 
     def _tick(self) -> None:
         self._put_digest()

@@ -114,9 +114,9 @@ class SparqlWorker:
         self._commands.put(("stop",))
         with self._lock:
             self._lock.notify_all()
-        self._kill()
-        for t in self._threads:
+        for t in self._threads:  # the feeder first: it may be starting a process right now
             t.join(timeout=1.0)
+        self._kill()
 
     # --- the feeder thread: the only writer of the query process's stdin ----------------
     def _feed(self) -> None:
