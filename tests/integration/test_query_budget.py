@@ -78,7 +78,6 @@ def test_a_hostile_sparql_query_freezes_nothing(world, seed_endpoint):
             _, st = _wait(lambda: (s := _stats(z, world))[1]["vv"].get("feeder") == 35 and s, 30,
                           "the 35 deltas applied")
             assert st["triples"] == 1750
-            pid = st["sparql"]["pid"]
 
             hostile: dict = {}
             asker = threading.Thread(target=lambda: hostile.update(zip(
@@ -108,14 +107,14 @@ def test_a_hostile_sparql_query_freezes_nothing(world, seed_endpoint):
                                      daemon=True)
             again.start()
             time.sleep(0.3)
-            pid = _stats(z, world)[1]["sparql"]["pid"]
+            pid = _stats(z, world)[1].get("sparql", {}).get("pid")
             t0 = time.monotonic()
             agent.send_signal(signal.SIGINT)
             code = agent.wait(timeout=15)
             stopped = time.monotonic() - t0
             print(f"SIGINT -> exit {code} in {stopped:.2f} s")
             assert code == 0 and stopped < 5.0
-            assert not _alive(pid), "the query process outlived its agent"
+            assert pid is not None and not _alive(pid), "the query process outlived its agent"
     finally:
         if agent.poll() is None:
             agent.kill()
