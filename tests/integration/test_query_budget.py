@@ -41,13 +41,17 @@ def _ask(z, world: str, predicate: str, args: dict, timeout: float) -> tuple[flo
     for r in replies:
         if r.ok is not None:
             return dt, msgpack.unpackb(r.ok.payload.to_bytes(), raw=False), None
-        return dt, None, msgpack.unpackb(r.err.payload.to_bytes(), raw=False)
+        raw = r.err.payload.to_bytes()
+        try:
+            return dt, None, msgpack.unpackb(raw, raw=False)
+        except ValueError:  # not the agent's reply_err: zenoh's own (its get timed out)
+            return dt, None, {"error": "zenoh", "message": raw.decode("utf-8", "replace")}
     return dt, None, None
 
 
 def _stats(z, world: str) -> tuple[float, dict]:
     dt, reply, err = _ask(z, world, "stats", {}, 15.0)
-    assert reply is not None, err
+    assert reply is not None, f"stats got no answer in {dt:.1f} s: {err}"
     return dt, reply["answers"][0]
 
 
@@ -81,9 +85,9 @@ def test_a_hostile_sparql_query_freezes_nothing(world, seed_endpoint):
 
             hostile: dict = {}
             asker = threading.Thread(target=lambda: hostile.update(zip(
-                ("seconds", "reply", "error"), _ask(z, world, "sparql", {"query": HOSTILE, "budget_ms": 60_000}, 30.0))))
+                ("seconds", "reply", "error"), _ask(z, world, "sparql", {"query": HOSTILE}, 30.0))))
             asker.start()
-            time.sleep(0.3)  # it is running now (it asked for 60 s; the agent allows 5 s)
+            time.sleep(0.3)  # it is running now (the agent's budget is 5 s)
             seen_before = len(digests)
             latencies = []
             for seq in range(36, 41):  # deltas keep applying while it runs
@@ -103,8 +107,9 @@ def test_a_hostile_sparql_query_freezes_nothing(world, seed_endpoint):
             _, ok, err = _ask(z, world, "sparql", {"query": "SELECT (COUNT(*) AS ?n) WHERE { ?s ?p ?o }"}, 15.0)
             assert err is None and ok["answers"] == [{"n": 1755 + _onto_size(z, world)}], (ok, err)
 
-            again = threading.Thread(target=lambda: _ask(z, world, "sparql", {"query": HOSTILE}, 10.0),
-                                     daemon=True)
+            # asking for more than the agent allows gets the agent's limit, not a longer run
+            again = threading.Thread(target=lambda: _ask(z, world, "sparql", {"query": HOSTILE, "budget_ms": 60_000},
+                                                         10.0), daemon=True)
             again.start()
             time.sleep(0.3)
             pid = _stats(z, world)[1].get("sparql", {}).get("pid")
