@@ -143,6 +143,14 @@ class Answerer:
     #: ``on_loop(fn)`` runs fn on the loop thread and returns its result (for deferred work)
     on_loop: Callable[[Callable[[], Any]], Any] = field(default=lambda fn: fn())
 
+    def warm(self) -> None:
+        """Import the reasoning layer now: its first import builds rdflib's SPARQL grammar
+        (~0.4 s), which would otherwise happen on the loop at the first query."""
+        try:
+            from pmk_net.reasoning import sparql  # noqa: F401
+        except ImportError:  # reasoning not installed: only the built-ins
+            pass
+
     def predicates(self) -> list[str]:
         try:
             from pmk_net.reasoning import PREDICATES

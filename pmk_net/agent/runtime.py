@@ -129,6 +129,7 @@ class Agent:
     # --- lifecycle ---------------------------------------------------------------------
     def start(self) -> "Agent":
         """Subscribe, take a snapshot from the most advanced peers, then announce this agent."""
+        self.answerer.warm()
         self.link.open()
         if self.sparql is not None:
             self.sparql.start()
