@@ -173,7 +173,7 @@ def _inspect(file, request, at, as_json, timeline, diff, turtle, exports, digest
         click.echo(f"recovered {report.messages} messages of {file} to {output}"
                    + (f" (torn tail: {report.error})" if report.error else " (the file was whole)"))
         return
-    if request and request[0] == "query" and len(request) >= 2 and not (timeline or diff or turtle or foxglove
+    if request and request[0] == "query" and len(request) >= 2 and not (timeline or diff or turtle or any(exports)
                                                                         or digests):
         fast = ops.ask_from_checkpoint(file, at, request[1], ops.parse_args(request[2:]))
         if fast is not None:  # from the last checkpoint before --at (docs/recording.md)

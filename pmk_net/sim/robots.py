@@ -69,7 +69,8 @@ def tiago_urdf() -> Path:
     text = re.sub(r'<joint name="([^"]+)" type="(?:revolute|continuous)"', freeze, text)
     text = re.sub(r'(<link name="hand_safety_box">.*?)<collision>.*?</collision>', r"\1", text, flags=re.S)
     digest = hashlib.sha256(text.encode()).hexdigest()[:12]
-    out = Path(tempfile.gettempdir()) / "pmk_net" / f"tiago-{digest}.urdf"
+    # not "pmk_net": a folder of that name in the temp dir shadows the package for a Python started there
+    out = Path(tempfile.gettempdir()) / "pmk-net-assets" / f"tiago-{digest}.urdf"
     if not out.is_file():
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = out.with_suffix(f".{id(text)}.tmp")
