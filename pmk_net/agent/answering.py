@@ -5,10 +5,11 @@ counters, membership and peers' digests; docs/protocol.md, Extensions). Every an
 when part of the knowledge comes from an agent that is not present now.
 
 Every query has a budget (``budget_ms``, ``max_rows``: the asker may ask for less than the
-agent's :class:`Limits`, never more). :meth:`Answerer.start` answers at once what is quick;
-``sparql`` goes to the query process and ``temporal`` to a thread (:mod:`pmk_net.agent.worker`),
-so the loop goes on meanwhile; a query over its budget ends in a ``timeout`` error, a reply cut
-at ``max_rows`` says ``"partial": true``.
+agent's :class:`Limits`, never more). :meth:`Answerer.start` answers the built-ins at once;
+``sparql`` goes to the query process and every other predicate to a job thread
+(:mod:`pmk_net.agent.worker`), where it reads the merged view as it was when it was asked
+(:mod:`pmk_net.knowledge.asof`), so the loop goes on meanwhile; a query over its budget ends in
+a ``timeout`` error, a reply cut at ``max_rows`` says ``"partial": true``.
 """
 
 from __future__ import annotations
@@ -212,7 +213,7 @@ class Answerer:
             if defer and predicate == "sparql" and self.sparql is not None and predicate not in self.builtins:
                 self._start_sparql(rest, budget, finish)
                 return
-            job = self._prepare(predicate, rest) if defer and self.jobs is not None else None
+            job = self._prepare(predicate, rest, budget) if defer and self.jobs is not None else None
             if job is not None:
                 self.jobs.run(lambda: job(budget, self.on_loop),
                               lambda ans, exc: finish(None, exc) if exc is not None
@@ -222,13 +223,32 @@ class Answerer:
         except Exception as exc:  # a bad question, or this agent's bug: _outcome tells which
             finish(None, exc)
 
-    def _prepare(self, predicate: str, args: dict[str, Any]) -> Callable | None:
+    def _prepare(self, predicate: str, args: dict[str, Any], budget: Budget) -> Callable | None:
+        """The job of a predicate answered off the loop: it reads the merged view as it is now
+        (opened here, in O(1)), whatever the loop applies meanwhile; None for a built-in."""
         if predicate in self.builtins:
             return None
-        from pmk_net.reasoning import Context, prepare
-        ctx = Context(world=self.world, ontology=self.ontology, facts=self.replica.merged.graph,
-                      history=self.replica.history)
-        return prepare(ctx, predicate, args)
+        try:
+            from pmk_net.reasoning import PREDICATES, Context, answer, prepare
+        except ImportError as exc:
+            raise UnknownPredicate(predicate, tuple(self.builtins)) from exc
+        if predicate not in PREDICATES:
+            raise UnknownPredicate(predicate, self.predicates())
+        view = self.replica.merged.as_of(budget)
+        ctx = Context(world=self.world, ontology=self.ontology, facts=view.graph, history=self.replica.history)
+        try:
+            deferred = prepare(ctx, predicate, args)  # temporal: its copy of the history, now
+        except BaseException:
+            view.close()
+            raise
+
+        def job(budget: Budget, on_loop: Callable) -> Any:
+            try:
+                return deferred(budget, on_loop) if deferred is not None else answer(ctx, predicate, args)
+            finally:
+                view.close()
+
+        return job
 
     def _start_sparql(self, args: dict[str, Any], budget: Budget, finish: Callable) -> None:
         from pmk_net.reasoning import sparql

@@ -1,7 +1,8 @@
 """What a query may spend: a deadline, a number of rows, and a flag that cancels it.
 
 Long work checks its budget as it goes (:meth:`Budget.check` every few thousand steps) and
-stops with :class:`BudgetExceeded` — a ``timeout`` reply (docs/protocol.md, "Query budget").
+stops with :class:`BudgetExceeded` — a ``timeout`` reply — or, once its asker cancelled it,
+:class:`QueryCancelled` — a ``cancelled`` reply (docs/protocol.md, "Query budget").
 
 >>> b = Budget(budget_ms=50, max_rows=3)
 >>> b.rows_left(10)
@@ -9,7 +10,7 @@ stops with :class:`BudgetExceeded` — a ``timeout`` reply (docs/protocol.md, "Q
 >>> b.cancel(); b.check()
 Traceback (most recent call last):
 ...
-pmk_net.knowledge.budget.BudgetExceeded: the query was cancelled
+pmk_net.knowledge.budget.QueryCancelled: the query was cancelled
 """
 
 from __future__ import annotations
@@ -19,13 +20,19 @@ import time
 
 from pmk_net.errors import PmkError
 
-__all__ = ["Budget", "BudgetExceeded"]
+__all__ = ["Budget", "BudgetExceeded", "QueryCancelled"]
 
 
 class BudgetExceeded(PmkError, TimeoutError):
     """A query ran out of time or was cancelled: nothing it found so far is returned."""
 
     code = "timeout"
+
+
+class QueryCancelled(BudgetExceeded):
+    """A query its asker cancelled (or whose agent stopped): a ``cancelled`` reply."""
+
+    code = "cancelled"
 
 
 class Budget:
@@ -54,7 +61,7 @@ class Budget:
     def check(self) -> None:
         """Raise :class:`BudgetExceeded` if the query was cancelled or its time is spent."""
         if self._cancelled.is_set():
-            raise BudgetExceeded("the query was cancelled")
+            raise QueryCancelled("the query was cancelled")
         if time.monotonic() > self.deadline:
             raise BudgetExceeded(f"the budget of {self.budget_ms:g} ms ran out")
 

@@ -4,13 +4,18 @@ property the most recent assertion wins and a tie goes to the writer whose name 
 
 from __future__ import annotations
 
-from typing import Iterable
+import threading
+from typing import TYPE_CHECKING, Iterable
 
 from rdflib import Graph, URIRef
 
 from pmk_net.knowledge.history import FactHistory
 from pmk_net.knowledge.store import CountedMemory
 from pmk_net.wire.codec import Term, Triple, intern_iri
+
+if TYPE_CHECKING:
+    from pmk_net.knowledge.asof import AsOf
+    from pmk_net.knowledge.budget import Budget
 
 __all__ = ["MergedView"]
 
@@ -35,6 +40,21 @@ class MergedView:
         #: when not None, every triple that enters (+1) or leaves (-1) the merged graph, in
         #: order, for a copy of the view kept elsewhere (the agent's query process)
         self.changes: list[tuple[int, Triple]] | None = None
+        #: the views open on the graph as it was (:meth:`as_of`); while there is one, a change
+        #: of the store is made under ``lock`` and noted in each
+        self.views: list["AsOf"] = []
+        self.lock = threading.Lock()
+
+    def as_of(self, budget: "Budget | None" = None) -> "AsOf":
+        """The graph as it is now, readable from another thread while this view moves on
+        (:mod:`pmk_net.knowledge.asof`); open it on the thread that changes the view, close it
+        when done. Each read checks ``budget``."""
+        from pmk_net.knowledge.asof import AsOf
+
+        view = AsOf(self, budget)
+        with self.lock:
+            self.views.append(view)
+        return view
 
     def apply(self, writer: str, remove: Iterable[Triple], add: Iterable[tuple[Triple, int]], time_ns: int) -> None:
         """Apply one writer's change: removals first, then additions (with their times); a
@@ -102,13 +122,25 @@ class MergedView:
 
     def _show(self, triple: Triple, time_ns: int) -> None:
         """A triple enters the merged graph: its history begins with it."""
-        self._store_add(triple, self.graph)
+        if self.views:
+            with self.lock:
+                for v in self.views:
+                    v.noted(triple)
+                self._store_add(triple, self.graph)
+        else:
+            self._store_add(triple, self.graph)
         self.history.began(triple, time_ns)
         if self.changes is not None:
             self.changes.append((1, triple))
 
     def _hide(self, triple: Triple, time_ns: int) -> None:
-        self._store_remove(triple, self.graph)
+        if self.views:
+            with self.lock:
+                for v in self.views:
+                    v.noted(triple)
+                self._store_remove(triple, self.graph)
+        else:
+            self._store_remove(triple, self.graph)
         self.history.ended(triple, time_ns)
         if self.changes is not None:
             self.changes.append((-1, triple))
