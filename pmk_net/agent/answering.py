@@ -9,7 +9,9 @@ agent's :class:`Limits`, never more). :meth:`Answerer.start` answers the built-i
 ``sparql`` goes to the query process and every other predicate to a job thread
 (:mod:`pmk_net.agent.worker`), where it reads the merged view as it was when it was asked
 (:mod:`pmk_net.knowledge.asof`), so the loop goes on meanwhile; a query over its budget ends in
-a ``timeout`` error, a reply cut at ``max_rows`` says ``"partial": true``.
+a ``timeout`` error, a reply cut at ``max_rows`` says ``"partial": true``. A query asked with a
+``query_id`` can be cancelled by the built-in ``cancel`` (``{"id": query_id}``): it ends in a
+``cancelled`` error.
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ from pmk_net.knowledge.replica import Replica
 from pmk_net.transport.events import Request
 from pmk_net.wire import AnswerRecord, Digest, QueryError, QueryReply, QueryRequest
 
-__all__ = ["Answerer", "args_of", "Builtin", "Limits", "Outcome", "budget_of", "reply_wire"]
+__all__ = ["Answerer", "args_of", "Builtin", "Limits", "Outcome", "budget_of", "query_id_of", "reply_wire",
+           "QUERY_ID"]
 
 log = logging.getLogger("pmk_net.agent")
 
@@ -58,6 +61,26 @@ class Limits:
 
 #: what the budget arguments are taken from, for every predicate
 BUDGET_ARGS = ("budget_ms", "max_rows")
+#: the argument naming a query, so that its asker can cancel it (any predicate)
+QUERY_ID = "query_id"
+_MAX_ID = 200
+
+
+def query_id_of(args: dict[str, Any]) -> str | None:
+    """Take ``query_id`` out of ``args``: a non-empty string (or whole number) of at most 200
+    characters, kept as a string; None when absent.
+
+    >>> args = {"subject": "cup", "query_id": 7}
+    >>> query_id_of(args), args
+    ('7', {'subject': 'cup'})
+    """
+    raw = args.pop(QUERY_ID, None)
+    if raw is None:
+        return None
+    if isinstance(raw, bool) or not isinstance(raw, (str, int)) or not str(raw) or len(str(raw)) > _MAX_ID:
+        raise BadArguments(f"{QUERY_ID} must be a non-empty string of at most {_MAX_ID} characters "
+                           f"(or a whole number), got {raw!r}")
+    return str(raw)
 
 
 def budget_of(args: dict[str, Any], limits: Limits) -> Budget:
@@ -111,12 +134,28 @@ def _stats(a: "Answerer", args: dict[str, Any]) -> tuple[list[Any], list[str]]:
     agree = {p: _agrees(d, a.replica.vv(), mine) for p, d in sorted(a.peers.items())}
     row = {"agent": a.agent, **a.stats.to_wire(), "vv": a.replica.vv(), "hashes": mine,
            "members": a.membership.to_wire(), "digests_agree": agree,
-           "triples": len(a.replica.merged.graph)}
+           "triples": len(a.replica.merged.graph), "running": sorted(a.running)}
     if a.loop_clock is not None:
         row["loop"] = a.loop_clock.to_wire()
     if a.sparql is not None:
         row["sparql"] = {"in_flight": a.sparql.in_flight(), "restarts": a.sparql.restarts, "pid": a.sparql.pid}
     return [row], [f"statistics of agent {a.agent}'s runtime"]
+
+
+def _cancel(a: "Answerer", args: dict[str, Any]) -> tuple[list[Any], list[str]]:
+    extra = sorted(set(args) - {"id"})
+    if extra or "id" not in args:
+        raise BadArguments("cancel takes one argument, id (the query_id its query was asked with)"
+                           + (f", got {', '.join(extra)}" if extra else ""))
+    qid = query_id_of({QUERY_ID: args["id"]})
+    budget = a.running.get(qid)
+    if budget is None:
+        return [{"id": qid, "cancelled": False}], [f"no query {qid!r} is running on agent {a.agent}"]
+    budget.cancel()
+    if a.sparql is not None:
+        a.sparql.wake()
+    a.stats.count("queries.cancel")
+    return [{"id": qid, "cancelled": True}], [f"query {qid!r} was running on agent {a.agent}: cancelled"]
 
 
 def _agrees(d: Digest, vv: dict[str, int], hashes: dict[str, str]) -> bool | None:
@@ -135,7 +174,7 @@ class Answerer:
     membership: Membership
     stats: Stats
     peers: dict[str, Digest] = field(default_factory=dict)
-    builtins: dict[str, Builtin] = field(default_factory=lambda: {"stats": _stats})
+    builtins: dict[str, Builtin] = field(default_factory=lambda: {"stats": _stats, "cancel": _cancel})
     limits: Limits = field(default_factory=Limits)
     #: where ``sparql`` and deferred predicates go (None: answered in this thread)
     sparql: Any = None
@@ -143,6 +182,8 @@ class Answerer:
     loop_clock: Any = None
     #: ``on_loop(fn)`` runs fn on the loop thread and returns its result (for deferred work)
     on_loop: Callable[[Callable[[], Any]], Any] = field(default=lambda fn: fn())
+    #: query_id -> budget of the queries running now that were asked with one
+    running: dict[str, Budget] = field(default_factory=dict)
 
     def warm(self) -> None:
         """Import the reasoning layer now: its first import builds rdflib's SPARQL grammar
@@ -196,8 +237,11 @@ class Answerer:
         """Answer one query and call ``done(outcome)``: at once when it is quick, else on the loop
         thread once the query process or a job thread has answered (``defer``)."""
         t0, now, vv = time.perf_counter_ns(), time.time_ns(), self.replica.vv()
+        qid: str | None = None
 
         def finish(reply: QueryReply | None, exc: Exception | None = None, partial: bool = False) -> None:
+            if qid is not None:
+                self.running.pop(qid, None)
             done(self._outcome(predicate, args, t0, now, reply, exc, partial))
 
         def found(answers: list, explanation: list) -> None:
@@ -210,6 +254,12 @@ class Answerer:
         try:
             rest = dict(args or {})
             budget = budget_of(rest, self.limits)
+            named = query_id_of(rest)
+            if named is not None:
+                if named in self.running:
+                    raise BadArguments(f"a query with {QUERY_ID} {named!r} is running already on agent {self.agent}")
+                qid = named
+                self.running[qid] = budget
             if defer and predicate == "sparql" and self.sparql is not None and predicate not in self.builtins:
                 self._start_sparql(rest, budget, finish)
                 return

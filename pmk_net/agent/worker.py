@@ -26,7 +26,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from pmk_net.knowledge.budget import Budget, BudgetExceeded
+from pmk_net.knowledge.budget import Budget, BudgetExceeded, QueryCancelled
 from pmk_net.knowledge.merged import MergedView
 from pmk_net.knowledge.oxstore import read_frame, write_frame
 from pmk_net.wire.codec import encode_triple
@@ -99,6 +99,11 @@ class SparqlWorker:
             if q is not None:
                 q.budget.cancel()
                 self._lock.notify_all()
+
+    def wake(self) -> None:
+        """Make the watchdog look at the budgets now (one was cancelled)."""
+        with self._lock:
+            self._lock.notify_all()
 
     def in_flight(self) -> int:
         with self._lock:
@@ -215,8 +220,11 @@ class SparqlWorker:
                 for qid, q in over:
                     del self._pending[qid]
                     running |= q.generation == self._generation
-                    why = "cancelled" if q.budget.cancelled else f"its budget of {q.budget.budget_ms:g} ms ran out"
-                    err = BudgetExceeded(f"sparql: the query was stopped: {why}")
+                    if q.budget.cancelled:
+                        err: BudgetExceeded = QueryCancelled("sparql: the query was stopped: cancelled")
+                    else:
+                        err = BudgetExceeded(f"sparql: the query was stopped: its budget of "
+                                             f"{q.budget.budget_ms:g} ms ran out")
                     self.post(lambda q=q, err=err: q.done(None, err))
                 if running:
                     self._lock.release()
