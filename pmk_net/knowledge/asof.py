@@ -53,12 +53,23 @@ class AsOf(Store):
         self.budget = budget
         #: triple the loop changed since the view opened -> whether it was in the graph then
         self.was: dict[tuple, bool] = {}
+        # the same triples by subject, predicate and object: a read looks at those it may match
+        self._by: tuple[dict, dict, dict] = ({}, {}, {})
         self.graph = Graph(store=self)
 
     def noted(self, triple: tuple) -> None:
         """On the loop, under the lock, before ``triple`` enters or leaves the live store."""
         if triple not in self.was:
             self.was[triple] = self._has(triple)
+            for index, term in zip(self._by, triple):
+                index.setdefault(term, []).append(triple)
+
+    def _touched(self, pattern: tuple) -> list | None:
+        """The noted triples that may match ``pattern`` (None: all of them)."""
+        for index, term in zip(self._by, pattern):
+            if term is not None:
+                return index.get(term, [])
+        return None
 
     def _has(self, t: tuple) -> bool:
         for _ in self._live.triples(t, None):
@@ -70,10 +81,12 @@ class AsOf(Store):
             self.budget.check()
         with self._lock:
             found = [t for t, _ in self._live.triples(pattern, None)]
-            was = self.was
-            if was:
-                found = [t for t in found if t not in was]
-                found += [t for t, present in was.items() if present and _matches(t, pattern)]
+            if self.was:
+                touched = self._touched(pattern)
+                near = self.was if touched is None else {t: self.was[t] for t in touched if _matches(t, pattern)}
+                if near:  # a triple found that the loop changed is one of these
+                    found = [t for t in found if t not in near]
+                    found += [t for t, present in near.items() if present and _matches(t, pattern)]
         for t in found:
             yield t, iter(())
 
@@ -93,4 +106,4 @@ class AsOf(Store):
             views = self._merged.views
             if self in views:
                 views.remove(self)
-            self.was = {}
+            self.was, self._by = {}, ({}, {}, {})
