@@ -31,6 +31,7 @@ from pmk_net.knowledge.budget import Budget
 from pmk_net.knowledge.replica import Replica
 from pmk_net.transport.events import Request
 from pmk_net.wire import AnswerRecord, Digest, QueryError, QueryReply, QueryRequest
+from pmk_net.wire.codec import pack
 
 __all__ = ["Answerer", "args_of", "Builtin", "Limits", "Outcome", "budget_of", "query_id_of", "reply_wire",
            "QUERY_ID"]
@@ -125,6 +126,15 @@ class Outcome:
     record: AnswerRecord
     exc: Exception | None = None
     partial: bool = False
+    #: the reply's map and the record, encoded where the outcome was made (a job thread for
+    #: what is answered off the loop: 10,000 spatial answers take ~20 ms to encode)
+    payload: bytes | None = None
+    record_bytes: bytes | None = None
+
+    def record_msgpack(self) -> bytes:
+        if self.record_bytes is None:
+            self.record_bytes = self.record.to_msgpack()
+        return self.record_bytes
 
 
 def _stats(a: "Answerer", args: dict[str, Any]) -> tuple[list[Any], list[str]]:
@@ -203,7 +213,8 @@ class Answerer:
 
     def answer(self, predicate: str, args: dict[str, Any]) -> QueryReply:
         """Answer from the replica as it is now; raises the PmkError of a bad question."""
-        return self._cut(predicate, self.replica.vv(), self._found(predicate, args), None)[0]
+        vv = self.replica.vv()
+        return self._cut(predicate, vv, self._found(predicate, args), None, self._absent(vv))[0]
 
     def _found(self, predicate: str, args: dict[str, Any]) -> tuple[list[Any], list[str]]:
         if predicate in self.builtins:
@@ -235,18 +246,28 @@ class Answerer:
     def start(self, predicate: str, args: dict[str, Any] | None, error: Exception | None,
               done: Callable[[Outcome], None], *, defer: bool = True) -> None:
         """Answer one query and call ``done(outcome)``: at once when it is quick, else on the loop
-        thread once the query process or a job thread has answered (``defer``)."""
+        thread once the query process or a job thread has answered (``defer``); what is answered
+        off the loop is also shaped and encoded there."""
         t0, now, vv = time.perf_counter_ns(), time.time_ns(), self.replica.vv()
-        qid: str | None = None
+        note, qid = self._absent(vv), None
 
-        def finish(reply: QueryReply | None, exc: Exception | None = None, partial: bool = False) -> None:
+        def deliver(o: Outcome) -> None:  # on the loop
             if qid is not None:
                 self.running.pop(qid, None)
-            done(self._outcome(predicate, args, t0, now, reply, exc, partial))
+            self.stats.count("queries.answered" if o.error is None else f"queries.error.{o.error.error}")
+            done(o)
 
-        def found(answers: list, explanation: list) -> None:
-            reply, cut = self._cut(predicate, vv, (answers, explanation), budget)
-            finish(reply, None, cut)
+        def finish(reply: QueryReply | None, exc: Exception | None = None, partial: bool = False) -> None:
+            deliver(self._outcome(predicate, args, t0, now, reply, exc, partial))
+
+        def found(answers: list, explanation: list, partial: bool = False, at: dict | None = None,
+                  absent: str | None = None) -> Outcome:  # any thread
+            reply, cut = self._cut(predicate, at or vv, (answers, explanation), budget,
+                                   note if at is None else absent)
+            return self._outcome(predicate, args, t0, now, reply, None, partial or cut)
+
+        def ended(o: Outcome | None, exc: BaseException | None) -> None:  # a job's end, on the loop
+            finish(None, exc) if exc is not None or o is None else deliver(o)
 
         if error is not None:
             finish(None, error)
@@ -261,15 +282,13 @@ class Answerer:
                 qid = named
                 self.running[qid] = budget
             if defer and predicate == "sparql" and self.sparql is not None and predicate not in self.builtins:
-                self._start_sparql(rest, budget, finish)
+                self._start_sparql(rest, budget, finish, found, ended)
                 return
             job = self._prepare(predicate, rest, budget) if defer and self.jobs is not None else None
             if job is not None:
-                self.jobs.run(lambda: job(budget, self.on_loop),
-                              lambda ans, exc: finish(None, exc) if exc is not None
-                              else found(ans.answers, ans.explanation), budget)
+                self.jobs.run(lambda: found(*_pair(job(budget, self.on_loop))), ended, budget)
                 return
-            found(*self._found(predicate, rest))
+            deliver(found(*self._found(predicate, rest)))
         except Exception as exc:  # a bad question, or this agent's bug: _outcome tells which
             finish(None, exc)
 
@@ -300,7 +319,8 @@ class Answerer:
 
         return job
 
-    def _start_sparql(self, args: dict[str, Any], budget: Budget, finish: Callable) -> None:
+    def _start_sparql(self, args: dict[str, Any], budget: Budget, finish: Callable, found: Callable,
+                      ended: Callable) -> None:
         from pmk_net.reasoning import sparql
 
         def submit(checked: tuple[str, int] | None, exc: BaseException | None) -> None:  # on the loop
@@ -309,16 +329,26 @@ class Answerer:
                 return
             text, limit = checked
             vv, facts, onto = self.replica.vv(), len(self.replica.merged.graph), len(self.ontology)
+            absent = self._absent(vv)
+
+            def shape(result: dict[str, Any]) -> Outcome:  # any thread
+                answers, lines, partial = sparql.shaped(result, facts, onto, limit)
+                return found(answers, lines, partial, vv, absent)
 
             def done(result: dict[str, Any] | None, exc: BaseException | None) -> None:
                 if exc is not None or result is None:
                     finish(None, exc)
                 elif "error" in result:
                     finish(None, BadArguments(result.get("message", "sparql: the query failed")))
-                else:
-                    answers, lines, partial = sparql.shaped(result, facts, onto, limit)
-                    reply, cut = self._cut("sparql", vv, (answers, lines), budget)
-                    finish(reply, None, partial or cut)
+                elif self.jobs is None:
+                    try:
+                        o = shape(result)
+                    except Exception as bad:  # this agent's bug: an internal error reply
+                        finish(None, bad)
+                    else:
+                        ended(o, None)
+                else:  # terms to the wire and the reply encoded off the loop
+                    self.jobs.run(lambda: shape(result), ended)
 
             self.sparql.submit(text, sparql.prefixes(self.world), min(limit, budget.max_rows), budget, done)
 
@@ -332,39 +362,50 @@ class Answerer:
         else:  # parsing a new query (rdflib's parser: 2 ms, 0.4 s the first time) off the loop
             self.jobs.run(lambda: sparql.checked(args, self.world), submit)
 
-    def _cut(self, predicate: str, vv: dict[str, int], found: tuple, budget: Budget | None
+    def _absent(self, vv: dict[str, int]) -> str | None:
+        """The note saying which writers of ``vv`` are not present now (read on the loop)."""
+        return self.membership.describe_absent(w for w in vv if w != self.agent)
+
+    def _cut(self, predicate: str, vv: dict[str, int], found: tuple, budget: Budget | None, note: str | None
              ) -> tuple[QueryReply, bool]:
-        """The reply of ``found`` (answers, explanation), cut at the budget's ``max_rows``."""
+        """The reply of ``found`` (answers, explanation), cut at the budget's ``max_rows``, with
+        ``note`` (:meth:`_absent`); any thread."""
         answers, explanation = list(found[0]), list(found[1])
         partial = budget is not None and len(answers) > budget.max_rows
         if partial:
             explanation.append(f"partial: {len(answers)} answers, cut at max_rows {budget.max_rows}")
             answers = answers[:budget.max_rows]
-        note = self.membership.describe_absent(w for w in vv if w != self.agent)
         return QueryReply(predicate=predicate, agent=self.agent, vv=vv, answers=answers,
                           explanation=explanation + ([note] if note else [])), partial
 
     def _outcome(self, predicate: str, args: dict[str, Any] | None, t0: int, now: int,
                  reply: QueryReply | None, exc: Exception | None, partial: bool) -> Outcome:
-        err = None
+        """How a query ended, its reply and record encoded (any thread: nothing of the loop's
+        is read; ``deliver`` counts it on the loop)."""
+        err, payload = None, None
         if exc is None and reply is not None:
             try:
-                reply.to_msgpack()  # an answer that cannot be encoded is this agent's bug
+                payload = pack(reply_wire(reply, partial))  # one that cannot be encoded is this agent's bug
             except Exception as bad:
                 exc = bad
         if exc is not None:
-            reply = None
+            reply, payload = None, None
             if isinstance(exc, PmkError):
                 err = QueryError(error=exc.code, message=str(exc))
             else:
                 log.error("predicate %s failed on %r", predicate, args, exc_info=exc)
                 err = QueryError(error="internal", message=f"{type(exc).__name__}: {exc}")
-        self.stats.count("queries.answered" if err is None else f"queries.error.{err.error}")
         record = AnswerRecord(agent=self.agent, predicate=predicate, args=_plain(args or {}), time_ns=now,
                               duration_ns=time.perf_counter_ns() - t0,
                               reply=reply_wire(reply, partial) if reply else None,
                               error=err.to_wire() if err else None)
-        return Outcome(reply, err, record, exc, partial and reply is not None)
+        o = Outcome(reply, err, record, exc, partial and reply is not None, payload)
+        o.record_msgpack()
+        return o
+
+
+def _pair(answer: Any) -> tuple[list, list]:
+    return answer.answers, answer.explanation
 
 
 def _plain(args: dict[str, Any]) -> dict[str, Any]:

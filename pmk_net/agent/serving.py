@@ -70,13 +70,14 @@ class Server:
         def done(o: Outcome) -> None:
             try:
                 if o.reply is not None:
-                    req.reply(keys.query(self.world, self.name, predicate), pack(reply_wire(o.reply, o.partial)))
+                    req.reply(keys.query(self.world, self.name, predicate),
+                              o.payload if o.payload is not None else pack(reply_wire(o.reply, o.partial)))
                 else:
                     req.reply_err(error_payload(self.name, o.error))
             finally:
                 req.close()
             if keys.PREDICATE_RE.match(predicate):
-                self.link.put_answer(predicate, o.record.to_msgpack())
+                self.link.put_answer(predicate, o.record_msgpack())
 
         try:
             self.answerer.start(predicate, args, error, done)
@@ -99,7 +100,7 @@ class Server:
         process, long work on a thread); ``done(outcome)`` runs on the loop thread."""
         def recorded(o: Outcome) -> None:
             if record and keys.PREDICATE_RE.match(predicate):
-                self.link.put_answer(predicate, o.record.to_msgpack())
+                self.link.put_answer(predicate, o.record_msgpack())
             done(o)
 
         self.answerer.start(predicate, args, None, recorded, defer=defer)
