@@ -109,6 +109,11 @@ class SparqlWorker:
         with self._lock:
             return len(self._pending)
 
+    def sent(self) -> int:
+        """Queries the query process holds now (sent to it, not answered yet)."""
+        with self._lock:
+            return sum(q.generation == self._generation for q in self._pending.values())
+
     @property
     def pid(self) -> int | None:
         proc = self._proc

@@ -123,8 +123,14 @@ def test_predicates_answer_off_the_loop_and_queries_cancel(world, seed_endpoint)
             _cancelled(z, world, "temporal", {"a": spec, "b": spec, "relation": "meets", "query_id": "t1"}, "t1")
 
             # --- cancel the hostile sparql (the query process is killed and started again) -------
+            # its text parsed once (a query cancelled while it is parsed never reaches the process)
             restarts = _stats(z, world)["sparql"]["restarts"]
-            _cancelled(z, world, "sparql", {"query": HOSTILE, "query_id": 42}, 42)
+            _, _, err = _ask(z, world, "sparql", {"query": HOSTILE, "budget_ms": 100}, 15.0)
+            assert err["error"] == "timeout", err
+            restarts = _wait(lambda: (n := _stats(z, world)["sparql"]["restarts"]) > restarts and n, 15,
+                             "the query process restarted after a timeout")
+            _cancelled(z, world, "sparql", {"query": HOSTILE, "query_id": 42}, 42,
+                       lambda st: st["sparql"]["sent"] == 1)  # in the query process, not on its way
             _wait(lambda: _stats(z, world)["sparql"]["restarts"] == restarts + 1, 15, "the query process restarted")
             _, ok, err = _ask(z, world, "sparql", {"query": "ASK { ?s ?p ?o }"}, 15.0)
             assert err is None and ok["answers"] == [{"boolean": True}], (ok, err)
@@ -144,13 +150,15 @@ def test_predicates_answer_off_the_loop_and_queries_cancel(world, seed_endpoint)
             agent.wait(10)
 
 
-def _cancelled(z, world: str, predicate: str, args: dict, qid) -> None:
-    """Ask a long query named ``qid``, cancel it once it runs; it ends in ``cancelled``."""
+def _cancelled(z, world: str, predicate: str, args: dict, qid, also=lambda st: True) -> None:
+    """Ask a long query named ``qid``, cancel it once it runs (and ``also(stats)`` holds); it ends
+    in ``cancelled``."""
     long: dict = {}
     asker = threading.Thread(target=lambda: long.update(zip(("seconds", "reply", "error"),
                                                             _ask(z, world, predicate, args, 30.0))))
     asker.start()
-    _wait(lambda: str(qid) in _stats(z, world)["running"] or long, 15, f"{predicate} {qid} running")
+    _wait(lambda: (str(qid) in (st := _stats(z, world))["running"] and also(st)) or long, 15,
+          f"{predicate} {qid} running")
     assert not long, f"{predicate} ended before it could be cancelled: {long}"
     _, ok, err = _ask(z, world, "cancel", {"id": qid}, 10.0)
     assert err is None and ok["answers"] == [{"id": str(qid), "cancelled": True}], (ok, err)
