@@ -17,7 +17,13 @@ Sections (each prints its baseline first):
 - temporal at the 200,000-interval history cap; the answer of a fact and of a relation;
 - the loop under query load: an agent answering hostile SPARQL and temporal queries while a
   peer writes 200 deltas/s: its longest hold of the loop, p99, and ``stats`` latency (zenoh on
-  127.0.0.1), against a raw zenoh get round trip.
+  127.0.0.1), against a raw zenoh get round trip;
+- the predicates off the loop: spatial, perception and reach over ``--objects`` generated
+  objects on the merged view and on a view as of a moment (quiet, and with objects moved
+  meanwhile); then the loop's holds while those queries run back to back and a peer writes
+  200 deltas/s, with the predicates answered on the loop (the agent's job threads switched off:
+  the code before) and off it — with Python's default GIL switch interval (5 ms) and the
+  agent's (1 ms) — in the same agent, beside a raw zenoh get and ``stats``.
 """
 
 from __future__ import annotations
@@ -449,6 +455,150 @@ def loop_load(seconds: float) -> None:
     del loop
 
 
+# --- the predicates off the loop (issue 16, second round) ----------------------------------------
+CLASSES = (IOC.Box, IOC.WineGlass, IOC.Can, IOC.Cup, IOC.SmallTable)
+
+
+def layout(n: int, seed: int = 7) -> list[tuple]:
+    """n objects in a 4 m square, about half standing on another one, and the two robots."""
+    from pmk_net.knowledge.ontology import load_ontology
+    onto, rng, out, placed = load_ontology(), random.Random(seed), [], []
+    for i in range(n):
+        cls = rng.choice(CLASSES)
+        h = float(onto.value(cls, PMK.height))
+        if placed and rng.random() < 0.5:
+            ux, uy, uz, uh = rng.choice(placed)
+            x, y, z = ux + rng.uniform(-0.05, 0.05), uy + rng.uniform(-0.05, 0.05), uz + uh
+        else:
+            x, y, z = rng.uniform(0, 4), rng.uniform(0, 4), 0.0
+        placed.append((x, y, z, h))
+        s = URIRef(individual(W, f"o{i}"))
+        out.append((s, RDF.type, cls))
+        out += [(s, p, Literal(float(v))) for p, v in zip(PROPS[:4], (x, y, z, rng.uniform(-3, 3)))]
+    for name, cls, x in (("yumi", IOC.YuMi, 1.0), ("tiago", IOC.TIAGo, 3.0)):
+        s = URIRef(individual(W, name))
+        out.append((s, RDF.type, cls))
+        out += [(s, p, Literal(v)) for p, v in zip(PROPS[:4], (x, -0.5, 0.0, 1.5708))]
+    return out
+
+
+PREDICATE_LOAD = (("spatial", {}), ("perception", {}), ("robot-reachability-grasping", {"artifact": "o1"}),
+                  ("spatial", {"subject": "o3"}), ("robot-reachability-placement", {"arm": "ioc:YuMi_LeftArm"}))
+
+
+def view_cost(n: int) -> None:
+    """The same predicates on the merged view itself and on a view as of a moment (no copy made),
+    quiet and after 10 % of the objects moved meanwhile."""
+    from pmk_net.agent.loading import load_knowledge_base
+    from pmk_net.knowledge import Replica
+    from pmk_net.reasoning import Context, answer
+    onto, _, functional = load_knowledge_base()
+    r = Replica(W, "a", functional=functional)
+    r.commit(add=layout(n))
+    ask = lambda g: [answer(Context(W, onto, g), p, dict(a)) for p, a in PREDICATE_LOAD]
+    ask(r.merged.graph)
+    live = best(lambda: ask(r.merged.graph))
+    r.merged.as_of().close()
+    t0 = time.perf_counter()
+    for _ in range(100):
+        r.merged.as_of().close()
+    quiet_open = (time.perf_counter() - t0) / 100
+    view = r.merged.as_of()
+    quiet = best(lambda: ask(view.graph))
+    rng = random.Random(3)
+    for i in rng.sample(range(n), n // 10):
+        s = URIRef(individual(W, f"o{i}"))
+        old = [(s, p, o) for _, p, o in r.merged.graph.triples((s, PMK.positionZ, None))]
+        r.commit(add=[(s, PMK.positionZ, Literal(rng.uniform(0, 1)))], remove=old)
+    moved = best(lambda: ask(view.graph))
+    assert [a.answers for a in ask(view.graph)] != [a.answers for a in ask(r.merged.graph)]
+    view.close()
+    print(f"\n## the predicates over {n} objects ({', '.join(p for p, _ in PREDICATE_LOAD)}), one round")
+    print(f"on the merged view itself (before: on the loop)   {live * 1000:8.1f} ms  1.00x")
+    print(f"on a view as of a moment, quiet                   {quiet * 1000:8.1f} ms  {quiet / live:.2f}x  "
+          f"(opened in {quiet_open * 1e6:.0f} µs)")
+    print(f"  ... after {n // 10} objects moved meanwhile          {moved * 1000:8.1f} ms  {moved / live:.2f}x")
+
+
+def predicate_load(seconds: float, n: int) -> None:
+    """The loop's holds while spatial/perception/reach queries over n objects run back to back
+    and a peer writes ~200 deltas/s: with the predicates on the loop (job threads off: the code
+    before) and off it, in the same agent, beside a raw zenoh get."""
+    import msgpack
+    import zenoh
+
+    from pmk_net.agent.runtime import Agent
+    from pmk_net.agent.worker import LoopClock
+    from pmk_net.transport import keys
+    from pmk_net.transport.config import ZenohOptions, free_port, zenoh_config
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    opts = ZenohOptions(connect=(endpoint,))
+    with zenoh.open(zenoh_config(ZenohOptions(listen=(endpoint,)))) as z, \
+            Agent(W, "victim", opts) as victim, Agent(W, "writer", opts) as writer:
+        q = z.declare_queryable("scale/raw", zenoh.handlers.Callback(
+            lambda query: (query.reply("scale/raw", b"x" * 300), query.drop()), indirect=False))
+        scene = layout(n)
+        for i in range(0, len(scene), 500):
+            writer.assert_facts(add=scene[i:i + 500])
+        seq = writer.vv()["writer"]
+        victim.wait_for(lambda r: r.seq("writer") >= seq, 60)
+        jobs = victim.jobs
+        print(f"\n## the loop under predicate load, {seconds:.0f} s each: {', '.join(p for p, _ in PREDICATE_LOAD)} "
+              f"over {n} objects back to back, a peer writing ~200 deltas/s")
+        modes = (("on the loop (before)", 0.005), ("off the loop, GIL switch 5 ms", 0.005),
+                 ("off the loop, 1 ms (now)", 0.001))
+        for mode, switch in modes:
+            sys.setswitchinterval(switch)  # Python's default, then the agent's (runtime.LOOP_SWITCH_S)
+            victim.call(lambda: setattr(victim.answerer, "jobs", None if "before" in mode else jobs))
+            stop, done, took = threading.Event(), [0], []
+
+            def write():
+                k, probe = 0, URIRef(individual(W, "probe"))
+                while not stop.is_set():
+                    writer.assert_facts(add=[(probe, PMK.mass, Literal(float(k)))],
+                                        remove=[(probe, PMK.mass, Literal(float(k - 1)))])
+                    k += 1
+                    time.sleep(0.005)
+
+            def load():
+                while not stop.is_set():
+                    for p, a in PREDICATE_LOAD:
+                        t0 = time.perf_counter()
+                        got = list(z.get(keys.query(W, "victim", p), timeout=30,
+                                         payload=msgpack.packb({"v": 1, "args": a})))
+                        assert got and got[0].ok is not None, (p, got)
+                        took.append(time.perf_counter() - t0)
+                        done[0] += 1
+
+            clock = LoopClock()
+            victim.call(lambda: setattr(victim, "loop_clock", clock))
+            threads = [threading.Thread(target=f, daemon=True) for f in (write, load)]
+            for th in threads:
+                th.start()
+            stats_ms, raw_ms = [], []
+            t_end = time.monotonic() + seconds
+            while time.monotonic() < t_end:
+                t0 = time.perf_counter()
+                list(z.get("scale/raw", timeout=5))
+                raw_ms.append((time.perf_counter() - t0) * 1000)
+                t0 = time.perf_counter()
+                got = list(z.get(keys.query(W, "victim", "stats"), timeout=30))
+                stats_ms.append((time.perf_counter() - t0) * 1000)
+                assert got and got[0].ok is not None
+                time.sleep(0.05)
+            stop.set()
+            for th in threads:
+                th.join(60)
+            loop = victim.call(clock.to_wire)
+            pct = lambda xs, f: sorted(xs)[min(len(xs) - 1, int(f * len(xs)))]
+            print(f"{mode:29} loop p50 {loop['p50_ms']:6.2f} ms  p99 {loop['p99_ms']:7.2f} ms  max "
+                  f"{loop['max_ms']:7.1f} ms over {loop['events']} events; stats p50 {pct(stats_ms, .5):6.2f} ms "
+                  f"p99 {pct(stats_ms, .99):7.2f} ms; raw get p50 {pct(raw_ms, .5):5.2f} ms p99 {pct(raw_ms, .99):5.2f} ms; "
+                  f"{done[0]} queries, p50 {pct(took, .5) * 1000:.0f} ms")
+        victim.call(lambda: setattr(victim.answerer, "jobs", jobs))
+        q.undeclare()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="10000,100000")
@@ -456,15 +606,20 @@ def main() -> None:
     ap.add_argument("--hour", default="logs/scale-hour.mcap")
     ap.add_argument("--seconds", type=float, default=3600)
     ap.add_argument("--load-seconds", type=float, default=20)
-    ap.add_argument("--only", default="stores,memory,late,rebuild,temporal,loop")
+    ap.add_argument("--only", default="stores,memory,late,rebuild,temporal,loop,predicates")
+    ap.add_argument("--objects", type=int, default=1000)
+    ap.add_argument("--switch-interval", type=float, help="sys.setswitchinterval for this process (s)")
     ap.add_argument("--memory-child", nargs=2)
     ns = ap.parse_args()
     if ns.memory_child:
         memory_child(ns.memory_child[0], int(ns.memory_child[1]))
         return
     only = set(ns.only.split(","))
+    if ns.switch_interval:
+        sys.setswitchinterval(ns.switch_interval)
     print(f"# bench/scale.py — {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.machine()}, "
-          f"{os.cpu_count()} CPUs, Python {platform.python_version()}, load {os.getloadavg()[0]:.1f}")
+          f"{os.cpu_count()} CPUs, Python {platform.python_version()}, load {os.getloadavg()[0]:.1f}, "
+          f"switch interval {sys.getswitchinterval() * 1000:g} ms")
     sizes = [int(x) for x in ns.sizes.split(",") if x]
     if "stores" in only:
         for n in sizes:
@@ -479,6 +634,9 @@ def main() -> None:
         temporal()
     if "loop" in only:
         loop_load(ns.load_seconds)
+    if "predicates" in only:
+        view_cost(ns.objects)
+        predicate_load(ns.load_seconds, ns.objects)
 
 
 if __name__ == "__main__":

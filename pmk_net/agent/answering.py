@@ -62,6 +62,9 @@ class Limits:
 
 #: what the budget arguments are taken from, for every predicate
 BUDGET_ARGS = ("budget_ms", "max_rows")
+#: a sparql reply of at most this many rows is encoded on the loop (well under 1 ms; a hand-off
+#: to a job thread would cost more), a bigger one on a job thread
+_SMALL_ROWS = 500
 #: the argument naming a query, so that its asker can cancel it (any predicate)
 QUERY_ID = "query_id"
 _MAX_ID = 200
@@ -148,7 +151,8 @@ def _stats(a: "Answerer", args: dict[str, Any]) -> tuple[list[Any], list[str]]:
     if a.loop_clock is not None:
         row["loop"] = a.loop_clock.to_wire()
     if a.sparql is not None:
-        row["sparql"] = {"in_flight": a.sparql.in_flight(), "restarts": a.sparql.restarts, "pid": a.sparql.pid}
+        row["sparql"] = {"in_flight": a.sparql.in_flight(), "sent": a.sparql.sent(), "restarts": a.sparql.restarts,
+                         "pid": a.sparql.pid}
     return [row], [f"statistics of agent {a.agent}'s runtime"]
 
 
@@ -340,14 +344,14 @@ class Answerer:
                     finish(None, exc)
                 elif "error" in result:
                     finish(None, BadArguments(result.get("message", "sparql: the query failed")))
-                elif self.jobs is None:
+                elif self.jobs is None or len(result.get("rows", ())) <= _SMALL_ROWS:
                     try:
                         o = shape(result)
                     except Exception as bad:  # this agent's bug: an internal error reply
                         finish(None, bad)
                     else:
                         ended(o, None)
-                else:  # terms to the wire and the reply encoded off the loop
+                else:  # a big reply encoded off the loop
                     self.jobs.run(lambda: shape(result), ended)
 
             self.sparql.submit(text, sparql.prefixes(self.world), min(limit, budget.max_rows), budget, done)

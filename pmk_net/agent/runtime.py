@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import queue
+import sys
 import threading
 import time
 from concurrent.futures import Future
@@ -45,6 +46,11 @@ __all__ = ["Agent", "AgentTimeout"]
 log = logging.getLogger("pmk_net.agent")
 T = TypeVar("T")
 
+
+#: the GIL switch interval an agent's process runs with (s; Python's default is 5 ms): a job
+#: thread computing a predicate hands the GIL to the loop within this, so an event waits for it
+#: at most ~1 ms a time (loop p99 under predicate load: docs/benchmarks.md). Only ever lowered.
+LOOP_SWITCH_S = 0.001
 
 #: deltas kept per writer for log/ replies: gaps over Sync's log_limit (2000) are repaired by
 #: snapshot anyway, and an unbounded log grows RSS by ~1.5 KB a delta (bench/load.py)
@@ -130,6 +136,8 @@ class Agent:
     def start(self) -> "Agent":
         """Subscribe, take a snapshot from the most advanced peers, then announce this agent."""
         self.answerer.warm()
+        if LOOP_SWITCH_S is not None and sys.getswitchinterval() > LOOP_SWITCH_S:
+            sys.setswitchinterval(LOOP_SWITCH_S)
         self.link.open()
         if self.sparql is not None:
             self.sparql.start()
