@@ -17,7 +17,7 @@ from typing import Any, Callable
 
 from rdflib import Literal, URIRef
 
-from pmk_net.robot import moves
+from pmk_net.robot import moves, stating
 from pmk_net.robot.knowing import all_poses, pose_of
 from pmk_net.robot.perceiving import Eyes, WorldLink
 from pmk_net.errors import PmkError
@@ -218,7 +218,7 @@ class Executor:
     def run(self, step: Step, sv: Survey) -> str:
         """Carry out ``step``; the perceived outcome, or :class:`StepFailed`."""
         try:
-            return getattr(self, f"_{step.action}")(step, sv)
+            return stating.run(self, step, sv)  # its ``_<action>``, stated as facts
         finally:
             try:
                 self.feel()
