@@ -102,9 +102,10 @@ def robot_facts(world: str, robot: str, base: tuple[float, float, float, float])
 
 
 def write_run(path, layout: Layout, *, t0: int = 1_800_000_000_000_000_000, frames: list[bytes] = (),
-              writer_name: str = "tiago") -> list[tuple[int, str, bytes, str]]:
+              writer_name: str = "tiago", extra: list[tuple[list, list]] = ()) -> list[tuple[int, str, bytes, str]]:
     """The layout's traffic to an MCAP recording: the robot's facts, one delta per object,
-    digests; ``frames`` (payloads on the robot's frames key) after the deltas."""
+    ``extra`` deltas ((add, remove) each), digests; ``frames`` (payloads on the robot's frames
+    key) after the deltas."""
     r = Replica(layout.world, writer_name)
     items, t = [(t0, keys.agent_token(layout.world, writer_name), b"", "alive")], t0
     d = r.commit(add=robot_facts(layout.world, layout.robot, layout.base), time_ns=t + 1)
@@ -112,6 +113,10 @@ def write_run(path, layout: Layout, *, t0: int = 1_800_000_000_000_000_000, fram
     for o in layout.objects:
         t += 300_000_000
         d = r.commit(add=object_facts(layout.world, o, t), time_ns=t)
+        items.append((t + 1_000_000, keys.delta(layout.world, writer_name), d.to_msgpack(), "put"))
+    for add, remove in extra:
+        t += 300_000_000
+        d = r.commit(add=add, remove=remove, time_ns=t)
         items.append((t + 1_000_000, keys.delta(layout.world, writer_name), d.to_msgpack(), "put"))
     for payload in frames:
         t += 100_000_000

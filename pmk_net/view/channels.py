@@ -4,9 +4,10 @@ go to an MCAP file (``pmk inspect --foxglove``) and to the WebSocket (``pmk view
     /beliefs/<agent>  foxglove.SceneUpdate   what <agent>'s replica holds (at its last digest)
     /beliefs          foxglove.SceneUpdate   everything the traffic held (the viewer's replica)
     /truth            foxglove.SceneUpdate   the simulator's ground truth (live only; comparison)
-    /tf               foxglove.FrameTransforms  world -> robot bases -> cameras
+    /tf               foxglove.FrameTransforms  world -> robot bases -> arms' tool points, cameras
     /camera/<agent>/<camera>/image|annotations|calibration   what each agent perceived
-    /log              foxglove.Log           task and step status, holds, answers, membership
+    /log              foxglove.Log           each step's start and outcome, task status, holds,
+                                             answers with their explanations, membership
     /answers, /stats/...  JSON               query answers with explanations; plots
 
 Message objects of the SDK have no getters: everything is built here, at the boundary.
@@ -133,6 +134,18 @@ class Views:
                 timestamp=_ts(t), frame_id=base.name, id=f"robot/{base.name}",
                 texts=[fm.TextPrimitive(pose=_pose((0, 0, 0.05)), billboard=True, font_size=13.0, scale_invariant=True,
                                         color=_colour(colour_of(base.name), 1.0), text=base.name)]))
+        for tool in b.tools:  # where the robot says its hand is (its frame is on /tf)
+            colour = colour_of(tool.robot)
+            label = tool.frame.rsplit("/", 1)[-1] + (f" holding {tool.holds}" if tool.holds else "")
+            q = fm.Quaternion(x=tool.quat[0], y=tool.quat[1], z=tool.quat[2], w=tool.quat[3])
+            entities.append(fm.SceneEntity(
+                timestamp=_ts(t), frame_id=WORLD, id=f"tool/{tool.frame}",
+                metadata=[fm.KeyValuePair(key="arm", value=tool.arm), fm.KeyValuePair(key="holds", value=tool.holds or "")],
+                spheres=[fm.SpherePrimitive(pose=_pose(tool.position, q), size=fm.Vector3(x=0.03, y=0.03, z=0.03),
+                                            color=_colour(colour, 0.9))],
+                texts=[fm.TextPrimitive(pose=_pose((tool.position[0], tool.position[1], tool.position[2] + 0.05)),
+                                        billboard=True, font_size=11.0, scale_invariant=True,
+                                        color=_colour(colour, 1.0), text=label)]))
         deletion = fm.SceneEntityDeletion(timestamp=_ts(t), type=fm.SceneEntityDeletionType.All)
         ch.log(fm.SceneUpdate(deletions=[deletion], entities=entities), log_time=t)
         return len(entities)

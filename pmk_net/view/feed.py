@@ -26,13 +26,13 @@ import numpy as np
 from rdflib import URIRef
 
 from pmk_net.errors import PmkError
-from pmk_net.geometry import invert, rotation_z, transform
+from pmk_net.geometry import invert, quat_to_matrix, rotation_z, transform
 from pmk_net.knowledge.ontology import functional_properties
 from pmk_net.knowledge.replica import Replica
 from pmk_net.recording.format import LIVELINESS, Entry, unpack_liveliness
 from pmk_net.transport import keys
 from pmk_net.view.channels import WORLD, Views
-from pmk_net.view.model import Beliefs, beliefs
+from pmk_net.view.model import EYE_PROPS, TOOL_PROPS, Beliefs, beliefs
 from pmk_net.vocab import PMK, short
 from pmk_net.wire import Delta, Digest
 from pmk_net.wire.frames import PerceivedFrame
@@ -46,7 +46,7 @@ log = logging.getLogger(__name__)
 VIEWER = "pmk-view"
 #: the topic of everything the traffic held
 ALL = "/beliefs"
-_POSE = {PMK.positionX, PMK.positionY, PMK.positionZ, PMK.yaw}
+_POSE = {PMK.positionX, PMK.positionY, PMK.positionZ, PMK.yaw, *TOOL_PROPS, *EYE_PROPS}
 _PREFIX = re.compile(r"PREFIX\s+[^\s:]*:\s*<[^>]*>", re.IGNORECASE)
 _STORY = {PMK.taskStatus: "status", PMK.holds: "holds", PMK.locatedAt: "located at"}
 
@@ -79,6 +79,7 @@ class Feed:
     rejected: int = 0
     next_tick: int | None = None
     _bases: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
+    _frames: dict[str, tuple[str, tuple[float, ...]]] = field(default_factory=dict)
     _asked: dict[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -156,7 +157,7 @@ class Feed:
         if offer.applied:
             self.topics[ALL].dirty = True
             if any(p in _POSE for x in offer.applied for _, p, _ in x.add):
-                self._transforms(beliefs_robots(self.topics[ALL].replica, self.ontology, self.world),
+                self._transforms(beliefs_frames(self.topics[ALL].replica, self.ontology, self.world),
                                  max(x.time_ns for x in offer.applied))
         if offer.gap is not None:
             self._ask(d.agent, *offer.gap, t)
@@ -164,10 +165,19 @@ class Feed:
             self._catch_up(agent)
 
     def _story(self, d: Delta) -> None:
-        """The plan's progress as it is knowledge: task and step status, what is held, where."""
+        """The plan's progress as it is knowledge: each step the robots state (its start, its
+        outcome and why), task status, what is held, where it was delivered."""
+        graph = self.topics[ALL].replica.merged.graph
         for s, p, o in d.add:
             what = _STORY.get(p)
-            if what == "status":
+            if p == PMK.startedNs:
+                self.views.log(_int(o, d.time_ns), d.agent, f"step started: {_step(graph, s)}")
+            elif p == PMK.stepOutcome:
+                why = graph.value(s, PMK.stepReason)
+                level = "error" if str(o) == "failed" else "info"
+                self.views.log(_int(graph.value(s, PMK.endedNs), d.time_ns), d.agent,
+                               f"step {o}: {_step(graph, s)}" + (f": {why}" if why else ""), level)
+            elif what == "status":
                 level = "error" if str(o) == "failed" else "info"
                 self.views.log(d.time_ns, d.agent, f"{short(s)}: {o}", level)
             elif what == "holds":
@@ -233,8 +243,9 @@ class Feed:
             msg["answers"] = _plain(answers or [])
             msg["explanation"] = [str(x) for x in (reply.get("explanation") or [])] if isinstance(reply, dict) else []
             # the robots poll with SPARQL all the time: those lines are debug, the predicates info
+            why = "".join(f"\n  {x}" for x in msg["explanation"][:12])  # the reasons, one a line
             self.views.log(t, a.agent, f"asked {a.predicate}({_args(a.args)}): {len(answers or [])} answer(s) "
-                                       f"in {a.duration_ns / 1e6:.1f} ms", "debug" if a.predicate == "sparql" else "info")
+                                       f"in {a.duration_ns / 1e6:.1f} ms{why}", "debug" if a.predicate == "sparql" else "info")
         self.views.json("/answers", "pmk.Answer", msg, t)
 
     # --- frames -----------------------------------------------------------------------------
@@ -249,25 +260,58 @@ class Feed:
         self.views.frame(f, f.camera, t)
 
     def _transforms(self, b: Beliefs, t: int, force: bool = False) -> None:
+        """world -> each base -> its arms' tool points and its cameras (those whose pose changed,
+        or all with ``force``); a part is placed under its base as the base stands now."""
         items = []
         for r in b.robots:
-            pose = (*r.position, r.yaw)
-            if force or self._bases.get(r.name) != pose:
-                self._bases[r.name] = pose
-                items.append((WORLD, r.name, _base_pose(pose)))
+            self._bases[r.name] = (*r.position, r.yaw)
+        for child, parent, world2child in _frames_of(b):
+            T = world2child if parent == WORLD else invert(_base_pose(self._bases[parent])) @ world2child
+            key = (parent, tuple(np.round(T, 9).ravel().tolist()))
+            if force or self._frames.get(child) != key:
+                self._frames[child] = key
+                items.append((parent, child, T))
         self.views.transforms(items, t)
 
 
-def beliefs_robots(replica: Replica, ontology: Any, world: str) -> Beliefs:
-    """Only the robots' bases of a replica (cheap: for the frames when a base moves)."""
+def _frames_of(b: Beliefs) -> list[tuple[str, str, np.ndarray]]:
+    """(child, parent, world pose of the child) of every frame the beliefs hold, bases first."""
+    out = [(r.name, WORLD, _base_pose((*r.position, r.yaw))) for r in b.robots]
+    names = {r.name for r in b.robots}
+    for tool in b.tools:
+        out.append((tool.frame, tool.robot if tool.robot in names else WORLD,
+                    transform(quat_to_matrix(list(tool.quat)), list(tool.position))))
+    for eye in b.eyes:
+        out.append((eye.frame, eye.robot if eye.robot in names else WORLD,
+                    transform(np.array(eye.R), list(eye.position))))
+    return out
+
+
+def beliefs_frames(replica: Replica, ontology: Any, world: str) -> Beliefs:
+    """Only the frames of a replica: bases, tool points, cameras (cheap: when one moves)."""
     from pmk_net.reasoning.kb import Kb
-    from pmk_net.view.model import robots
-    return Beliefs(robots=robots(Kb(replica.merged.graph, ontology, world)))
+    from pmk_net.view.model import eyes, robots, tools
+    kb = Kb(replica.merged.graph, ontology, world)
+    return Beliefs(robots=robots(kb), tools=tools(kb), eyes=eyes(kb))
 
 
 def _base_pose(pose: tuple[float, float, float, float]) -> np.ndarray:
     x, y, z, yaw = pose
     return transform(rotation_z(yaw), [x, y, z])
+
+
+def _step(graph: Any, s: Any) -> str:
+    """A stated step for a reader: its grounded text (PDDL), else its action, else its IRI."""
+    return str(graph.value(s, PMK.stepText) or graph.value(s, PMK.stepAction) or short(s))
+
+
+def _int(value: Any, default: int) -> int:
+    """An integer literal's value (a log stamp), or ``default`` for anything else."""
+    try:
+        v = value.toPython() if value is not None else default
+        return int(v) if isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**63 else default
+    except (TypeError, ValueError):
+        return default
 
 
 def _args(args: dict[str, Any]) -> str:

@@ -1,7 +1,8 @@
 """What a replica believes, as things to draw: every located artifact (its box or cylinder at
 its believed pose, who asserted it, when it was last seen), the placement regions (free or
 occupied, by the reasoning's own rule), the spatial relations (the ``spatial`` predicate), the
-robots' bases and the customer. Built only from knowledge: a replica's merged view and the
+robots' bases, their arms' tool points and their cameras (where the robots stated them), and
+the customer. Built only from knowledge: a replica's merged view and the
 ontology, never the simulator.
 
     b = beliefs(replica, ontology)
@@ -24,8 +25,14 @@ from pmk_net.reasoning.regions import occupants, placed_regions
 from pmk_net.reasoning.scene import POSE_PROPS, locate
 from pmk_net.vocab import IOC, PMK, short
 
-__all__ = ["Thing", "Region", "Relation", "Base", "Beliefs", "beliefs", "robots", "ROUND_SHAPES"]
+__all__ = ["Thing", "Region", "Relation", "Base", "Tool", "Eye", "Beliefs", "beliefs", "robots", "tools", "eyes",
+           "ROUND_SHAPES", "TOOL_PROPS", "EYE_PROPS"]
 
+#: an arm's tool pose as its robot states it (pmk_net/robot/stating.py): world frame
+TOOL_PROPS = (PMK.toolX, PMK.toolY, PMK.toolZ, PMK.toolQX, PMK.toolQY, PMK.toolQZ, PMK.toolQW)
+#: where a camera took its last frame (issue 12): optical centre, optical axis, image x axis
+EYE_PROPS = (PMK.eyeX, PMK.eyeY, PMK.eyeZ, PMK.viewX, PMK.viewY, PMK.viewZ,
+             PMK.imageRightX, PMK.imageRightY, PMK.imageRightZ)
 #: shapes drawn as cylinders (pmk:shape of the class)
 ROUND_SHAPES = ("cylinder", "stemmedGlass", "cup")
 
@@ -79,11 +86,39 @@ class Base:
 
 
 @dataclass(frozen=True)
+class Tool:
+    """An arm's tool point as its robot stated it: ``frame`` is its frame's name, ``robot`` the
+    base it hangs from (None: the world; no robot with this arm stated its base)."""
+
+    arm: str
+    frame: str
+    robot: str | None
+    position: tuple[float, float, float]
+    quat: tuple[float, float, float, float]  # x, y, z, w, world frame
+    holds: str | None = None
+
+
+@dataclass(frozen=True)
+class Eye:
+    """A camera where it took its last frame: ``R`` the camera's axes in the world (columns:
+    image right, image down, optical axis, as OpenCV's camera frame), ``robot`` the base it is
+    mounted under (None: the world)."""
+
+    camera: str
+    frame: str
+    robot: str | None
+    position: tuple[float, float, float]
+    R: tuple[tuple[float, float, float], ...]
+
+
+@dataclass(frozen=True)
 class Beliefs:
     things: tuple[Thing, ...] = ()
     regions: tuple[Region, ...] = ()
     relations: tuple[Relation, ...] = ()
     robots: tuple[Base, ...] = ()
+    tools: tuple[Tool, ...] = ()
+    eyes: tuple[Eye, ...] = ()
     customer: tuple[float, float, float] | None = None
     problems: tuple[str, ...] = field(default=(), compare=False)
 
@@ -158,8 +193,8 @@ def beliefs(replica: Any, ontology: Any, *, world: str | None = None) -> Beliefs
     except PmkError as exc:
         problems.append(f"spatial: {exc}")
     return Beliefs(things=tuple(sorted(things, key=lambda t: t.name)), regions=tuple(regions),
-                   relations=tuple(relations), robots=robots(kb), customer=_customer(kb),
-                   problems=tuple(problems))
+                   relations=tuple(relations), robots=robots(kb), tools=tools(kb, problems), eyes=eyes(kb, problems),
+                   customer=_customer(kb), problems=tuple(problems))
 
 
 def robots(kb: Kb) -> tuple[Base, ...]:
@@ -179,3 +214,70 @@ def _customer(kb: Kb) -> tuple[float, float, float] | None:
         if pos[0] is not None and pos[1] is not None:
             return pos[0], pos[1], pos[2] or 0.0
     return None
+
+
+def _owner(kb: Kb, bases: dict[URIRef, str], part: Any) -> str | None:
+    """The robot (by name) whose base a part hangs from: the robot is it, is of its class, or
+    has it as an arm (by its class, as the ontology states arms)."""
+    for r, name in bases.items():
+        if part == r or part in kb.lineage(r) or part in kb.values(r, PMK.hasArm):
+            return name
+    return None
+
+
+def _numbers(kb: Kb, s: Any, props: tuple, problems: list[str], what: str) -> list[float] | None:
+    vals = [to_float(kb.facts.value(s, p)) for p in props]
+    if all(v is None for v in vals):
+        return None
+    if any(v is None or not math.isfinite(v) for v in vals):
+        problems.append(f"{what} of {short(s)}: expected {len(props)} finite numbers, got {vals}")
+        return None
+    return vals
+
+
+def tools(kb: Kb, problems: list[str] | None = None) -> tuple[Tool, ...]:
+    """Every arm's stated tool point (a malformed one is skipped and named in ``problems``)."""
+    problems = [] if problems is None else problems
+    bases = {URIRef(b.iri): b.name for b in robots(kb)}
+    out = []
+    for arm in sorted(set(kb.facts.subjects(PMK.toolX, None)), key=str):
+        v = _numbers(kb, arm, TOOL_PROPS, problems, "tool point")
+        if v is None:
+            continue
+        n = math.sqrt(sum(q * q for q in v[3:]))
+        if not 0.5 < n < 1.5:
+            problems.append(f"tool point of {short(arm)}: its quaternion's norm is {n:.3g}, not 1")
+            continue
+        robot = _owner(kb, bases, arm)
+        gripper = kb.value(arm, PMK.hasGripper)
+        held = kb.facts.value(gripper, PMK.holds) if gripper is not None else None
+        out.append(Tool(arm=str(arm), frame=f"{robot}/{short(arm)}" if robot else short(arm), robot=robot,
+                        position=(v[0], v[1], v[2]), quat=tuple(q / n for q in v[3:]),  # type: ignore[arg-type]
+                        holds=short(held) if held is not None else None))
+    return tuple(out)
+
+
+def eyes(kb: Kb, problems: list[str] | None = None) -> tuple[Eye, ...]:
+    """Every camera that stated where it took its last frame (pmk:eyeX/Y/Z, viewX/Y/Z,
+    imageRightX/Y/Z); its axes made orthonormal (a malformed one is named in ``problems``)."""
+    problems = [] if problems is None else problems
+    bases = {URIRef(b.iri): b.name for b in robots(kb)}
+    out = []
+    for cam in sorted(set(kb.facts.subjects(PMK.eyeX, None)), key=str):
+        v = _numbers(kb, cam, EYE_PROPS, problems, "camera pose")
+        if v is None:
+            continue
+        z, x = v[3:6], v[6:9]
+        nz = math.sqrt(sum(a * a for a in z))
+        x = [a - sum(p * q for p, q in zip(x, z)) / (nz * nz or 1.0) * b for a, b in zip(x, z)]
+        nx = math.sqrt(sum(a * a for a in x))
+        if nz < 1e-6 or nx < 1e-6:
+            problems.append(f"camera pose of {short(cam)}: its optical axis and image x axis are not two directions")
+            continue
+        z, x = [a / nz for a in z], [a / nx for a in x]
+        y = [z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0]]
+        mount = kb.value(cam, PMK.mountedOn)
+        robot = _owner(kb, bases, mount) if mount is not None else None
+        out.append(Eye(camera=str(cam), frame=short(cam), robot=robot, position=(v[0], v[1], v[2]),
+                       R=tuple((x[i], y[i], z[i]) for i in range(3))))
+    return tuple(out)
