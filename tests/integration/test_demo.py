@@ -62,6 +62,19 @@ def serve_wine(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subproce
     return logs, run_demo(logs, "serve-wine", "--frames")
 
 
+def _exported(serve_wine) -> Path:
+    """The run exported for Foxglove by ``pmk inspect --foxglove`` (once for the tests that read it)."""
+    tmp_path, res = serve_wine
+    assert res.returncode == 0, res.stdout[-2000:]
+    out = tmp_path / "export" / "fox.mcap"  # beside the recording, not among the *.mcap it is found by
+    if not out.exists():
+        out.parent.mkdir(exist_ok=True)
+        done = subprocess.run([sys.executable, "-m", "pmk_net.cli", "inspect", str(recorded(tmp_path)), "--foxglove",
+                               str(out)], capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr[-2000:]
+    return out
+
+
 def test_serve_wine(serve_wine) -> None:
     tmp_path, res = serve_wine
     assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-2000:]
@@ -89,12 +102,7 @@ def test_serve_wine_seen_in_foxglove(serve_wine) -> None:
     from tests.foxglove_read import ns, read_export, top_view
 
     tmp_path, res = serve_wine
-    assert res.returncode == 0, res.stdout[-2000:]
-    mcap, out = recorded(tmp_path), tmp_path / "fox.mcap"
-    done = subprocess.run([sys.executable, "-m", "pmk_net.cli", "inspect", str(mcap), "--foxglove", str(out)],
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr[-2000:]
-    fx = read_export(out)
+    mcap, fx = recorded(tmp_path), read_export(_exported(serve_wine))
     assert {"foxglove.SceneUpdate", "foxglove.FrameTransforms", "foxglove.CompressedImage",
             "foxglove.ImageAnnotations", "foxglove.Log", "foxglove.CameraCalibration"} <= fx.schemas()
     images = [(topic, m) for topic, items in fx.topics.items() for _, s, m in items if s == "foxglove.CompressedImage"]
@@ -134,6 +142,71 @@ def test_serve_wine_seen_in_foxglove(serve_wine) -> None:
     assert shown <= set(fx.topics), shown - set(fx.topics)  # the shipped layout opens this run's topics
     LOGS.mkdir(exist_ok=True)
     top_view(scene, LOGS / "foxglove-serve-wine-tiago.png", "serve-wine: TIAGo's beliefs at the end")
+
+
+def test_serve_wine_arms_and_steps_in_foxglove(serve_wine) -> None:
+    """The robots' own state in the same export: each arm's tool-point frame reaches the world
+    at every stamp it has, at the pose the robot's facts state; TIAGo's hand ends where TIAGo's
+    knowledge puts the glass it serves; the Log holds each step the robots printed, with its
+    outcome and reason, and nothing else."""
+    import collections
+
+    import numpy as np
+    from rdflib import URIRef
+
+    from pmk_net.geometry import quat_to_matrix, transform
+    from pmk_net.knowledge.ontology import functional_properties
+    from pmk_net.recording.inspect import knowledge_of
+    from pmk_net.recording.load import Recording
+    from pmk_net.vocab import IOC, PMK, individual
+    from tests.foxglove_read import read_export
+
+    tmp_path, res = serve_wine
+    fx = read_export(_exported(serve_wine))
+    arms = {c for _, p, c, _ in fx.tf if "/" in c}
+    assert "tiago/TIAGo_Arm" in arms and any(a.startswith("yumi/YuMi_") for a in arms), arms
+    for stamp, parent, child, _ in fx.tf:
+        if child in arms:
+            assert parent == child.split("/")[0] and fx.reaches_world(child, stamp), (child, stamp)
+    rec = Recording.load(recorded(tmp_path))
+    facts = knowledge_of(rec, "tiago", rec.end).replica(functional_properties()).merged.graph
+    arm = IOC.TIAGo_Arm
+    v = [float(facts.value(arm, p).toPython()) for p in (PMK.toolX, PMK.toolY, PMK.toolZ, PMK.toolQX,
+                                                         PMK.toolQY, PMK.toolQZ, PMK.toolQW)]
+    end = max(t for t, *_ in fx.tf)
+    T = _chain(fx, "tiago/TIAGo_Arm", end)
+    assert np.allclose(T, transform(quat_to_matrix(v[3:]), v[:3]), atol=1e-6)
+    glass = [float(facts.value(URIRef(individual(rec.world, "wineglass01")), p).toPython())
+             for p in (PMK.positionX, PMK.positionY)]
+    assert np.hypot(T[0, 3] - glass[0], T[1, 3] - glass[1]) < 0.15  # the hand holds it out
+    # the Log: one "step done/failed" per step each robot printed (✓/✗), with the same words
+    printed = collections.Counter()
+    for line in res.stdout.splitlines():
+        who, _, text = line.partition("|")
+        text = text.strip()
+        if text[:1] in "✓✗" and text[:1]:
+            printed[(who.strip(), "done" if text[0] == "✓" else "failed", text.split(": ", 1)[1])] += 1
+    logged = collections.Counter()
+    for _, _, m in fx.topics["/log"]:
+        if m.message.startswith(("step done: ", "step failed: ")):
+            outcome = m.message.split(":", 1)[0].split()[1]
+            logged[(m.name, outcome, m.message.split(": ", 2)[2])] += 1
+    assert printed and logged == printed, (logged - printed, printed - logged)
+    started = [m for _, _, m in fx.topics["/log"] if m.message.startswith("step started: (")]
+    assert len(started) == sum(printed.values())
+
+
+def _chain(fx, frame: str, at: int):
+    import numpy as np
+
+    from pmk_net.geometry import quat_to_matrix, transform
+    T = np.eye(4)
+    while frame != "world":
+        _, parent, _, tf = max((x for x in fx.tf if x[2] == frame and x[0] <= at), key=lambda x: x[0])
+        r, t = tf.rotation, tf.translation
+        T = transform(quat_to_matrix([r.x, r.y, r.z, r.w]), [t.x, t.y, t.z]) @ T
+        frame = parent
+    return T
 
 
 def test_serve_coffee(tmp_path: Path) -> None:
