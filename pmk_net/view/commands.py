@@ -23,8 +23,10 @@ def view(world: str, zenoh_opts: Any, port: int, host: str, truth: bool) -> None
     """Serve a world's beliefs, frames, images, log and plots on Foxglove's WebSocket.
 
     \b
-    Open ws://127.0.0.1:PORT in Foxglove or Lichtblick (Open connection -> Foxglove WebSocket),
-    then import the layout: python -c "import pmk_net.view as v; print(v.LAYOUT)"."""
+    Join as a client of the seed (--mode client --connect ENDPOINT): as a peer it hears only the
+    agents gossip linked it to, once. Open ws://127.0.0.1:PORT in Foxglove or Lichtblick
+    (Open connection -> Foxglove WebSocket), then import the layout:
+    python -c "import pmk_net.view as v; print(v.LAYOUT)"."""
     from pmk_net.view.live import serve
 
     if not 0 <= port <= 65535:

@@ -226,6 +226,7 @@ class Feed:
         except PmkError as exc:
             log.warning("could not fetch deltas %d..%d of %s: %s", start, end, writer, exc)
             return
+        log.info("asked deltas %d..%d of %s: got %d", start, end, writer, len(got))
         for d in got:
             if d.agent == writer:
                 self._delta(d, t, fetched=True)

@@ -79,6 +79,9 @@ def serve(world: str, opts: ZenohOptions, *, port: int = DEFAULT_PORT, host: str
     done = threading.Event()
     try:
         with Watch(world, opts, lambda k, p, t, how: inbox.put(("msg", (k, p, t, how)))) as watch:
+            info = watch.session.info  # a peer hears only the agents it has a direct link to
+            log.info("joined %s as a zenoh %s: %d peer(s), %d router(s)", world, opts.mode,
+                     len(list(info.peers_zid())), len(list(info.routers_zid())))
             views = Views(ctx)
             feed = Feed(world, views, ontology, fetch=watch.log, period_ns=int(period * 1e9))
             feed.draw(ALL, time.time_ns())  # the channel exists (advertised) from the start

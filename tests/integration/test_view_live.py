@@ -26,10 +26,13 @@ pytestmark = pytest.mark.slow
 
 
 def _start_view(world: str, seed: str) -> tuple[subprocess.Popen, int]:
+    # a client of the seed, as a viewer should join: as a peer it needs a direct link to each
+    # agent, which gossip dials once and never again (docs/reliability.md) — the seed, a peer,
+    # relays nothing between peers, so a missed link left the view blind (1 run in 8-11 failed)
     proc = subprocess.Popen([sys.executable, "-m", "pmk_net.cli", "view", "--world", world, "--connect", seed,
-                             "--listen", "tcp/127.0.0.1:0", "--port", "0", "--no-truth"],
+                             "--mode", "client", "--port", "0", "--no-truth"],
                             stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                            env={**os.environ, "PYTHONUNBUFFERED": "1", "PMK_LOG_LEVEL": "20"})
     line = proc.stdout.readline()
     assert line.startswith("{"), line
     ready = json.loads(line)
@@ -47,8 +50,12 @@ async def _scene(port: int, topic: str, want: set[str], timeout: float = 30.0) -
         channels: dict[str, dict] = {}
         subscribed, decode = False, None
         deadline = time.monotonic() + timeout
+        seen: list[set[str]] = []
         while time.monotonic() < deadline:
-            msg = await asyncio.wait_for(ws.recv(), timeout=max(0.1, deadline - time.monotonic()))
+            try:
+                msg = await asyncio.wait_for(ws.recv(), timeout=max(0.1, deadline - time.monotonic()))
+            except TimeoutError:
+                break
             if isinstance(msg, str):
                 op = json.loads(msg)
                 if op.get("op") == "advertise":
@@ -68,7 +75,9 @@ async def _scene(port: int, topic: str, want: set[str], timeout: float = 30.0) -
             ents = {e.id: e for e in scene.entities}
             if want <= set(ents):
                 return channels, ents
-        raise AssertionError(f"no scene on {topic} with {sorted(want)} within {timeout} s (channels: {sorted(channels)})")
+            seen.append(set(ents))
+        raise AssertionError(f"no scene on {topic} with {sorted(want)} within {timeout} s (channels: {sorted(channels)}, "
+                             f"subscribed: {subscribed}, scenes: {[sorted(s) for s in seen[-3:]]} of {len(seen)})")
 
 
 def test_a_foxglove_client_sees_what_the_agent_believes(world, seed_endpoint, spawn):
@@ -77,6 +86,7 @@ def test_a_foxglove_client_sees_what_the_agent_believes(world, seed_endpoint, sp
     facts = robot_facts(world, layout.robot, layout.base) + [t for o in layout.objects for t in object_facts(world, o, time.time_ns())]
     assert agent.cmd("assert", add=[encode_triple(t) for t in facts])["ok"]
     view, port = _start_view(world, seed_endpoint)
+    ok = False
     try:
         names = {o.name for o in layout.objects}
         channels, ents = asyncio.run(_scene(port, "/beliefs/tiago", names))
@@ -106,10 +116,13 @@ def test_a_foxglove_client_sees_what_the_agent_believes(world, seed_endpoint, sp
                     return prim.pose.position.x
             raise AssertionError("the view never showed the move")
         assert asyncio.run(until_moved()) == pytest.approx(shifted.centre[0], abs=1e-6)
+        ok = True
     finally:
         view.terminate()
         code = view.wait(15)
         err = view.stderr.read()
+        if not ok:  # what the view saw (its zenoh links, what it fetched), next to the failure
+            print("the view's stderr:", err[-20000:])
         view.stdout.close()
         view.stderr.close()
     assert code == 0, err[-3000:]
