@@ -28,6 +28,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "scene": ("pmk_net.lab.scene", "scene", "Validate a scene file, or draw its camera frames and top view."),
     "robot": ("pmk_net.robot.run", "robot", "Run one robot's agent (pmk_net.robots entry points: yumi, tiago)."),
     "sim": ("pmk_net.sim.server", "server", "Serve a simulated world (pybullet) from a scene file."),
+    "router": ("pmk_net.transport.commands", "router", "Run a host's zenoh router: this host's agents and clients connect to it."),
 }
 
 

@@ -1,8 +1,22 @@
 """Zenoh configuration: one set of options for every command and process.
 
-The default is a peer on loopback: multicast scouting off, gossip on, explicit endpoints on
-127.0.0.1 (NOTES.md: zenoh's defaults leave the machine). ``--config FILE`` loads a JSON5 file
-first; the flags then override it.
+The deployment (docs/deployment.md) is one router per host: agents, the recorder and query
+clients are ``client`` sessions of their host's router, and routers connect to each other. A
+client's only link is to its router, which re-accepts it whenever it comes back, so a link
+that a stall or a partition closed is re-made by construction (a peer mesh re-dials only its
+connect endpoints, never a link gossip made: docs/reliability.md). Peers still work, for tests
+and single-host runs.
+
+Whatever the mode: multicast scouting off and explicit endpoints (NOTES.md: zenoh's defaults
+leave the machine); a listener on 127.0.0.1 unless told otherwise. ``--config FILE`` loads a
+JSON5 file instead of these defaults (it is the whole configuration); the flags then override
+it.
+
+>>> cfg = zenoh_config(ZenohOptions(mode="client", connect=(DEFAULT_ROUTER,)))
+>>> cfg.get_json("connect/endpoints"), cfg.get_json("connect/exit_on_failure")
+('["tcp/127.0.0.1:7447"]', 'true')
+>>> zenoh_config(ZenohOptions(mode="router")).get_json("listen/endpoints")
+'["tcp/127.0.0.1:0"]'
 """
 
 from __future__ import annotations
@@ -14,14 +28,24 @@ from pathlib import Path
 
 import zenoh
 
-__all__ = ["ZenohOptions", "zenoh_config", "DEFAULT_LEASE_MS", "CONNECT_RETRY", "BLOCK_WAIT_BEFORE_CLOSE_US", "free_port",
-           "loopback_endpoint"]
+__all__ = ["ZenohOptions", "zenoh_config", "DEFAULT_LEASE_MS", "CONNECT_RETRY", "BLOCK_WAIT_BEFORE_CLOSE_US",
+           "ROUTER_WAIT_BEFORE_CLOSE_US", "CLIENT_CONNECT_TIMEOUT_MS", "DEFAULT_ROUTER_PORT", "DEFAULT_ROUTER",
+           "MODES", "file_mode", "free_port", "loopback_endpoint"]
 
 DEFAULT_LEASE_MS = 1000
-#: microseconds a BLOCK put may wait on a live but slow peer before zenoh closes their link
+#: the port a host's router listens on, and where a client looks for it by default
+DEFAULT_ROUTER_PORT = 7447
+DEFAULT_ROUTER = f"tcp/127.0.0.1:{DEFAULT_ROUTER_PORT}"
+#: microseconds a BLOCK put of a client or peer may wait on a live but slow link before zenoh
+#: closes it: its one link is to its own host's router, which is never slow for long
 BLOCK_WAIT_BEFORE_CLOSE_US = 60_000_000
-#: how a peer re-dials its connect endpoints after a link to one dropped
+#: the same for a router, zenoh's default: one slow client or Wi-Fi link must not hold every
+#: writer's deltas back for long; the closed link's client re-dials and recovers what it missed
+ROUTER_WAIT_BEFORE_CLOSE_US = 5_000_000
+#: how a router or peer re-dials a connect endpoint whose link dropped, and a client its router
 CONNECT_RETRY = {"period_init_ms": 250, "period_max_ms": 1000, "period_increase_factor": 2}
+#: how long a client's open() waits for its router before it fails with a clear error
+CLIENT_CONNECT_TIMEOUT_MS = 5_000
 MODES = ("peer", "client", "router")
 
 
@@ -32,6 +56,11 @@ class ZenohOptions:
     connect: tuple[str, ...] = ()
     config_file: str | None = None
     lease_ms: int = DEFAULT_LEASE_MS
+    #: a client's wait for its router at open(), in ms (afterwards it re-dials forever)
+    connect_timeout_ms: int = CLIENT_CONNECT_TIMEOUT_MS
+    #: deltas through zenoh's advanced publisher and subscriber (cache, miss detection and
+    #: recovery, docs/deployment.md); off only to measure what they bring (bench/stalls.py)
+    recovery: bool = True
     #: extra JSON5 insertions, key path -> value (used for access control and tests)
     extra: tuple[tuple[str, object], ...] = field(default=())
 
@@ -54,30 +83,42 @@ class ZenohOptions:
         return args
 
 
+def _defaults(cfg: zenoh.Config, opts: ZenohOptions) -> None:
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    # peers mesh through a seed by gossip; a router's and a client's links are only the ones
+    # they are told (connect endpoints, re-dialled forever): a gossiped link is dialled once
+    cfg.insert_json5("scouting/gossip/enabled", json.dumps(opts.mode == "peer"))
+    cfg.insert_json5("timestamping/enabled", json.dumps({"router": True, "peer": True, "client": True}))
+    cfg.insert_json5("transport/link/tx/lease", str(opts.lease_ms))
+    # a BLOCK put waits this long for a slow link's queue before zenoh closes the link
+    # (default 5 s): a client or peer waits long (back-pressure, not a closed link), a router
+    # zenoh's 5 s (docs/reliability.md, docs/deployment.md)
+    wait = ROUTER_WAIT_BEFORE_CLOSE_US if opts.mode == "router" else BLOCK_WAIT_BEFORE_CLOSE_US
+    cfg.insert_json5("transport/link/tx/queue/congestion_control/block/wait_before_close", str(wait))
+    cfg.insert_json5("connect/retry", json.dumps(CONNECT_RETRY))
+    if opts.mode == "client":
+        # open() fails clearly when no router answers in time; a client that lost its router
+        # later re-dials it forever, whatever these say (measured: docs/deployment.md)
+        cfg.insert_json5("connect/timeout_ms", str(opts.connect_timeout_ms))
+        cfg.insert_json5("connect/exit_on_failure", "true")
+    else:
+        # open() returns at once and the endpoints are dialled in the background, forever
+        cfg.insert_json5("connect/timeout_ms", "-1")
+        cfg.insert_json5("connect/exit_on_failure", "false")
+
+
 def zenoh_config(opts: ZenohOptions) -> zenoh.Config:
     if opts.config_file:
         path = Path(opts.config_file)
         if not path.is_file():
             raise FileNotFoundError(f"zenoh config file {path} does not exist")
-        cfg = zenoh.Config.from_file(str(path))
+        try:
+            cfg = zenoh.Config.from_file(str(path))
+        except zenoh.ZError as exc:
+            raise ValueError(f"zenoh config file {path}: {exc}") from None
     else:
         cfg = zenoh.Config()
-        cfg.insert_json5("scouting/multicast/enabled", "false")
-        cfg.insert_json5("scouting/gossip/enabled", "true")
-        cfg.insert_json5("timestamping/enabled", json.dumps({"router": True, "peer": True, "client": True}))
-        cfg.insert_json5("transport/link/tx/lease", str(opts.lease_ms))
-        # a BLOCK put waits this long for a slow peer's queue before zenoh closes the link
-        # (default 5 s). Gossip never re-dials a peer it already knew, so a closed link stayed
-        # closed: under load, agents lost each other for good (docs/reliability.md). A dead
-        # peer's link is closed by the lease anyway; a slow one now gets back-pressure.
-        cfg.insert_json5("transport/link/tx/queue/congestion_control/block/wait_before_close",
-                         str(BLOCK_WAIT_BEFORE_CLOSE_US))
-        if opts.mode != "client":  # a client keeps failing at open() when nothing listens
-            # a peer whose link to a connect endpoint dropped (a lease expired while both
-            # lived) dials it again, forever, every 0.25-1 s (zenoh's peer default: 1-4 s)
-            cfg.insert_json5("connect/timeout_ms", "-1")
-            cfg.insert_json5("connect/exit_on_failure", "false")
-            cfg.insert_json5("connect/retry", json.dumps(CONNECT_RETRY))
+        _defaults(cfg, opts)
     cfg.insert_json5("mode", json.dumps(opts.mode))
     listen = list(opts.listen)
     if not listen and not opts.config_file and opts.mode != "client":
@@ -89,6 +130,17 @@ def zenoh_config(opts: ZenohOptions) -> zenoh.Config:
     for key, value in opts.extra:
         cfg.insert_json5(key, json.dumps(value))
     return cfg
+
+
+def file_mode(path: str) -> str | None:
+    """The mode a zenoh JSON5 config file names, or None when it names none."""
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"zenoh config file {path} does not exist")
+    try:
+        mode = json.loads(zenoh.Config.from_file(str(path)).get_json("mode"))
+    except zenoh.ZError as exc:
+        raise ValueError(f"zenoh config file {path}: {exc}") from None
+    return mode if mode in MODES else None
 
 
 def free_port() -> int:
