@@ -33,7 +33,7 @@ from pmk_net.errors import BadArguments, PmkError
 from pmk_net.knowledge.history import FactHistory
 from pmk_net.knowledge.replica import Replica
 from pmk_net.transport.config import ZenohOptions
-from pmk_net.transport.events import Fetched, Presence, Request, Sample
+from pmk_net.transport.events import Fetched, LinkChange, Missed, Presence, Request, Sample
 from pmk_net.transport.link import Link
 from pmk_net.vocab import check_name
 from pmk_net.wire import Delta, Digest, QueryReply, Source
@@ -48,6 +48,8 @@ T = TypeVar("T")
 #: deltas kept per writer for log/ replies: gaps over Sync's log_limit (2000) are repaired by
 #: snapshot anyway, and an unbounded log grows RSS by ~1.5 KB a delta (bench/load.py)
 LOG_KEEP = 10_000
+#: seconds between looks at what needs repair (agent/sync.py)
+SYNC_PERIOD = 0.25
 
 
 class AgentTimeout(PmkError, TimeoutError):
@@ -261,9 +263,10 @@ class Agent:
     # --- the loop ------------------------------------------------------------------------
     def _run(self) -> None:
         next_tick = time.monotonic() + self.digest_period
+        next_sync = time.monotonic() + SYNC_PERIOD
         while True:
             try:
-                ev = self._inbox.get(timeout=max(0.0, next_tick - time.monotonic()))
+                ev = self._inbox.get(timeout=max(0.0, min(next_tick, next_sync) - time.monotonic()))
             except queue.Empty:
                 ev = None
             if ev is _STOP:
@@ -272,9 +275,15 @@ class Agent:
                 self._dispatch(ev)
                 if self._waiters:
                     self._check_waiters()
-            if time.monotonic() >= next_tick:
-                next_tick = time.monotonic() + self.digest_period
+            now = time.monotonic()
+            if now >= next_tick:
+                next_tick = now + self.digest_period
                 self._tick()
+            if now >= next_sync:
+                # repairs are looked at more often than digests go out: a replica that came
+                # back from a stall starts its repair ~0.5 s after the first digest it hears
+                next_sync = now + SYNC_PERIOD
+                self.sync.tick()
 
     def _dispatch(self, ev: object) -> None:
         try:
@@ -286,11 +295,23 @@ class Agent:
                 self.receiver.presence(ev)
             elif isinstance(ev, Fetched):
                 self.receiver.fetched(ev)
+            elif isinstance(ev, (LinkChange, Missed)):
+                self._on_link(ev)
             elif isinstance(ev, _Call):
                 self._on_call(ev)
         except Exception:  # the loop must outlive any bug in one handler
             log.exception("agent %s: handling %s failed", self.name, type(ev).__name__)
             self.stats.count("loop.errors")
+
+    def _on_link(self, ev: LinkChange | Missed) -> None:
+        """Count what the link saw; on a (re)link put a digest at once, so that the others
+        see where this replica stands without waiting for the next period (docs/deployment.md)."""
+        if isinstance(ev, Missed):
+            self.stats.count("recovery.missed", ev.count)
+            return
+        self.stats.count(f"link.{ev.kind}.{'up' if ev.up else 'down'}")
+        if ev.up and self._joined.is_set():
+            self._put_digest()
 
     def _on_call(self, ev: _Call) -> None:
         if not ev.future.set_running_or_notify_cancel():
@@ -316,7 +337,6 @@ class Agent:
 
     def _tick(self) -> None:
         self._put_digest()
-        self.sync.tick()
         heap.tick()
 
     def _put_digest(self) -> None:

@@ -20,7 +20,7 @@ written, and with deny rules alone an agent could invent a writer name no agent 
 >>> acl["default_permission"], [p["rules"][-1] for p in acl["policies"]]
 ('deny', ['own-a-token', 'own-b-token', 'own-rec-token'])
 >>> own = {r["id"]: r["key_exprs"] for r in acl["rules"]}
->>> own["own-a-delta"] == [keys.delta("lab", "a")], "own-rec-delta" in own
+>>> own["own-a-delta"] == [keys.delta("lab", "a"), keys.delta_recovery("lab", "a")], "own-rec-delta" in own
 (True, False)
 """
 
@@ -49,13 +49,15 @@ def _rule(rule_id: str, flows: list[str], messages: Iterable[str], key_exprs: li
 def _own_rules(world: str, user: str, agent: bool) -> list[dict[str, Any]]:
     """What ``user`` alone may send: its delta key (agents only), its queryables, its token."""
     rules = []
+    recovery = [keys.delta_recovery(world, user)] if agent else []  # its advanced publisher's
     if agent:
-        rules.append(_rule(f"own-{user}-delta", ["ingress"], ("put", "delete"), [keys.delta(world, user)]))
+        rules.append(_rule(f"own-{user}-delta", ["ingress"], ("put", "delete"), [keys.delta(world, user), *recovery]))
     serve = [keys.snapshot(world, user), keys.query(world, user, "*")] if agent else []
     if serve:
         rules.append(_rule(f"own-{user}-serve", ["ingress"], ("declare_queryable", "reply"),
-                           [*serve, keys.log(world, "*")]))
-    rules.append(_rule(f"own-{user}-token", ["ingress"], ("liveliness_token",), [keys.agent_token(world, user)]))
+                           [*serve, keys.log(world, "*"), *recovery]))
+    rules.append(_rule(f"own-{user}-token", ["ingress"], ("liveliness_token",),
+                       [keys.agent_token(world, user), *recovery]))
     return rules
 
 
@@ -65,7 +67,9 @@ def access_control(world: str, agents: Iterable[str], users: Iterable[str] | Non
     expressions outside the knowledge keys that every user may use freely (the sim link's)."""
     agents = sorted({check_name("agent", a) for a in agents})
     users = sorted(set(users) if users is not None else set(agents))
-    everything = [keys.world_all(world)]
+    # the advanced publishers' keys under delta/<agent>/@adv (cache, heartbeats, tokens): a
+    # verbatim chunk that pmk/<world>/** does not cover
+    everything = [keys.world_all(world), keys.delta_recovery(world, "*")]
     common = [_rule("receive", ["egress"], MESSAGES, everything),
               _rule("read", ["ingress"], _READ, everything),
               _rule("shared-puts", ["ingress"], ("put",), [keys.digest_all(world), keys.answers_all(world)])]

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-__all__ = ["Sample", "Presence", "Request", "Fetched"]
+__all__ = ["Sample", "Presence", "Request", "Fetched", "LinkChange", "Missed"]
 
 
 @dataclass(frozen=True)
@@ -72,3 +72,20 @@ class Fetched:
     ok: list[tuple[str, bytes]]
     errors: list[bytes]
     context: Any = None
+
+
+@dataclass(frozen=True)
+class LinkChange:
+    """A zenoh session (``kind``: router, client or peer) linked to this one, or gone from it."""
+
+    zid: str
+    kind: str
+    up: bool
+
+
+@dataclass(frozen=True)
+class Missed:
+    """Deltas zenoh's recovery could not get back (no longer in their publisher's cache):
+    the digests show the gap, and ``log/`` or a snapshot repairs it."""
+
+    count: int

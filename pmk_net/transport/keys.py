@@ -17,6 +17,7 @@ from pmk_net.vocab import check_name
 
 __all__ = [
     "KeyInfo", "ROOT", "SIM_ROOT", "world_all", "agent_token", "agents_all", "delta", "delta_all",
+    "delta_recovery",
     "digest", "digest_all", "log", "snapshot", "query", "answers", "answers_all", "parse",
     "sim", "sim_all", "PREDICATE_RE", "last_chunk", "chunk",
 ]
@@ -68,6 +69,17 @@ def delta(world: str, agent: str) -> str:
 
 def delta_all(world: str) -> str:
     return delta(world, "*")
+
+
+def delta_recovery(world: str, agent: str) -> str:
+    """What zenoh's advanced publisher of ``delta/<agent>`` declares beneath it (its cache's
+    queryable, heartbeats, a liveliness token): ``@adv`` is a verbatim chunk, which no ``*`` or
+    ``**`` matches, so a subscriber of ``pmk/<world>/**`` never sees it.
+
+    >>> delta_recovery("ioclab", "*")
+    'pmk/ioclab/delta/*/@adv/**'
+    """
+    return f"{delta(world, agent)}/@adv/**"
 
 
 def digest(world: str, agent: str) -> str:

@@ -6,6 +6,14 @@ a liveliness subscriber on ``agents/*``, queryables on ``log/*``, ``snapshot/a``
 ``agents/a``. Every callback only builds an event and hands it to ``inbox`` (NOTES.md: zenoh
 callbacks run on zenoh's threads). Gets run in the background and report one
 :class:`~pmk_net.transport.events.Fetched` when their last reply arrived.
+
+Deltas go through zenoh's advanced publisher and subscriber (``zenoh.ext``): the publisher
+keeps its last :data:`RECOVERY_CACHE` deltas and sends a heartbeat with its last sequence
+number every :data:`HEARTBEAT_S`; a subscriber that missed some (its link closed and came back)
+asks the publisher's cache for them at once, and delivers in order. What fell out of the cache,
+or came from a plain zenoh writer, is repaired from digests and ``log/`` as before
+(agent/sync.py). The samples on ``delta/a`` are plain puts; the extra keys live under
+``delta/a/@adv/…``, which ``pmk/<world>/**`` does not match (docs/protocol.md).
 """
 
 from __future__ import annotations
@@ -17,14 +25,23 @@ import time
 from typing import Any, Callable, Iterable
 
 import zenoh
+import zenoh.ext
 
 from pmk_net.errors import TransportError
 from pmk_net.transport import keys
 from pmk_net.transport.config import ZenohOptions, zenoh_config
-from pmk_net.transport.events import Fetched, Presence, Request, Sample
+from pmk_net.transport.events import Fetched, LinkChange, Missed, Presence, Request, Sample
 from pmk_net.vocab import check_name
 
-__all__ = ["Link", "settle", "open_session", "undeclare_all"]
+__all__ = ["Link", "settle", "open_session", "undeclare_all", "delta_publisher", "delta_subscriber",
+           "RECOVERY_CACHE", "HEARTBEAT_S"]
+
+#: deltas an advanced publisher keeps for subscribers that missed them: 200 s at 50 deltas/s
+#: (bench/fleet.py's rate), ~10 s at the 1,000/s of bench/load.py; the same as the agent's log
+RECOVERY_CACHE = 10_000
+#: seconds between a publisher's heartbeats (its last sequence number), by which a subscriber
+#: learns what it missed even when the publisher has gone quiet
+HEARTBEAT_S = 1.0
 
 log = logging.getLogger(__name__)
 
@@ -69,6 +86,32 @@ def settle(session: zenoh.Session, quiet: float = 0.15, limit: float = 2.0) -> i
         time.sleep(0.01)  # zenoh has no event for "gossip is done"; poll briefly
 
 
+def delta_publisher(session: zenoh.Session, key: str, recovery: bool = True) -> Any:
+    """A reliable BLOCK publisher of deltas on ``key``; with ``recovery`` zenoh's advanced one
+    (a cache of :data:`RECOVERY_CACHE`, heartbeats every :data:`HEARTBEAT_S`)."""
+    qos = {"congestion_control": zenoh.CongestionControl.BLOCK, "reliability": zenoh.Reliability.RELIABLE}
+    if not recovery:
+        return session.declare_publisher(key, **qos)
+    return zenoh.ext.declare_advanced_publisher(
+        session, key, **qos, cache=zenoh.ext.CacheConfig(max_samples=RECOVERY_CACHE),
+        sample_miss_detection=zenoh.ext.MissDetectionConfig(heartbeat=HEARTBEAT_S), publisher_detection=True)
+
+
+def delta_subscriber(session: zenoh.Session, key: str, callback: Callable[[zenoh.Sample], None],
+                     on_miss: Callable[[int], None] | None = None, recovery: bool = True,
+                     origin: zenoh.Locality = zenoh.Locality.ANY) -> tuple[Any, ...]:
+    """A subscriber of ``key`` that, with ``recovery``, recovers from advanced publishers' caches
+    what it missed; ``on_miss(n)`` hears of what could not be recovered. Returns the entities
+    to undeclare."""
+    if not recovery:
+        return (session.declare_subscriber(key, _cb(callback), allowed_origin=origin),)
+    sub = zenoh.ext.declare_advanced_subscriber(session, key, _cb(callback), allowed_origin=origin,
+                                                recovery=zenoh.ext.RecoveryConfig(heartbeat=True))
+    if on_miss is None:
+        return (sub,)
+    return (sub.sample_miss_listener(_cb(lambda miss: on_miss(int(miss.nb)))), sub)
+
+
 def undeclare_all(entities: Iterable[Any]) -> None:
     """Undeclare each zenoh entity (None skipped), before its session closes."""
     for entity in entities:
@@ -105,16 +148,17 @@ class Link:
 
     def _declare(self, s: zenoh.Session) -> None:
         w, a = self.world, self.agent
-        self._publisher = s.declare_publisher(keys.delta(w, a), congestion_control=zenoh.CongestionControl.BLOCK,
-                                              reliability=zenoh.Reliability.RELIABLE)
+        self._publisher = delta_publisher(s, keys.delta(w, a), self.opts.recovery)
         self._entities += [
             # REMOTE: this session's own puts need no echo; another session's on our keys do
-            s.declare_subscriber(keys.delta_all(w), _cb(self._on_sample("delta")), allowed_origin=zenoh.Locality.REMOTE),
+            *delta_subscriber(s, keys.delta_all(w), self._on_sample("delta"), self._on_miss, self.opts.recovery,
+                              origin=zenoh.Locality.REMOTE),
             s.declare_subscriber(keys.digest_all(w), _cb(self._on_sample("digest")), allowed_origin=zenoh.Locality.REMOTE),
             s.liveliness().declare_subscriber(keys.agents_all(w), _cb(self._on_presence), history=True),
             s.declare_queryable(keys.log(w, "*"), _cb(self._on_query("log"))),
             s.declare_queryable(keys.snapshot(w, a), _cb(self._on_query("snapshot"))),
             s.declare_queryable(keys.query(w, a, "*"), _cb(self._on_query("query"))),
+            s.info.declare_transport_events_listener(_cb(self._on_transport)),
         ]
 
     def announce(self) -> None:
@@ -152,6 +196,13 @@ class Link:
     def _on_presence(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
         self._inbox(Presence(_agent_of(key), key, sample.kind == zenoh.SampleKind.PUT))
+
+    def _on_transport(self, event: Any) -> None:
+        self._inbox(LinkChange(str(event.transport.zid), str(event.transport.whatami).lower(),
+                               event.kind == zenoh.SampleKind.PUT))
+
+    def _on_miss(self, n: int) -> None:
+        self._inbox(Missed(n))
 
     def _on_query(self, kind: str) -> Callable[[zenoh.Query], None]:
         def callback(query: zenoh.Query) -> None:

@@ -17,6 +17,7 @@ import zenoh
 
 from pmk_net.transport import keys
 from pmk_net.transport.config import ZenohOptions, zenoh_config
+from pmk_net.transport.link import delta_subscriber, undeclare_all
 
 __all__ = ["Tap", "TapPublisher", "Deliver"]
 
@@ -34,9 +35,16 @@ class Tap:
         self.world = world
         self._deliver = deliver
         self._own = session is None
+        #: deltas zenoh's recovery reported lost to this tap (fallen out of their publisher's cache)
+        self.missed = 0
+        self._subs: tuple = ()
+        self._live = None
         self.session = zenoh.open(zenoh_config(opts)) if session is None else session
         try:
-            self._sub = self.session.declare_subscriber(keys.world_all(world), self._on_sample)
+            # deltas a stall or a partition kept from the tap are recovered from their advanced
+            # publishers' caches, as an agent's are (transport/link.py)
+            self._subs = delta_subscriber(self.session, keys.world_all(world), self._on_sample, self._on_miss,
+                                          opts.recovery)
             self._live = self.session.liveliness().declare_subscriber(
                 keys.agents_all(world), self._on_token, history=True)
         except BaseException:
@@ -51,15 +59,12 @@ class Tap:
         kind = "alive" if sample.kind == zenoh.SampleKind.PUT else "gone"
         self._deliver(str(sample.key_expr), b"", time.time_ns(), kind)
 
+    def _on_miss(self, n: int) -> None:
+        self.missed += n  # an int's += under the GIL; read only for reporting
+
     def close(self) -> None:
-        for name in ("_sub", "_live"):
-            handle = getattr(self, name, None)
-            if handle is not None:
-                try:
-                    handle.undeclare()
-                except zenoh.ZError:  # already gone with its session
-                    pass
-                setattr(self, name, None)
+        undeclare_all([*self._subs, self._live])
+        self._subs, self._live = (), None
         if self._own and self.session is not None:
             self.session.close()
             self.session = None  # type: ignore[assignment]
