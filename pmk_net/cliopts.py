@@ -32,27 +32,30 @@ ALL_MODES = ("peer", "client", "router")
 
 def world_options(fn: Callable[..., Any] | None = None, *, modes: tuple[str, ...] = ALL_MODES,
                   default_mode: str = "client", default_connect: bool = True, auth: bool = True,
-                  refused: str = "") -> Any:
+                  refused: str = "", whose: str = "") -> Any:
     """Add the shared flags; the command receives ``world`` and ``zenoh_opts`` (ZenohOptions).
 
     ``modes``: the modes the command can run in (another is refused, with ``refused`` as the
     reason); ``default_connect``: a client given no ``--connect`` connects to the host's router;
     ``auth``: the command takes ``--auth FILE`` (a ``user:password`` line) to authenticate to a
-    router with access control (``pmk router --users``)."""
+    router with access control (``pmk router --users``); ``whose``: whose endpoints and config
+    the flags are when not the command's own session (``"the lab's router"``)."""
     if fn is None:
         return functools.partial(world_options, modes=modes, default_mode=default_mode,
-                                 default_connect=default_connect, auth=auth, refused=refused)
-    connect_help = "Zenoh endpoint to connect to" + (f" (a client's default: {DEFAULT_ROUTER}, the host's router)."
-                                                     if default_connect else ".")
+                                 default_connect=default_connect, auth=auth, refused=refused, whose=whose)
+    of = f" of {whose}" if whose else ""
+    connect_help = f"Zenoh endpoint{of} to connect to" + (
+        f" (a client's default: {DEFAULT_ROUTER}, the host's router)." if default_connect else ".")
 
     @click.option("--world", default=DEFAULT_WORLD, show_default=True, help="The world (knowledge space) to join.")
     @click.option("--mode", type=click.Choice(list(ALL_MODES)), default=None,
                   help=f"Zenoh session mode [default: {default_mode}, or the --config file's]"
                        + ("" if modes == ALL_MODES else f"; this command runs as {' or '.join(modes)} only") + ".")
-    @click.option("--listen", multiple=True, metavar="ENDPOINT", help="Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447.")
+    @click.option("--listen", multiple=True, metavar="ENDPOINT",
+                  help=f"Zenoh endpoint{of} to listen on, e.g. tcp/127.0.0.1:7447.")
     @click.option("--connect", multiple=True, metavar="ENDPOINT", help=connect_help)
     @click.option("--config", "config_file", type=click.Path(dir_okay=False), default=None,
-                  help="A zenoh JSON5 configuration file, used instead of pmk's defaults (flags override it).")
+                  help=f"A zenoh JSON5 configuration file{of}, used instead of pmk's defaults (flags override it).")
     @functools.wraps(fn)
     def wrapper(*args: Any, world: str, mode: str | None, listen: tuple[str, ...], connect: tuple[str, ...],
                 config_file: str | None, auth_file: str | None = None, **kwargs: Any) -> Any:
@@ -62,7 +65,8 @@ def world_options(fn: Callable[..., Any] | None = None, *, modes: tuple[str, ...
         try:
             check_name("world", world)
             if mode is None:
-                mode = (file_mode(config_file) if config_file else None) or default_mode
+                named = file_mode(config_file) if config_file and not whose else None
+                mode = named or default_mode
             if mode not in modes:
                 raise click.UsageError(f"--mode {mode} is not possible here: "
                                        f"{refused or 'this command runs as ' + ' or '.join(modes)}")

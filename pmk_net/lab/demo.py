@@ -1,10 +1,12 @@
 """``pmk demo serve-wine|serve-coffee``: the case study end to end, each part its own process.
 
-The world server (pybullet), the recorder (``pmk record``), the YuMi and the TIAGo agents are
-started with ``subprocess`` (never a fork after ``zenoh.open``); the world listens on a free
-loopback port and everyone else connects to it. Their lines are shown as they come; the run
-succeeds only when the simulator (ground truth, used for this final check alone) shows the
-drink at the customer.
+The lab's router (``pmk router``), the world server (pybullet), the recorder (``pmk record``),
+the YuMi and the TIAGo agents are started with ``subprocess`` (never a fork after
+``zenoh.open``); the router listens on a free loopback port (the seed) and every other process
+is its client (docs/deployment.md). ``--listen`` and ``--connect`` are the router's: where
+other hosts reach this lab, and the routers it links to. Their lines are shown as they come;
+the run succeeds only when the simulator (ground truth, used for this final check alone)
+shows the drink at the customer.
 """
 
 from __future__ import annotations
@@ -28,7 +30,8 @@ import click
 from pmk_net.cliopts import world_options
 from pmk_net.transport.config import free_port
 
-__all__ = ["demo", "Supervisor", "DEMOS", "check_served", "peer_args", "start_lab"]
+__all__ = ["demo", "Supervisor", "DEMOS", "check_served", "peer_args", "client_args", "router_args", "start_lab",
+           "LAB_MODES"]
 
 #: demo name -> (task in the ontology, scene shipped with the package)
 DEMOS = {"serve-wine": ("ServeWine", "ioclab.toml"), "serve-coffee": ("ServeCoffee", "ioclab-coffee.toml")}
@@ -63,11 +66,13 @@ class Supervisor:
         self.events: queue.Queue[tuple[str, str | None]] = queue.Queue()
         self.echo = echo
 
-    def start(self, name: str, args: list[str], env: dict[str, str] | None = None) -> Child:
-        """Start ``pmk ARGS…`` as child ``name`` (its log lines tagged with the name)."""
+    def start(self, name: str, args: list[str], env: dict[str, str] | None = None,
+              prefix: list[str] | None = None) -> Child:
+        """Start ``pmk ARGS…`` as child ``name`` (its log lines tagged with the name), after
+        ``prefix`` if given (``["ip", "netns", "exec", NS]`` runs it on another host)."""
         env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONHASHSEED": "0",
                "PMK_LOG_TAG": name.rstrip("'"), **(env or {})}
-        proc = subprocess.Popen([sys.executable, "-m", "pmk_net.cli", *args], stdout=subprocess.PIPE, stderr=None,
+        proc = subprocess.Popen([*(prefix or []), sys.executable, "-m", "pmk_net.cli", *args], stdout=subprocess.PIPE, stderr=None,
                                 stdin=subprocess.DEVNULL, text=True, bufsize=1, env=env)
         child = Child(name, proc)
         self.children.append(child)
@@ -186,18 +191,54 @@ def check_served(truth: dict[str, Any], target_class: str) -> tuple[bool, str]:
 ROBOTS = ("yumi", "tiago")
 
 
+#: a lab's processes are clients of its router; the flags that say otherwise are refused
+LAB_MODES = {"modes": ("client",), "default_connect": False, "auth": False, "whose": "the lab's router",
+             "refused": "a lab runs a router and every process as its client (docs/deployment.md); "
+                        "--listen and --connect are the router's"}
+
+
 def peer_args(world: str, mode: str, seed: str) -> list[str]:
-    """The zenoh flags of every process of a lab but the world: connect to the world's
-    ``seed``, listen on a free loopback port of its own."""
+    """The zenoh flags of a peer lab's processes but the world (the mesh of docs/reliability.md):
+    connect to the world's ``seed``, listen on a free loopback port of their own."""
     return ["--world", world, "--mode", mode, "--listen", "tcp/127.0.0.1:0", "--connect", seed]
 
 
+def client_args(world: str, router: str) -> list[str]:
+    """The zenoh flags of every process of a lab: a client of its ``router``."""
+    return ["--world", world, "--mode", "client", "--connect", router]
+
+
+def router_args(world: str, seed: str, zenoh_opts: Any) -> list[str]:
+    """``pmk router`` on ``seed`` (loopback, for the lab's own clients) and on the endpoints of
+    ``zenoh_opts``: ``listen`` (where other hosts reach it), ``connect`` (the routers it links
+    to), ``config_file`` (its zenoh configuration)."""
+    args = ["router", "--world", world, "--listen", seed]
+    for e in zenoh_opts.listen:
+        args += ["--listen", e]
+    for e in zenoh_opts.connect:
+        args += ["--connect", e]
+    if zenoh_opts.config_file:
+        args += ["--config", zenoh_opts.config_file]
+    return args
+
+
+def _ready(line: str) -> bool:
+    return line.startswith("{") and bool(json.loads(line).get("ready"))
+
+
 def start_lab(sup: "Supervisor", *, scene: Path, world: str, seed: str, peer: list[str], mcap: Path,
-              robot_args: list[str]) -> None:
-    """The world process on ``seed``, then the recorder, then each robot's agent, every one
-    waited for before the next (the recorder must hear the agents' first deltas)."""
-    sup.start("world", ["sim", "--scene", str(scene), "--world", world, "--listen", seed])
-    sup.wait_line("world", lambda l: l.startswith("{") and json.loads(l).get("ready"), 120)
+              robot_args: list[str], router: list[str] | None = None) -> None:
+    """With ``router`` (its ``pmk`` arguments, :func:`router_args`): the router on ``seed``
+    first and the world as one of its clients (``peer``: :func:`client_args`); without, the
+    world process itself listens on ``seed``. Then the recorder, then each robot's agent,
+    every one waited for before the next (the recorder must hear the agents' first deltas)."""
+    if router is not None:
+        sup.start("router", router)
+        sup.wait_line("router", _ready, 60)
+        sup.start("world", ["sim", "--scene", str(scene), *peer])
+    else:
+        sup.start("world", ["sim", "--scene", str(scene), "--world", world, "--listen", seed])
+    sup.wait_line("world", _ready, 120)
     sup.start("record", ["record", *peer, "-o", str(mcap)])
     sup.wait_line("record", lambda l: l.startswith("recording world"), 60)
     for robot in ROBOTS:
@@ -215,7 +256,7 @@ def run_demo(name: str, scene: Path, world: str, zenoh_opts: Any, log_dir: Path,
     target_class = load_task(load_ontology(), task).target_class
     port = free_port()
     seed = f"tcp/127.0.0.1:{port}"
-    peer = peer_args(world, zenoh_opts.mode, seed)
+    peer = client_args(world, seed)
     log_dir.mkdir(parents=True, exist_ok=True)
     mcap = log_dir / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}-{port}.mcap"
     sup = Supervisor(echo)
@@ -225,10 +266,10 @@ def run_demo(name: str, scene: Path, world: str, zenoh_opts: Any, log_dir: Path,
     try:
         extra = ["--fault", fault] if fault else []
         start_lab(sup, scene=scene, world=world, seed=seed, peer=peer, mcap=mcap,
-                  robot_args=["--task", task, *extra])
+                  robot_args=["--task", task, *extra], router=router_args(world, seed, zenoh_opts))
         finished = sup.relay_until_exit(set(ROBOTS), timeout)
         codes = {r: sup.code(r) for r in ROBOTS}
-        with SimClient(world, ZenohOptions(connect=(seed,))) as sim:
+        with SimClient(world, ZenohOptions(mode="client", connect=(seed,))) as sim:
             ok, why = check_served(sim.ground_truth(), target_class)
     finally:
         sup.stop()
@@ -250,7 +291,7 @@ def run_demo(name: str, scene: Path, world: str, zenoh_opts: Any, log_dir: Path,
               help="Where the MCAP recording goes.")
 @click.option("--timeout", default=900.0, show_default=True, help="Give up after this many seconds.")
 @click.option("--fault", default=None, help="Inject a fault on purpose (tests): 'slip' makes every grasp slip.")
-@world_options
+@world_options(**LAB_MODES)
 def demo(name: str, scene_file: str | None, log_dir: str, timeout: float, fault: str | None,
          world: str, zenoh_opts: Any) -> None:
     """Run a serve task end to end: world, YuMi, TIAGo and recorder, each its own process."""

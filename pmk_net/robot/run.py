@@ -119,7 +119,9 @@ def robot(name: str, world: str, zenoh_opts: Any, task: str, turn_timeout: float
         the_task = load_task(onto, task)
     except PmkError as exc:
         raise click.ClickException(str(exc)) from None
-    with Agent(world, cfg.robot, zenoh_opts, ontology=onto) as agent, SimClient(world, zenoh_opts) as sim:
+    # one session a process: the simulated world is reached through the agent's own (a second session
+    # would listen on the same --listen endpoint again)
+    with Agent(world, cfg.robot, zenoh_opts, ontology=onto) as agent, SimClient(world, session=agent.link.session) as sim:
         if not sim.wait_ready(30):
             raise click.ClickException(f"world {world}: no simulated world answers")
         try:
