@@ -6,7 +6,8 @@
     def agent(world, zenoh_opts): ...
 
 A session is a client of its host's router unless told otherwise: ``--mode client`` with no
-``--connect`` connects to ``tcp/127.0.0.1:7447`` (docs/deployment.md). A command that cannot
+``--connect`` connects to ``tcp/127.0.0.1:7447`` (docs/deployment.md); given ``--listen`` and
+no ``--mode``, it is a peer that others connect to (a seed). A command that cannot
 honour a mode says so and stops before it opens anything (``modes=``); a command whose
 ``--listen`` and ``--connect`` mean something else (the lab's router, ``pmk up``) takes them
 as given (``default_connect=False``).
@@ -49,7 +50,9 @@ def world_options(fn: Callable[..., Any] | None = None, *, modes: tuple[str, ...
 
     @click.option("--world", default=DEFAULT_WORLD, show_default=True, help="The world (knowledge space) to join.")
     @click.option("--mode", type=click.Choice(list(ALL_MODES)), default=None,
-                  help=f"Zenoh session mode [default: {default_mode}, or the --config file's]"
+                  help=f"Zenoh session mode [default: {default_mode}"
+                       + (", or peer with --listen" if default_mode == "client" and not whose else "")
+                       + ", or the --config file's]"
                        + ("" if modes == ALL_MODES else f"; this command runs as {' or '.join(modes)} only") + ".")
     @click.option("--listen", multiple=True, metavar="ENDPOINT",
                   help=f"Zenoh endpoint{of} to listen on, e.g. tcp/127.0.0.1:7447.")
@@ -66,7 +69,10 @@ def world_options(fn: Callable[..., Any] | None = None, *, modes: tuple[str, ...
             check_name("world", world)
             if mode is None:
                 named = file_mode(config_file) if config_file and not whose else None
-                mode = named or default_mode
+                # a session told where to listen is one that others connect to: a peer (a
+                # seed), as before routers; a client is told where its router is instead
+                listener = "peer" if listen and not whose and default_mode == "client" else None
+                mode = named or listener or default_mode
             if mode not in modes:
                 raise click.UsageError(f"--mode {mode} is not possible here: "
                                        f"{refused or 'this command runs as ' + ' or '.join(modes)}")

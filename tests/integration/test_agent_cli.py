@@ -61,7 +61,7 @@ def test_cli_agent_query_and_world(spawn, world, seed_endpoint):
 
 
 def test_cli_agent_on_a_taken_endpoint_fails_clearly(world, seed_endpoint):
-    out = _pmk("agent", "dup", "--world", world, "--mode", "peer", "--listen", seed_endpoint)
+    out = _pmk("agent", "dup", "--world", world, "--listen", seed_endpoint)
     assert out.returncode == 1
     assert "cannot open a zenoh peer session" in out.stderr and "in use" in out.stderr
     assert "Traceback" not in out.stderr

@@ -97,6 +97,12 @@ def test_a_client_with_no_connect_flag_connects_to_its_hosts_router(tmp_path):
     assert seen["opts"].mode == "client" and seen["opts"].connect == (DEFAULT_ROUTER,)
     assert CliRunner().invoke(probe, ["--mode", "peer", "--listen", "tcp/127.0.0.1:9"]).exit_code == 0
     assert seen["opts"].mode == "peer" and seen["opts"].connect == () and seen["opts"].listen == ("tcp/127.0.0.1:9",)
+    # told where to listen and nothing else: a peer others connect to (a seed), as before
+    assert CliRunner().invoke(probe, ["--listen", "tcp/127.0.0.1:9"]).exit_code == 0
+    assert seen["opts"].mode == "peer" and seen["opts"].connect == ()
+    # a client that listens too, when asked for: zenoh honours it
+    assert CliRunner().invoke(probe, ["--mode", "client", "--listen", "tcp/127.0.0.1:9"]).exit_code == 0
+    assert seen["opts"].mode == "client" and seen["opts"].connect == (DEFAULT_ROUTER,)
     named = tmp_path / "r.json5"
     named.write_text('{ mode: "router" }')
     assert CliRunner().invoke(probe, ["--config", str(named)]).exit_code == 0
