@@ -37,7 +37,7 @@ __all__ = ["Link", "settle", "open_session", "undeclare_all", "delta_publisher",
            "RECOVERY_CACHE", "HEARTBEAT_S"]
 
 #: deltas an advanced publisher keeps for subscribers that missed them: 200 s at 50 deltas/s
-#: (bench/fleet.py's rate), ~10 s at the 1,000/s of bench/load.py; the same as the agent's log
+#: (bench/fleet.py's rate), 50 s at bench/load.py's 200 a writer; as many as the agent's log keeps
 RECOVERY_CACHE = 10_000
 #: seconds between a publisher's heartbeats (its last sequence number), by which a subscriber
 #: learns what it missed even when the publisher has gone quiet

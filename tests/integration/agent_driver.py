@@ -145,11 +145,12 @@ def main() -> None:
     ap.add_argument("--listen", action="append", default=[])
     ap.add_argument("--connect", action="append", default=[])
     ap.add_argument("--digest-period", type=float, default=1.0)
+    ap.add_argument("--no-recovery", action="store_true", help="plain delta publisher and subscriber (to compare)")
     ap.add_argument("--secure", help="JSON {user, password}: authenticate to a router with access control")
     ns = ap.parse_args()
     os.environ.setdefault("PMK_LOG_TAG", ns.name)
     configure_logging()
-    opts = ZenohOptions(mode=ns.mode, listen=tuple(ns.listen), connect=tuple(ns.connect))
+    opts = ZenohOptions(mode=ns.mode, listen=tuple(ns.listen), connect=tuple(ns.connect), recovery=not ns.no_recovery)
     if ns.secure:
         from pmk_net.transport.access import client_options
 

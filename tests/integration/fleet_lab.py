@@ -112,9 +112,9 @@ class Fleet:
         self.procs.append(p)
         return p
 
-    def agent(self, name: str, connect: str, prefix: Sequence[str] = ()) -> JsonProc:
+    def agent(self, name: str, connect: str, prefix: Sequence[str] = (), *extra: str) -> JsonProc:
         p = JsonProc(name, [*prefix, sys.executable, str(DRIVER), name, "--world", self.world,
-                            "--mode", "client", "--connect", connect])
+                            "--mode", "client", "--connect", connect, *extra])
         self.procs.append(p)
         p.ready = p.next(60)
         assert p.ready.get("ready"), p.ready

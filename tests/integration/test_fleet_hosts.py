@@ -46,6 +46,27 @@ def hosts() -> Iterator[Hosts]:
         h.close()
 
 
+def _namespaces() -> set[str]:
+    out = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True, check=True).stdout
+    return {line.split(" ")[0] for line in out.splitlines() if line.strip()}
+
+
+def test_namespaces_go_even_when_a_test_fails_and_stale_ones_of_dead_runs_are_cleaned(hosts):
+    from netns import PREFIX as NS_PREFIX
+
+    stale = f"{NS_PREFIX}{4_194_303}-0-gone"  # above any pid this kernel hands out by default
+    subprocess.run(["ip", "netns", "add", stale], check=True)
+    other = Hosts(["x", "y"])
+    with pytest.raises(RuntimeError, match="the test failed"):
+        with other:
+            assert stale not in _namespaces()  # opening cleaned it: its process is gone
+            made = set(other.ns.values()) | {other.bridge}
+            assert made <= _namespaces()
+            raise RuntimeError("the test failed")
+    assert not made & _namespaces()
+    assert set(hosts.ns.values()) <= _namespaces()  # a live run's namespaces are not stale
+
+
 def _routers(f: Fleet, hosts: Hosts) -> None:
     """A router per host on 0.0.0.0:7447; yumi's and tiago's link to ops (the base station)."""
     base = hosts.endpoint("ops")

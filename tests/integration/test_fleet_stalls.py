@@ -118,3 +118,57 @@ def test_the_recording_holds_every_delta_through_all_of_it(lab):
         assert not missing, f"the recording lacks {len(missing)} deltas of {w}: {missing[:10]}…"
     print(f"\nrecording: {sum(map(len, seqs.values()))} deltas for vv {final} "
           f"({sum(len(v) - len(set(v)) for v in seqs.values())} recorded twice)")
+
+
+def test_a_plain_zenoh_client_of_the_other_router_writes_asks_and_reads_deltas(lab):
+    """PROTOCOL.md for a client of any router: a session built by hand (plain zenoh and msgpack,
+    client mode, on r2) asks agent a (on r1), puts a delta that every agent applies with the
+    hash it computes itself, reads a's deltas as plain samples, and serves its own log when a
+    gap makes the agents ask. Runs last: it adds a writer to the world."""
+    import json
+    import queue
+
+    import msgpack
+    import zenoh
+
+    from plain_watcher import graph_hash
+
+    cfg = zenoh.Config()
+    cfg.insert_json5("mode", '"client"')
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    cfg.insert_json5("connect/endpoints", json.dumps([lab.r2.ready["listen"][0]]))
+    world, me = lab.world, "outsider"
+    base = f"https://w3id.org/pmk-net/world/{world}/"
+    pack = lambda obj: msgpack.packb(obj, use_bin_type=True)  # noqa: E731
+    with zenoh.open(cfg) as z:
+        seen: queue.Queue = queue.Queue()
+        sub = z.declare_subscriber(f"pmk/{world}/delta/a", lambda s: seen.put(msgpack.unpackb(s.payload.to_bytes())))
+        ask = pack({"v": 1, "args": {"query": "ASK { ?s ?p ?o }"}})
+        replies = list(z.get(f"pmk/{world}/query/a/sparql", payload=ask, timeout=15))
+        assert replies and replies[0].ok is not None
+        assert msgpack.unpackb(replies[0].ok.payload.to_bytes())["answers"] == [{"boolean": True}]
+        # a's next delta arrives as a plain sample with §4's fields
+        start_writing([lab.a], RATE)
+        got = seen.get(timeout=10)
+        stop_writing([lab.a])
+        assert got["v"] == 1 and got["agent"] == "a" and got["seq"] >= 1 and got["graph"].endswith("/graph/a")
+        # our own deltas: 1, then 3 (a gap the agents fill from our log)
+        triple = lambda i: [f"{PREFIX}{me}/{i}", "https://w3id.org/pmk-net/pmk#mass", float(i)]  # noqa: E731
+        delta = lambda seq: {"v": 1, "agent": me, "seq": seq, "time_ns": time.time_ns(),  # noqa: E731
+                             "graph": f"{base}graph/{me}", "add": [triple(seq - 1)], "remove": []}
+        asked: queue.Queue = queue.Queue()
+
+        def serve_log(q):
+            with q:
+                asked.put(dict(q.parameters))
+                q.reply(f"pmk/{world}/log/{me}", pack({"v": 1, "agent": me, "deltas": [delta(2)]}))
+
+        log = z.declare_queryable(f"pmk/{world}/log/{me}", serve_log)
+        z.put(f"pmk/{world}/delta/{me}", pack(delta(1)), congestion_control=zenoh.CongestionControl.BLOCK)
+        z.put(f"pmk/{world}/delta/{me}", pack(delta(3)), congestion_control=zenoh.CongestionControl.BLOCK)
+        assert asked.get(timeout=10) == {"from": "2", "to": "2"}
+        for a in lab.agents:
+            st = a.cmd("wait", vv={me: 3})
+            assert st["hashes"][me] == graph_hash(PREFIX, me, 3), a.name
+        log.undeclare()
+        sub.undeclare()
