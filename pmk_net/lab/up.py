@@ -28,8 +28,12 @@ __all__ = ["up"]
 @click.option("--logs", "log_dir", type=click.Path(file_okay=False), default="logs", show_default=True)
 @click.option("--port", default=7447, show_default=True,
               help="The router's port on 127.0.0.1, where this host's clients connect (0: a free one).")
+@click.option("--frames", is_flag=True, help="Also record the camera frames the agents perceived.")
+@click.option("--foxglove", "view", type=int, is_flag=False, flag_value=8765, default=None, metavar="[PORT]",
+              help="Also serve the live view on Foxglove's WebSocket (pmk view; port 8765 by default).")
 @world_options(**LAB_MODES)
-def up(scene_file: str | None, log_dir: str, port: int, world: str, zenoh_opts: Any) -> None:
+def up(scene_file: str | None, log_dir: str, port: int, frames: bool, view: int | None, world: str,
+       zenoh_opts: Any) -> None:
     """Start the world, the agents and the recorder; perceive and answer until Ctrl-C."""
     from pmk_net.transport.config import free_port
 
@@ -42,7 +46,7 @@ def up(scene_file: str | None, log_dir: str, port: int, world: str, zenoh_opts: 
     sup = Supervisor()
     try:
         start_lab(sup, scene=scene, world=world, seed=seed, peer=peer, mcap=mcap, robot_args=["--idle"],
-                  router=router_args(world, seed, zenoh_opts))
+                  router=router_args(world, seed, zenoh_opts), frames=frames, view=view)
         click.echo(f"world {world} is up; its router listens on {', '.join((seed, *zenoh_opts.listen))}"
                    + (f" and links to {', '.join(zenoh_opts.connect)}" if zenoh_opts.connect else "")
                    + f"; recording to {mcap}. Try:\n"
