@@ -15,7 +15,8 @@ the same size (the baseline), then N agents. Printed for each:
   writer ends late);
 - delta latency, p50 and p99: the writer's ``time_ns`` to the moment a replica applied it (the
   namespaces share the machine's clock);
-- CPU and bytes per agent per second of writing: the process's user+system time; the bytes
+- CPU and bytes per agent per second of writing: the user+system time of the agent's process
+  and of its query process (issue 16: a pyoxigraph copy of the view, fed every change); the bytes
   sent on the hosts' bridge links (between routers) and on their loopback (between each
   client and its router), over N; and the digest's size, which grows with N (a seq and a
   64-digit hash per writer), put once a second and delivered to N - 1 replicas;
@@ -65,6 +66,24 @@ def _cpu_s(pid: int = 0) -> float:
     return (int(fields[11]) + int(fields[12])) / TICK
 
 
+def _tree_cpu_s(root: int) -> float:
+    """User + system CPU seconds of ``root`` and every live process below it (an agent's query
+    process is a child of its agent)."""
+    parent: dict[int, int] = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                parent[int(d.name)] = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                pass  # gone meanwhile
+    tree, grew = {root}, True
+    while grew:
+        more = {p for p, pp in parent.items() if pp in tree} - tree
+        tree |= more
+        grew = bool(more)
+    return sum(c for c in map(_cpu_s, tree) if c == c)
+
+
 def _paced(rate: float, seconds: float, step) -> int:
     t0, n = time.monotonic(), int(rate * seconds)
     for i in range(n):
@@ -111,9 +130,11 @@ def child_agent(ns: argparse.Namespace) -> None:
             agent.assert_facts(add=new, remove=last.get(k, ()))
             last[k] = new
 
-        c0, t0 = _cpu_s(), time.monotonic()
+        me = os.getpid()
+        c0, q0, t0 = _cpu_s(), _tree_cpu_s(me), time.monotonic()
         n = _paced(ns.rate, ns.seconds, step)
-        _emit(wrote=n, seconds=time.monotonic() - t0, cpu_s=_cpu_s() - c0)
+        # cpu_s: the agent's process and its query process (fed every change); own_cpu_s: the first
+        _emit(wrote=n, seconds=time.monotonic() - t0, cpu_s=_tree_cpu_s(me) - q0, own_cpu_s=_cpu_s() - c0)
         want = json.loads(sys.stdin.readline())  # every writer's last seq, once all are done
         t1 = time.monotonic()
         try:
@@ -246,6 +267,7 @@ def run_phase(kind: str, n: int, ns: argparse.Namespace, hosts, routers: list[in
     lat = [x for d in done for x in d["lat"]]
     counters = [d["counters"] for d in done]
     return {"kind": kind, "agents": n, "hosts": len(hosts.names), "rate": ns.rate, "seconds": seconds,
+            "when": time.strftime("%Y-%m-%d %H:%M"), "load": round(os.getloadavg()[0], 1),
             "achieved_per_s": round(sum(w["wrote"] / w["seconds"] for w in wrote), 1),
             "no_loss": all(d["vv"] == finals for d in done),
             "digests_equal": all(d["hashes"] == done[0]["hashes"] for d in done),
@@ -253,6 +275,7 @@ def run_phase(kind: str, n: int, ns: argparse.Namespace, hosts, routers: list[in
             "write_s": round(write_s, 1), "equal_after_nominal_end_s": round(all_equal_s, 2),
             "lat_p50_ms": round(_pct(lat, 0.5), 2), "lat_p99_ms": round(_pct(lat, 0.99), 2),
             "cpu_per_agent_per_s": round(sum(w["cpu_s"] for w in wrote) / n / write_s, 3),
+            "own_cpu_per_agent_per_s": round(sum(w.get("own_cpu_s", w["cpu_s"]) for w in wrote) / n / write_s, 3),
             "router_cpu_per_s": round(sum(b - a for a, b in zip(r0, r1)) / write_s, 3),
             "bridge_bytes_per_agent_per_s": round((b1["eth0"] - b0["eth0"]) / n / write_s),
             "loopback_bytes_per_agent_per_s": round((b1["lo"] - b0["lo"]) / n / write_s),
@@ -271,7 +294,8 @@ def _show(r: dict, raw: dict | None) -> None:
           f"have ended: it took {r['write_s']:.1f} s); {r['achieved_per_s']:.0f}/{r['agents'] * r['rate']:.0f} "
           f"deltas/s; latency p50 "
           f"{r['lat_p50_ms']:.1f} ms{ratio('lat_p50_ms')}, p99 {r['lat_p99_ms']:.1f} ms{ratio('lat_p99_ms')}; "
-          f"CPU {r['cpu_per_agent_per_s']:.3f} s/s an agent{ratio('cpu_per_agent_per_s')}, routers "
+          f"CPU {r['cpu_per_agent_per_s']:.3f} s/s an agent{ratio('cpu_per_agent_per_s')} "
+          f"(its own process {r.get('own_cpu_per_agent_per_s', float('nan')):.3f}), routers "
           f"{r['router_cpu_per_s']:.2f} s/s; bytes an agent a second: bridge {r['bridge_bytes_per_agent_per_s']:,}"
           f"{ratio('bridge_bytes_per_agent_per_s')}, loopback {r['loopback_bytes_per_agent_per_s']:,}; digest "
           f"{r['digest_bytes']} B; recovery missed {r['recovery_missed']}, log fetches {r['log_fetches']}",
@@ -300,6 +324,10 @@ def plot(path: Path, rows: list[dict]) -> None:
             ax.plot(ns_, [r["lat_p50_ms"] for r in agents], "o--", label="agents p50")
         if key == "bridge_bytes_per_agent_per_s":
             ax.plot(ns_, [r["loopback_bytes_per_agent_per_s"] for r in agents], "o--", label="agents, loopback")
+        for r in agents:
+            if r["seconds"] != agents[0]["seconds"] or r["achieved_per_s"] < 0.95 * r["agents"] * r["rate"]:
+                ax.annotate(f"{r['seconds']:g} s, {r['achieved_per_s'] / r['agents']:.0f}/s", (r["agents"], r[key]),
+                            fontsize=7, textcoords="offset points", xytext=(-40, -12))  # writers slowed or shortened
         ax.set_title(title, fontsize=9)
         ax.set_xlabel("agents N (over 4 hosts)")
         ax.set_xscale("log")
@@ -344,6 +372,9 @@ def main() -> None:
     if why:
         sys.exit(f"bench/fleet.py needs network namespaces: {why}")
     rows: list[dict] = []
+    earlier: list[dict] = []  # rows of other N from earlier runs into the same --json (one N a lock hold)
+    if ns.json and ns.json.exists():
+        earlier = json.loads(ns.json.read_text())["rows"]
     started = time.strftime("%Y-%m-%d %H:%M:%S")
     print(f"bench/fleet.py {started}, {os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}; rate {ns.rate:g}/s, "
           f"{ns.seconds:g} s (raw {ns.raw_seconds:g} s), recovery {'off' if ns.no_recovery else 'on'}", flush=True)
@@ -365,11 +396,14 @@ def main() -> None:
                 res = run_phase("agent", n, ns, hosts, rpids, ns.seconds)
                 rows.append(res)
                 _show(res, raw)
+                mine = {(r["kind"], r["agents"]) for r in rows}
+                every = sorted([r for r in earlier if (r["kind"], r["agents"]) not in mine] + rows,
+                               key=lambda r: (r["agents"], r["kind"]))
                 if ns.json:
                     ns.json.parent.mkdir(parents=True, exist_ok=True)
-                    ns.json.write_text(json.dumps({"started": started, "rows": rows}, indent=1))
+                    ns.json.write_text(json.dumps({"started": started, "rows": every}, indent=1))
                 if ns.plot:
-                    plot(ns.plot, rows)
+                    plot(ns.plot, every)
         finally:
             for r in routers:
                 r.p.terminate()
