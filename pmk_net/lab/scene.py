@@ -107,3 +107,24 @@ def pictures(file: str, out_dir: str | None, renderer: str) -> None:
     click.echo(f"  top view, {len(rel)} relations -> {path}")
     for s, r, o in rel:
         click.echo(f"    {short(s)} {r} {short(o)}")
+
+
+@scene.command("random")
+@click.option("--seed", type=click.IntRange(min=0), required=True, help="Names the variation: the same seed, the same scene.")
+@click.option("--task", type=click.Choice(["serve-wine", "serve-coffee"]), required=True,
+              help="The case scene to vary (its drink and its blocker).")
+@click.option("-o", "--out", "out", type=click.Path(dir_okay=False), required=True,
+              help="The scene file to write.")
+def random_scene(seed: int, task: str, out: str) -> None:
+    """A random variation of a case scene that the world accepts (pmk_net/sim/generate.py)."""
+    from pmk_net.errors import PmkError
+    from pmk_net.sim.generate import generate
+
+    try:
+        variation, _ = generate(seed, task)
+    except PmkError as exc:
+        raise click.ClickException(str(exc)) from None
+    Path(out).write_text(variation.toml(), encoding="utf-8")
+    click.echo(f"✓ {out}: seed {seed}, {task} (attempt {variation.attempt})", err=True)
+    for note in variation.notes:
+        click.echo(f"    {note}", err=True)
