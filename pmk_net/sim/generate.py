@@ -63,6 +63,10 @@ class Placed:
     yaw: float = 0.0
     note: str = ""
 
+    def __post_init__(self) -> None:  # as the file says it, to the 0.1 mm
+        object.__setattr__(self, "position", tuple(round(float(c), 4) for c in self.position))
+        object.__setattr__(self, "yaw", round(float(self.yaw), 4))
+
 
 @dataclass(frozen=True)
 class Variation:
