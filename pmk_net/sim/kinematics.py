@@ -17,7 +17,7 @@ from pybullet_utils.bullet_client import BulletClient
 from pmk_net.errors import SimulationError
 from pmk_net.geometry import quat_to_matrix
 
-__all__ = ["IKResult", "Kinematics", "rotation_error"]
+__all__ = ["IKResult", "Kinematics", "Chain", "rotation_error"]
 
 
 @dataclass(frozen=True)
@@ -163,3 +163,113 @@ class Kinematics:
             for k, j in enumerate(joints):
                 q[j] = float(np.clip(q[j] + scale * step[k], *self.limits[j]))
         return IKResult(tuple(q[j] for j in joints), False, ep, er, iters)
+
+
+def _rpy(r: float, p: float, y: float) -> np.ndarray:
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _axis_angle(axis: np.ndarray, q: float) -> np.ndarray:
+    x, y, z = axis
+    c, s, v = np.cos(q), np.sin(q), 1 - np.cos(q)
+    return np.array([[c + x * x * v, x * y * v - z * s, x * z * v + y * s],
+                     [y * x * v + z * s, c + y * y * v, y * z * v - x * s],
+                     [z * x * v - y * s, z * y * v + x * s, c + z * z * v]])
+
+
+class Chain:
+    """One serial chain of a URDF, from its root link to ``tip``, in pure numpy: forward
+    kinematics, the world-aligned Jacobian and the same damped least squares as
+    :meth:`Kinematics.solve` (measured in ``bench/ik.py`` against pybullet's twin and Pinocchio).
+    Fixed joints fold into the next origin; ``joints`` are the revolute ones in order."""
+
+    def __init__(self, urdf_text: str, tip: str) -> None:
+        import xml.etree.ElementTree as ET
+
+        root = ET.fromstring(urdf_text)
+        by_child = {j.find("child").get("link"): j for j in root.iter("joint")}
+        chain = []
+        link = tip
+        while link in by_child:
+            chain.append(by_child[link])
+            link = by_child[link].find("parent").get("link")
+        self.origins: list[np.ndarray] = []    # fixed transform before each revolute joint
+        self.axes: list[np.ndarray] = []
+        self.joints: list[str] = []
+        self.limits: list[tuple[float, float]] = []
+        T = np.eye(4)
+        for j in reversed(chain):
+            o = j.find("origin")
+            xyz = [float(v) for v in (o.get("xyz", "0 0 0") if o is not None else "0 0 0").split()]
+            rpy = [float(v) for v in (o.get("rpy", "0 0 0") if o is not None else "0 0 0").split()]
+            step = np.eye(4)
+            step[:3, :3], step[:3, 3] = _rpy(*rpy), xyz
+            T = T @ step
+            if j.get("type") in ("revolute", "continuous"):
+                lim = j.find("limit")
+                self.origins.append(T)
+                self.axes.append(np.array([float(v) for v in j.find("axis").get("xyz").split()]))
+                self.joints.append(j.get("name"))
+                self.limits.append((float(lim.get("lower")), float(lim.get("upper"))) if lim is not None
+                                   else (-np.pi, np.pi))
+                T = np.eye(4)
+        self.tip_offset = T
+        self.lo = np.array([lo for lo, _ in self.limits])
+        self.hi = np.array([hi for _, hi in self.limits])
+
+    def frames(self, q: Sequence[float]) -> tuple[list[np.ndarray], np.ndarray]:
+        """Each revolute joint's frame (after its origin, before its rotation) and the tip's."""
+        T, out = np.eye(4), []
+        for origin, axis, v in zip(self.origins, self.axes, q):
+            T = T @ origin
+            out.append(T)
+            R = np.eye(4)
+            R[:3, :3] = _axis_angle(axis, v)
+            T = T @ R
+        return out, T @ self.tip_offset
+
+    def fk(self, q: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        """The tip's position and rotation in the chain's root frame."""
+        _, tip = self.frames(q)
+        return tip[:3, 3], tip[:3, :3]
+
+    def jacobian(self, q: Sequence[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(position, rotation, linear Jacobian, angular Jacobian) of the tip, root-frame aligned."""
+        frames, tip = self.frames(q)
+        p = tip[:3, 3]
+        z = np.array([F[:3, :3] @ a for F, a in zip(frames, self.axes)])
+        o = np.array([F[:3, 3] for F in frames])
+        return p, tip[:3, :3], np.cross(z, p - o).T, z.T
+
+    def point_jacobian(self, q: Sequence[float], k: int) -> np.ndarray:
+        """Linear Jacobian (3 x joints) of the origin of joint ``k``'s link (an elbow)."""
+        frames, _ = self.frames(q)
+        p = frames[k][:3, 3]
+        J = np.zeros((3, len(frames)))
+        for i in range(k):
+            J[:, i] = np.cross(frames[i][:3, :3] @ self.axes[i], p - frames[i][:3, 3])
+        return J
+
+    def solve(self, position: Sequence[float], rotation: np.ndarray | None, q0: Sequence[float], *,
+              iters: int = 150, tol_pos: float = 1e-3, tol_rot: float = 0.02) -> IKResult:
+        """Damped least squares from ``q0`` within the limits (the algorithm of Kinematics._dls)."""
+        target = np.asarray(position, dtype=float)
+        q = np.clip(np.asarray(q0, dtype=float), self.lo, self.hi)
+        ep = er = np.inf
+        for it in range(1, iters + 1):
+            lam2 = (0.01 if it > iters // 2 else 0.05) ** 2
+            p, R, Jl, Ja = self.jacobian(q)
+            e_pos = target - p
+            e_rot = rotation_error(rotation, R) if rotation is not None else np.zeros(3)
+            ep, er = float(np.linalg.norm(e_pos)), float(np.linalg.norm(e_rot))
+            if ep < tol_pos and (rotation is None or er < tol_rot):
+                return IKResult(tuple(q), True, ep, er, it)
+            J, e = Jl, e_pos
+            if rotation is not None:
+                J, e = np.vstack([Jl, 0.3 * Ja]), np.concatenate([e_pos, 0.3 * e_rot])
+            step = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(J.shape[0]), e)
+            q = np.clip(q + min(1.0, 0.4 / max(1e-9, float(np.max(np.abs(step))))) * step, self.lo, self.hi)
+        return IKResult(tuple(q), False, ep, er, iters)

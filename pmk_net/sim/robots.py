@@ -21,7 +21,7 @@ from pmk_net.geometry import matrix_to_quat, quat_to_matrix, rotation_z
 from pmk_net.sim.kinematics import IKResult, Kinematics
 from pmk_net.sim.scene import SceneRobot
 
-__all__ = ["Arm", "Robot", "RobotModel", "MODELS", "PARALLEL", "FINGER_WALL", "YUMI_URDF", "tiago_urdf",
+__all__ = ["Arm", "YUMI_HOME", "Robot", "RobotModel", "MODELS", "PARALLEL", "FINGER_WALL", "YUMI_URDF", "tiago_urdf",
            "make_robot", "CameraMount"]
 
 YUMI_URDF = Path(__file__).resolve().parent / "assets" / "yumi.urdf"
@@ -226,18 +226,22 @@ class Robot:
         return max(abs(self.client.getJointState(self.body, j)[0] - t) for j, t in zip(joints, targets))
 
 
+#: the YuMi's arms at rest: tools beside the body, pointing forward-down, clear of the fixed
+#: camera's view of the table (the left arm the mirror of the right: joints about x and z negated)
+YUMI_HOME = {"right": (-1.009, -0.777, 2.169, -2.002, -1.737, 2.059, 0.134),
+             "left": (1.009, -0.777, -2.169, -2.002, 1.737, 2.059, -0.134)}
+
+
 def _yumi(client: Any, spec: SceneRobot, model: "RobotModel") -> Robot:
     r = Robot(client, spec, model, YUMI_URDF)
-    # tools beside the body, pointing forward-down: clear of the fixed camera's view of the table
-    home = {"right": [-1.009, -0.777, 2.169, -2.002, -1.737, 2.059, 0.134],
-            "left": [1.009, -0.777, -2.169, -2.002, 1.737, 2.059, -0.134]}
+    home = YUMI_HOME
     for side in ("right", "left"):
         p = f"yumi_{side}"
         fingers = [r.j(f"{p}_finger_l_joint"), r.j(f"{p}_finger_r_joint")]
         r.arms[side] = Arm(name=side, joints=[r.j(f"{p}_joint_{k}") for k in range(1, 8)],
                            tcp=r.l(f"{p}_tcp"), fingers=fingers,
                            finger_links=[r.l(f"{p}_finger_l"), r.l(f"{p}_finger_r")],
-                           finger_open=[0.025, 0.025], finger_closed=[0.0, 0.0], home=home[side], payload=0.5,
+                           finger_open=[0.025, 0.025], finger_closed=[0.0, 0.0], home=list(home[side]), payload=0.5,
                            elbow=r.l(f"{p}_link_4"))
     cam2link = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
     r.cameras["yumi-wrist-camera"] = CameraMount(id="yumi-wrist-camera", link="yumi_left_camera",
