@@ -11,9 +11,13 @@ forward kinematics and Jacobian: pybullet's twin, Pinocchio's ``computeFrameJaco
 success on the reachable targets, and how often the two agree on the grid, as ratios against
 the project's solver measured in the same process.
 
-    /path/to/venv-with-pin/bin/python bench/ik.py [--targets 200]
+    .venv/bin/python bench/ik.py [--targets 200]      (with pip install -e '.[tools]')
+    .venv/bin/python bench/ik.py --map 40             (the shipped map against the world)
 
-(``pin`` is not a dependency of the project: run this from a venv that has it and pybullet.)
+``--map N`` instead checks the shipped reachability map (``ontology/yumi-reach.npz``, read as the
+reasoning reads it) against the world's own grasp and place recipe on the pybullet twin
+(``tests/reach_truth.py``) at N random points a kind over the tables in front of the YuMi, and
+times one look-up against one decision of the world.
 """
 
 from __future__ import annotations
@@ -90,11 +94,46 @@ def starts(lo, hi, n, rng):
     return [np.zeros(len(lo))] + [rng.uniform(np.maximum(lo, -2.5), np.minimum(hi, 2.5)) for _ in range(n)]
 
 
+def check_map(n: int) -> None:
+    from pmk_net.reasoning.reachmap import load_map
+    from tests.reach_truth import base_point, world_reaches
+
+    rng = np.random.default_rng(7)
+    print(f"bench/ik.py --map — {platform.node()}, python {platform.python_version()}, {time.strftime('%Y-%m-%d')}")
+    for kind in ("lateral", "top", "place"):
+        agree = reached = 0
+        t_map = t_world = 0.0
+        wrong = []
+        for _ in range(n):
+            side = str(rng.choice(["right", "left"]))
+            p = (rng.uniform(-0.45, 0.45), rng.uniform(0.05, 0.65), 0.765 + rng.uniform(0.06, 0.22))
+            m = load_map("yumi-reach.npz", side, kind)
+            t0 = time.perf_counter()
+            a = m.reaches(base_point(p))
+            t_map += time.perf_counter() - t0
+            t0 = time.perf_counter()
+            b = world_reaches(side, kind, p)
+            t_world += time.perf_counter() - t0
+            agree += a == b
+            reached += b
+            if a != b:
+                wrong.append(f"{side} {np.round(p, 3).tolist()} map {a} world {b}")
+        print(f"{kind:8s} map and world agree on {agree}/{n} points (the world reaches {reached}); "
+              f"look-up {t_map / n * 1e6:.0f} µs, world {t_world / n * 1e3:.0f} ms "
+              f"(a look-up is 1/{t_world / max(t_map, 1e-9):.0f} of the world's decision)")
+        for line in wrong:
+            print(f"    disagree: {line}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--targets", type=int, default=200)
     ap.add_argument("--restarts", type=int, default=4)
+    ap.add_argument("--map", type=int, default=0, help="Check the shipped map at this many points a kind.")
     args = ap.parse_args()
+    if args.map:
+        check_map(args.map)
+        return
     rng = np.random.default_rng(1)
     kin, joints, tcp = own_arm()
     pa = PinArm()

@@ -17,11 +17,17 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
+from rdflib import Literal, URIRef
+
 from pmk_net.errors import BadArguments, MissingFact
+from pmk_net.vocab import PMK, RDF, RDFS, individual, short
 from pmk_net.wire import actions as act
 
 __all__ = ["Pose", "Push", "push_plan", "push_plans", "grasp_part", "grasp_action", "place_action",
-           "push_action", "station", "PUSH_MARGIN"]
+           "push_action", "station", "PUSH_MARGIN", "unreached_facts", "NO_POSE"]
+
+#: what the world's reason says when an arm has no pose for a grasp or a place (sim/actions.py)
+NO_POSE = ("no grasp pose", "the place pose")
 
 #: how far beyond the region's edge an obstacle is pushed (the detection error is ~mm)
 PUSH_MARGIN = 0.015
@@ -186,3 +192,20 @@ def _crosses(a: Sequence[float], b: Sequence[float], r: float, o: Pose, n: int =
     """Whether a base of radius ``r`` driving straight from a to b touches the box ``o``."""
     return any(_overlaps((a[0] + (b[0] - a[0]) * k / n, a[1] + (b[1] - a[1]) * k / n), r, o)
                for k in range(n + 1))
+
+
+def unreached_facts(world: str, arm: str, kind: str, point: Sequence[float], why: str) -> list[tuple]:
+    """The knowledge that ``arm`` found no ``kind`` pose at ``point`` (world frame) although PMK
+    said it reaches: a ``pmk:UnreachedPose`` that overrules the arm's map near the point.
+
+    >>> t = unreached_facts("lab", "https://w3id.org/pmk-net/ioclab#YuMi_LeftArm", "lateral",
+    ...                     (-0.2091, 0.16, 0.854), "no grasp pose")
+    >>> short(t[0][0]), len(t)
+    ('unreached-YuMi_LeftArm-lateral--209_160_854', 7)
+    """
+    mm = "_".join(str(int(round(float(c) * 1000))) for c in point)
+    node = URIRef(individual(world, f"unreached-{short(arm)}-{kind}-{mm}"))
+    return [(node, RDF.type, PMK.UnreachedPose), (node, PMK.unreachedBy, URIRef(arm)),
+            (node, PMK.reachKind, Literal(kind)),
+            *[(node, p, Literal(round(float(c), 4))) for p, c in zip((PMK.pointX, PMK.pointY, PMK.pointZ), point)],
+            (node, RDFS.comment, Literal(f"execution: {why}"))]

@@ -1,9 +1,13 @@
 """Which arm reaches what (paper 5.8, Figure 11), from data in the ontology and the facts.
 
-An arm reaches a point when, in its robot's base frame (the robot's pose facts), the point
-lies in one of the arm's workspace regions (pmk:minX…maxY, and pmk:minZ/maxZ when given) and
-its horizontal distance from the arm's mount point (pmk:mountX/Y, base frame, default the
-base origin) is at most the arm's pmk:reach.
+"Reaches" means that a grasp or place pose exists for that arm. An arm with a reachability map
+(``pmk:reachabilityMap``: sampled IK of the robot's URDF with the world's own grasp recipe,
+``reachmap.py``) reaches a point, in its robot's base frame (the robot's pose facts), when the
+map says a pose of that kind (``lateral`` or ``top`` grasp, ``place``) exists there, unless
+execution found otherwise: a ``pmk:UnreachedPose`` of that arm and kind near the point (an
+agent asserts one when the world finds no pose where PMK said there was one) overrules the map.
+An arm without a map reaches a point that lies in one of its workspace regions (pmk:minX…maxY,
+and pmk:minZ/maxZ when given) within its pmk:reach of the arm's mount point (pmk:mountX/Y).
 
 >>> from rdflib import Graph, Literal, URIRef
 >>> from pmk_net.vocab import PMK
@@ -13,8 +17,8 @@ base origin) is at most the arm's pmk:reach.
 ...     _ = g.add((s, p, Literal(v)))
 >>> _ = g.add((arm, PMK.hasWorkspaceRegion, ws))
 >>> ra = RobotArm(URIRef("urn:robot"), arm, "right", (1.0, 0.0, 0.0, 0.0))
->>> [reaches(Kb(g, Graph()), ra, p)[0] for p in ((1.3, 0.1, 0.0), (0.7, 0.0, 0.0))]
-[rdflib.term.URIRef('urn:ws'), None]
+>>> [reaches(Kb(g, Graph()), ra, p)[:2] for p in ((1.3, 0.1, 0.0), (0.7, 0.0, 0.0))]
+[(True, rdflib.term.URIRef('urn:ws')), (False, None)]
 """
 
 from __future__ import annotations
@@ -29,13 +33,21 @@ from pmk_net.reasoning.args import Arg
 from pmk_net.reasoning.context import Answer
 from pmk_net.reasoning.geometry import Tolerances
 from pmk_net.reasoning.kb import Kb
+from pmk_net.reasoning.reachmap import load_map
 from pmk_net.reasoning.regions import occupants, placed_regions
 from pmk_net.reasoning.scene import locate
 from pmk_net.reasoning.spatial import rows_of
 from pmk_net.vocab import PMK, local_id, short
 
 __all__ = ["RobotArm", "robot_arms", "reaches", "SPEC_GRASP", "SPEC_PLACE", "run_grasping",
-           "run_placement", "find_arm"]
+           "run_placement", "find_arm", "grasp_points", "unreached", "PLACE_HEIGHT", "NEAR"]
+
+#: the tool's height above a surface when it sets a drink down there (a stem grasped 0.08
+#: above the glass's foot, released 6 mm up: planning.execute.place_action)
+PLACE_HEIGHT = 0.086
+#: how near (m, horizontally; twice that vertically) a point must be to a recorded
+#: pmk:UnreachedPose to share its verdict
+NEAR = 0.02
 
 SPEC_GRASP = {"artifact": Arg("individual", required=True), "robot": Arg("individual")}
 SPEC_PLACE = {"arm": Arg("individual", required=True, must_exist=False),
@@ -88,48 +100,106 @@ def _inside(kb: Kb, region, p) -> bool | None:
             and (zlo is None or p[2] >= zlo) and (zhi is None or p[2] <= zhi))
 
 
-def reaches(kb: Kb, ra: RobotArm, point) -> tuple[URIRef | None, str]:
-    """(the workspace region holding ``point``, or None; why) for one arm."""
+def unreached(kb: Kb, arm, kind: str, point) -> URIRef | None:
+    """A recorded pmk:UnreachedPose of ``arm`` for ``kind`` within :data:`NEAR` of ``point``."""
+    for node in kb.facts.subjects(PMK.unreachedBy, arm):
+        if kb.text(node, PMK.reachKind) not in (kind, None):
+            continue
+        p = [kb.number(node, q) for q in (PMK.pointX, PMK.pointY, PMK.pointZ)]
+        if None in p:
+            continue
+        if math.hypot(p[0] - point[0], p[1] - point[1]) <= NEAR and abs(p[2] - point[2]) <= 2 * NEAR:
+            return node
+    return None
+
+
+def _workspace(kb: Kb, ra: RobotArm, p) -> URIRef | None:
+    return next((r for r in kb.values(ra.arm, PMK.hasWorkspaceRegion) if _inside(kb, r, p)), None)
+
+
+def reaches(kb: Kb, ra: RobotArm, point, kind: str = "lateral") -> tuple[bool, URIRef | None, str]:
+    """(whether ``ra`` has a ``kind`` pose at ``point``, the workspace region holding it or None,
+    why) for one arm."""
     p = _to_base(ra, point)
+    at = f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) in {kb.name(ra.robot)}'s base frame"
+    ws = _workspace(kb, ra, p)
+    found = unreached(kb, ra.arm, kind, point)
+    if found is not None:
+        return False, ws, (f"{at}: execution found no {kind} pose there "
+                           f"(pmk:UnreachedPose {kb.name(found)}, which overrules the map)")
+    name = kb.text(ra.arm, PMK.reachabilityMap)
+    if name is not None:
+        share = load_map(name, ra.side or "right", kind).value(p)
+        if share is None:
+            return False, ws, f"{at} lies outside its reachability map ({name})"
+        ok = share >= 0.5
+        return ok, ws, (f"{at}: {'a' if ok else 'no'} {kind} pose in its sampled-IK map ({name}: "
+                        f"{share:.0%} of the cell's corners)")
     reach = kb.number(ra.arm, PMK.reach)
     if reach is None:
-        return None, f"{kb.name(ra.arm)} has no pmk:reach"
+        return False, None, f"{kb.name(ra.arm)} has no pmk:reach and no pmk:reachabilityMap"
     mx, my = kb.number(ra.arm, PMK.mountX) or 0.0, kb.number(ra.arm, PMK.mountY) or 0.0
     dist = math.hypot(p[0] - mx, p[1] - my)
-    at = f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) in {kb.name(ra.robot)}'s base frame"
     if dist > reach:
-        return None, f"{at} is {dist:.3f} m away, beyond the reach {reach:.3f} m"
-    regions = kb.values(ra.arm, PMK.hasWorkspaceRegion)
-    for region in regions:
-        if _inside(kb, region, p):
-            return region, (f"{at} lies in workspace region {kb.name(region)} and is "
-                            f"{dist:.3f} m ≤ reach {reach:.3f} m away")
-    names = ", ".join(kb.name(r) for r in regions) or "none"
-    return None, f"{at} lies in none of its workspace regions ({names})"
+        return False, None, f"{at} is {dist:.3f} m away, beyond the reach {reach:.3f} m"
+    if ws is not None:
+        return True, ws, (f"{at} lies in workspace region {kb.name(ws)} and is "
+                          f"{dist:.3f} m ≤ reach {reach:.3f} m away")
+    names = ", ".join(kb.name(r) for r in kb.values(ra.arm, PMK.hasWorkspaceRegion)) or "none"
+    return False, None, f"{at} lies in none of its workspace regions ({names})"
 
 
-def _grasp_point(kb: Kb, artifact, box) -> tuple[float, float, float]:
-    heights = [kb.number(p, PMK.graspHeight) for p in kb.values(artifact, PMK.hasGraspPart)]
-    heights = [h for h in heights if h is not None]
-    z = box[2] + (min(heights) if heights else (box[5] - box[2]) / 2)
-    return (box[0] + box[3]) / 2, (box[1] + box[4]) / 2, z
+def grasp_points(kb: Kb, artifact, box) -> list[tuple[str, list[tuple[float, float, float]]]]:
+    """Where the tool goes to take ``artifact`` (its box [x0, y0, z0, x1, y1, z1]), by approach:
+    a lateral grasp at the grasp part's height on the axis; a top grasp on the rim, a little
+    below its top (planning.execute.grasp_action), at eight points around it (the world takes
+    the first its arm reaches clear of a handle); no grasp part: lateral, half-way up."""
+    cx, cy, bottom, height = (box[0] + box[3]) / 2, (box[1] + box[4]) / 2, box[2], box[5] - box[2]
+    out: list[tuple[str, list]] = []
+    for part in kb.values(artifact, PMK.hasGraspPart):
+        h = kb.number(part, PMK.graspHeight)
+        if h is None:
+            continue
+        for approach in sorted({str(a) for a in kb.values(part, PMK.approach)} or {"lateral"}):
+            if approach == "top":
+                wall = kb.number(part, PMK.graspWidth) or 0.0
+                r = max(0.0, min(box[3] - box[0], box[4] - box[1]) / 2 - wall / 2)
+                z = bottom + h - min(0.02, h / 2)
+                out.append(("top", [(cx + r * math.cos(a), cy + r * math.sin(a), z)
+                                    for a in (k * math.pi / 4 for k in range(8))]))
+            else:
+                out.append(("lateral", [(cx, cy, bottom + h)]))
+    return out or [("lateral", [(cx, cy, bottom + height / 2)])]
+
+
+def _fmt(p) -> str:
+    return f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f})"
 
 
 def run_grasping(ctx, kb: Kb, args: dict) -> Answer:
     art = args["artifact"]
     loc = locate(kb)
     box = loc.boxes[rows_of(loc, kb, art, "artifact")[0]]
-    point = _grasp_point(kb, art, box)
-    lines = [f"grasp point of {kb.name(art)}: ({point[0]:.3f}, {point[1]:.3f}, "
-             f"{point[2]:.3f}) in the world frame"]
+    ways = grasp_points(kb, art, box)
+    lines = [f"{kind} grasp of {kb.name(art)} at " + (_fmt(pts[0]) if len(pts) == 1 else
+             f"{len(pts)} rim points around ({(box[0] + box[3]) / 2:.3f}, {(box[1] + box[4]) / 2:.3f}, "
+             f"{pts[0][2]:.3f})") + " in the world frame" for kind, pts in ways]
     answers = []
     for ra in robot_arms(kb, args["robot"], lines):
-        region, why = reaches(kb, ra, point)
-        lines.append(f"{kb.name(ra.robot)} {kb.name(ra.arm)}: " + ("reaches: " if region
-                                                                 else "does not reach: ") + why)
-        if region is not None:
+        took, region, why = [], None, ""
+        for kind, pts in ways:
+            for pt in pts:
+                ok, ws, why = reaches(kb, ra, pt, kind)
+                region = region or ws
+                if ok:
+                    took.append(kind)
+                    break
+        lines.append(f"{kb.name(ra.robot)} {kb.name(ra.arm)}: "
+                     + (f"reaches ({', '.join(took)}): " if took else "does not reach: ") + why)
+        if took:
             answers.append({"robot": str(ra.robot), "arm": str(ra.arm), "side": ra.side,
-                            "workspace_region": str(region)})
+                            "workspace_region": None if region is None else str(region),
+                            "approaches": took})
     return Answer(answers, lines)
 
 
@@ -153,15 +223,17 @@ def run_placement(ctx, kb: Kb, args: dict) -> Answer:
     regions, lines = placed_regions(kb, loc)
     tol, answers = Tolerances(), []
     for ra in hits:
-        declared = {r for ws in kb.values(ra.arm, PMK.hasWorkspaceRegion)
-                    for r in kb.values(ws, PMK.containsRegion)}
-        if kb.number(ra.arm, PMK.reach) is None:
-            raise MissingFact(kb.name(ra.arm), "pmk:reach")
+        mapped = kb.text(ra.arm, PMK.reachabilityMap) is not None
+        declared = set() if mapped else {r for ws in kb.values(ra.arm, PMK.hasWorkspaceRegion)
+                                         for r in kb.values(ws, PMK.containsRegion)}
+        if not mapped and kb.number(ra.arm, PMK.reach) is None:
+            raise MissingFact(kb.name(ra.arm), "pmk:reach (or pmk:reachabilityMap)")
         for pr in regions:
-            ws, why = reaches(kb, ra, pr.centre)
-            if ws is None and pr.region not in declared:
+            at = (pr.centre[0], pr.centre[1], pr.centre[2] + (PLACE_HEIGHT if mapped else 0.0))
+            ok, _, why = reaches(kb, ra, at, "place")
+            if not ok and pr.region not in declared:
                 continue
-            why = why if ws is not None else "declared by pmk:containsRegion of its workspace"
+            why = why if ok else "declared by pmk:containsRegion of its workspace"
             occ = occupants(pr, loc, tol)
             ans = pr.as_answer(kb, occ)
             ans.update(robot=str(ra.robot), arm=str(ra.arm))

@@ -17,7 +17,7 @@ from typing import Any, Callable
 
 from rdflib import Literal, URIRef
 
-from pmk_net.robot import moves
+from pmk_net.robot import grasping, moves
 from pmk_net.robot.knowing import all_poses, pose_of
 from pmk_net.robot.perceiving import Eyes, WorldLink
 from pmk_net.errors import PmkError
@@ -35,8 +35,9 @@ log = logging.getLogger(__name__)
 
 
 class StepFailed(PmkError):
-    def __init__(self, step: Step, why: str) -> None:
-        self.step, self.why = step, why
+    """A step that did not come true; ``unreached`` (kind, tool point) when the arm found no pose."""
+    def __init__(self, step: Step, why: str, unreached: tuple[str, tuple] | None = None) -> None:
+        self.step, self.why, self.unreached = step, why, unreached
         super().__init__(f"{step.pddl}: {why}")
 
 
@@ -225,7 +226,8 @@ class Executor:
             except PmkError as exc:  # the step's own outcome, or its StepFailed, is what counts
                 log.warning("after %s: the held objects' poses were not asserted: %s", step.pddl, exc)
 
-    def _act(self, step: Step, action: act.Action) -> act.ActionResult:
+    def perform(self, step: Step, action: act.Action) -> act.ActionResult:
+        """Ask the world for ``action`` on behalf of ``step`` (the fault hook sees it first)."""
         action = self.fault(step, action)
         res = self.world.act(self.body.robot, action)
         if res.tcp_position and step.arm:
@@ -241,13 +243,14 @@ class Executor:
         before = pose_of(self.k, o)
         part = ex.grasp_part(sv.constraints.get(o, {}), step.approach or "lateral")
         action = ex.grasp_action(self._arm(step), before, part, step.approach or "lateral")
-        res = self._grasp(step, action, before)
+        res, action = grasping.take(self, step, action, before, part, step.approach or "lateral")
         seen = self.see()
         obs = seen.get(o)
         if not res.ok:  # the robot's own sense of touch already says no
             raise StepFailed(step, f"the grasp failed: {res.reason}"
                                    + (f"; perception sees {short(o)} at z {obs.position[2]:.3f} m" if obs else
-                                      f"; perception no longer sees {short(o)}"))
+                                      f"; perception no longer sees {short(o)}"),
+                             unreached=(action.mode, action.position) if ex.NO_POSE[0] in res.reason else None)
         if obs is not None and obs.position[2] < before.position[2] + 0.03:
             raise StepFailed(step, f"perception still sees {short(o)} at z {obs.position[2]:.3f} m "
                                    f"(before {before.position[2]:.3f} m): it was not lifted"
@@ -260,19 +263,9 @@ class Executor:
         return (f"{short(o)} lifted by the {short(step.arm)}" if obs is not None else
                 f"{short(o)} no longer seen where it stood: held by the {short(step.arm)}")
 
-    def _grasp(self, step: Step, action: act.Grasp, obj: ex.Pose) -> act.ActionResult:
-        """The world's own grasp first; if the arm cannot get there, a few other headings around
-        the line from the base to the object (refused before the fingers touch anything)."""
-        res = self._act(step, action)
-        for turned in moves.turned_grasps(action, self.body.base, obj.position):
-            if res.ok or not any(w in res.reason for w in ("reach", "no grasp pose")):
-                return res
-            res = self._act(step, turned)
-        return res
-
     def carry(self, step: Step, to: list) -> None:
-        """Lift the held object clear of everything and travel high, keeping the hand's
-        orientation, before the place descends: the world's free moves avoid no obstacle."""
+        """Lift the held object clear and travel high, the hand as it is, before the place
+        descends: the world's free moves avoid no obstacle."""
         name = self._arm(step)
         state = self.arm_state(name)
         tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
@@ -288,14 +281,15 @@ class Executor:
 
     def _place(self, step: Step, sv: Survey) -> str:
         o, loc = step.artifact or "", step.location or ""
-        centre = sv.centres.get(loc)
-        if centre is None:
+        if (centre := sv.centres.get(loc)) is None:
             raise StepFailed(step, f"no centre known for {short(loc)}")
         part, approach = self.grasps.get(o) or (ex.grasp_part(sv.constraints.get(o, {}), "lateral"), "lateral")
         action = ex.place_action(self._arm(step), centre, centre[2], part, approach)
         self.carry(step, list(action.position))
         self.feel()  # where it goes down: what a restart looks at if this agent dies now
-        res = self._act(step, action)
+        res = self.perform(step, action)
+        if not res.ok and ex.NO_POSE[1] in res.reason:  # still held: PMK said the arm reaches there
+            raise StepFailed(step, f"the place failed: {res.reason}", unreached=("place", action.position))
         if not res.ok and "stuck" in res.reason:
             # open wide and let go before the arm moves on, or it drags the object along
             self.world.act(self.body.robot, act.Gripper(arm=self._arm(step), open=True))
@@ -331,7 +325,7 @@ class Executor:
         res: act.ActionResult | None = None
         for arm in arms:
             for push in pushes:
-                res = self._act(step, ex.push_action(self.body.arm_names.get(arm or ""), push))
+                res = self.perform(step, ex.push_action(self.body.arm_names.get(arm or ""), push))
                 if res.ok or "reach" not in res.reason:
                     break
             if res is None or res.ok or "reach" not in res.reason:
@@ -353,14 +347,12 @@ class Executor:
         return f"{short(o)} pushed {moved * 100:.1f} cm by the {short(step.arm)}, clear of {short(loc)}"
 
     def _holds(self, step: Step, o: str | None) -> None:
-        gripper = self.body.grippers.get(step.arm or "")
-        if not gripper:
+        if not (gripper := self.body.grippers.get(step.arm or "")):
             return
         g = URIRef(gripper)
         rows = self.k.ask("sparql", {"query": "SELECT ?o WHERE { <%s> <%s> ?o }" % (g, PMK.holds)}).answers
-        remove = [(g, PMK.holds, URIRef(r["o"])) for r in rows if isinstance(r.get("o"), str)]
-        add = [(g, PMK.holds, URIRef(o))] if o else []
-        self.k.assert_facts(add=add, remove=remove)
+        self.k.assert_facts(add=[(g, PMK.holds, URIRef(o))] if o else [],
+                            remove=[(g, PMK.holds, URIRef(r["o"])) for r in rows if isinstance(r.get("o"), str)])
 
     # --- the mobile base ----------------------------------------------------------------------
     def _navigate(self, step: Step, sv: Survey) -> str:
@@ -369,7 +361,7 @@ class Executor:
         if pose is None:
             raise StepFailed(step, f"no station known for {short(to)}")
         self.tuck()
-        res = self._act(step, act.Drive(pose=pose))
+        res = self.perform(step, act.Drive(pose=pose))
         if not res.ok:
             raise StepFailed(step, f"the base did not get there: {res.reason}")
         self.body.base = list(res.base or pose)
@@ -443,8 +435,7 @@ class Executor:
         self.pose_facts = [t for t in self.pose_facts if t not in old] + new
 
     def located_at(self, o: str, place: str) -> None:
-        node = URIRef(o)
-        self.k.assert_facts(add=[(node, PMK.locatedAt, URIRef(place))])
+        self.k.assert_facts(add=[(URIRef(o), PMK.locatedAt, URIRef(place))])
 
     def set_literal(self, s: str, p: URIRef, value: object) -> None:
         self.k.assert_facts(add=[(URIRef(s), p, Literal(value))])

@@ -24,7 +24,10 @@ from pmk_net.planning.session import Session, instances, prepare
 from pmk_net.planning.tasks import Task, attribute
 from pmk_net.vocab import IOC, PMK, individual, short
 
-__all__ = ["Mission", "Outcome"]
+__all__ = ["Mission", "Outcome", "MAX_CORRECTIONS"]
+
+#: replans after a corrected reach, on top of the failures' own (each adds a fact: no loop)
+MAX_CORRECTIONS = 4
 
 
 @dataclass
@@ -46,6 +49,7 @@ class Mission:
         self.status: dict[str, str] = {}
         self.wait_turn = wait_turn
         self.place: str | None = None  # where a mobile base stands now, as a planning place
+        self.prefer: str | None = None  # the target the previous robot's goal holds
 
     def iri(self) -> str:
         return individual(self.world, self.robot)
@@ -89,6 +93,7 @@ class Mission:
         for t in targets:
             for s in surfaces:
                 if self.ask("spatial", {"subject": t, "relation": "on", "object": s}).answers:
+                    self.prefer = t
                     self.say(f"  PMK: spatial(subject={short(t)}, relation=on, object={short(s)}) holds "
                              f"in the shared knowledge: {short(self.robot)}'s turn")
                     return True
@@ -146,7 +151,7 @@ class Mission:
     # --- planning and execution ---------------------------------------------------------------
     def plan(self) -> Session:
         s = prepare(self.ask, self.task, world=self.world, robot=self.iri(),
-                    robot_class=str(IOC[self.cls]), place=self.place)
+                    robot_class=str(IOC[self.cls]), place=self.place, prefer=self.prefer)
         print_transcript(s.inquiry.transcript, self.say)
         print_plan(s.plan, self.say)
         if self.scope.mobile:
@@ -214,7 +219,7 @@ class Mission:
             self.say(f"  {'resuming: ' if restarted else ''}{why} in the shared knowledge: "
                      f"my part is done")
             return self.reached(why)
-        replans, done = 0, 0
+        replans, done, corrections = 0, 0, 0
         while True:
             try:
                 s = self.plan()
@@ -237,6 +242,10 @@ class Mission:
             except StepFailed as exc:
                 self.say(f"  ✗ {step_line(i, exc.step)}: {exc.why}")
                 self.set_status(owner, "failed")
+                if self.correct(exc) and corrections < MAX_CORRECTIONS:
+                    corrections += 1  # knowledge was wrong and now is not: not a replan's worth
+                    self.say(f"  replanning with the corrected knowledge ({corrections}/{MAX_CORRECTIONS})")
+                    continue
                 if replans >= self.max_replans:
                     return self.fail(f"gave up after {replans} replans: {exc.why}", replans, done)
                 replans += 1
@@ -246,6 +255,18 @@ class Mission:
             except PmkError as exc:
                 return self.fail(f"{type(exc).__name__}: {exc}", replans, done)
             return self.succeed(s, replans, done)
+
+    def correct(self, exc: StepFailed) -> bool:
+        """An arm that found no pose where PMK said it reaches: that is knowledge now (a
+        pmk:UnreachedPose in this agent's graph, which overrules the arm's map near the point),
+        so the replan tries another arm or another way. True when it corrected something."""
+        if exc.unreached is None or not exc.step.arm:
+            return False
+        kind, p = exc.unreached
+        self.k.assert_facts(add=ex.unreached_facts(self.world, exc.step.arm, kind, p, exc.why))
+        self.say(f"  PMK corrected: {short(exc.step.arm)} does not reach ({p[0]:.3f}, {p[1]:.3f}, "
+                 f"{p[2]:.3f}) for a {kind} {'place' if kind == 'place' else 'grasp'} (pmk:UnreachedPose)")
+        return True
 
     def succeed(self, s: Session, replans: int, done: int) -> Outcome:
         for st in self.scope.subtasks:

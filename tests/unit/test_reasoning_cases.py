@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import itertools
+import math
 
 import pytest
 from rdflib import Literal
 
 from pmk_net.reasoning import answer
 from pmk_net.vocab import IOC, PMK
-from test_reasoning_scene import (CASE1, CASE2, ONTO, arm_reaches, box_of, context, num,
+from test_reasoning_scene import (CASE1, CASE2, ONTO, arm_reaches, box_of, context, map_reaches, num,
                                   region_centre, robot_pose, w)
 
 RIGHT, LEFT = IOC.YuMi_RightArm, IOC.YuMi_LeftArm
@@ -117,42 +118,71 @@ def test_occupied_region_named_and_free():
     assert drinks[0]["occupied_by"] == [str(w("wineglass01"))]
 
 
+def grasp_ways(cls: str, b) -> list[tuple[str, list]]:
+    """Where the tool goes for each grasp part of the class: lateral on the axis at the part's
+    height; top on the rim (8 points around), 2 cm below the top (planning/execute.py)."""
+    out = []
+    for part in ONTO.objects(IOC[cls], PMK.hasGraspPart):
+        h, ways = num(part, PMK.graspHeight), {str(a) for a in ONTO.objects(part, PMK.approach)}
+        cx, cy = (b[0] + b[3]) / 2, (b[1] + b[4]) / 2
+        if "top" in ways:
+            r = min(b[3] - b[0], b[4] - b[1]) / 2 - num(part, PMK.graspWidth) / 2
+            z = b[2] + h - min(0.02, h / 2)
+            out.append(("top", [(cx + r * math.cos(k * math.pi / 4), cy + r * math.sin(k * math.pi / 4), z)
+                                for k in range(8)]))
+        if "lateral" in ways:
+            out.append(("lateral", [(cx, cy, b[2] + h)]))
+    return out
+
+
 @pytest.mark.parametrize("objects,target", [(CASE1, "wineglass01"), (CASE2, "cup01"),
                                             (CASE1, "can01"), (CASE2, "wineglass01")])
-def test_reachability_grasping_from_workspace_geometry(objects, target):
+def test_reachability_grasping_follows_the_arms_maps(objects, target):
+    """The YuMi's arms by their sampled-IK map at the grasp points; TIAGo (no map) by its
+    workspace geometry."""
     got = answer(context(objects), "robot-reachability-grasping", {"artifact": target})
     (_, cls, pos, yaw), = [o for o in objects if o[0] == target]
     b = box_of(cls, pos, yaw)
-    point = ((b[0] + b[3]) / 2, (b[1] + b[4]) / 2)
+    ways = grasp_ways(cls, b)
     expect = {(str(w("yumi")), str(arm)) for arm in (RIGHT, LEFT)
-              if arm_reaches(arm, robot_pose("yumi"), point)}
+              if any(map_reaches(arm, robot_pose("yumi"), p, kind) for kind, pts in ways for p in pts)}
+    point = ((b[0] + b[3]) / 2, (b[1] + b[4]) / 2)
     expect |= {(str(w("tiago")), str(IOC.TIAGo_Arm))
                for _ in [0] if arm_reaches(IOC.TIAGo_Arm, robot_pose("tiago"), point)}
     assert {(a["robot"], a["arm"]) for a in got.answers} == expect
     assert len(got.explanation) >= 3
 
 
-def test_case1_right_arm_reaches_the_glass_in_the_box_left_does_not():
-    arms = {a["arm"] for a in answer(context(CASE1), "robot-reachability-grasping",
+def test_the_shipped_glass_in_the_box_is_reached_by_the_right_arm_and_the_fixtures_is_not():
+    """As the world's own IK finds (tests/reach_truth.py: True at the shipped scene's
+    (0.305, 0.42), False at this fixture's (0.295, 0.30), 0.3 m from the shoulder: a lateral
+    grasp from the shoulder cannot fold in that close; measured 2026-12-17)."""
+    shipped = [o for o in CASE1 if o[0] not in ("box01", "wineglass01")] + [
+        ("box01", "Box", (0.305, 0.34, 0.765), 0.0), ("wineglass01", "WineGlass", (0.305, 0.42, 0.775), 0.0)]
+    arms = {a["arm"] for a in answer(context(shipped), "robot-reachability-grasping",
                                      {"artifact": "wineglass01"}).answers}
-    assert str(RIGHT) in arms and str(LEFT) not in arms
+    assert str(RIGHT) in arms
+    fixture = {a["arm"] for a in answer(context(CASE1), "robot-reachability-grasping",
+                                        {"artifact": "wineglass01"}).answers}
+    assert str(RIGHT) not in fixture
 
 
 def _placements(ctx, arm):
     return answer(ctx, "robot-reachability-placement", {"arm": str(arm), "robot": "yumi"})
 
 
+PLACE_HEIGHT = 0.086   # the tool above the surface when a stem grasped 0.08 up is released 6 mm up
+
+
 @pytest.mark.parametrize("arm", [RIGHT, LEFT])
-def test_reachability_placement_from_workspace_geometry(arm):
+def test_reachability_placement_follows_the_arms_map(arm):
     ctx = context(CASE1)
     got = {(a["region"], a["surface"]) for a in _placements(ctx, arm).answers}
-    declared = {r for ws in ONTO.objects(arm, PMK.hasWorkspaceRegion)
-                for r in ONTO.objects(ws, PMK.containsRegion)}
     expect = set()
     for ident, cls, pos, yaw in CASE1:
         for region in ONTO.objects(IOC[cls], PMK.hasPlacementRegion):
             c = region_centre(cls, pos, yaw, region)
-            if arm_reaches(arm, robot_pose("yumi"), c) or region in declared:
+            if map_reaches(arm, robot_pose("yumi"), (c[0], c[1], c[2] + PLACE_HEIGHT), "place"):
                 expect.add((str(region), str(w(ident))))
     assert got == expect
 

@@ -45,7 +45,8 @@ COMMON = [
     ("smalltable01", "SmallTable", (-0.01, 0.40, 0.765), 0.0),
     ("servingtable01", "ServingTable", (-0.70, 0.30, 0.0), 0.0),
 ]
-ROBOTS = [("yumi", "YuMi", (0.0, 0.0, 0.0), math.pi / 2), ("tiago", "TIAGo", (-1.30, 0.30, 0.0), 0.0)]
+# the YuMi is bolted on the mainTable (0.765 high), as in the shipped scenes
+ROBOTS = [("yumi", "YuMi", (0.0, 0.0, 0.765), math.pi / 2), ("tiago", "TIAGo", (-1.30, 0.30, 0.0), 0.0)]
 # the smallTable's drinks region is at its centre + (0, 0.10): (-0.01, 0.50); its top is 0.89
 CASE1 = COMMON + [("wineglass01", "WineGlass", (0.295, 0.30, 0.775), 0.0),
                   ("can01", "Can", (-0.01, 0.50, 0.89), 0.3)]
@@ -115,6 +116,36 @@ def arm_reaches(arm: URIRef, robot_pose, point) -> bool:
                 and num(region, PMK.minY) <= by <= num(region, PMK.maxY)):
             return True
     return False
+
+
+def map_reaches(arm: URIRef, robot_pose, point, kind: str) -> bool:
+    """The arm's reachability map read plainly (numpy, not pmk_net): the point in the base
+    frame, the grid's eight corners around it weighted trilinearly, at least half reached."""
+    import json
+
+    import numpy as np
+
+    side = str(ONTO.value(arm, PMK.armSide))
+    with np.load(ONTOLOGY_DIR / str(ONTO.value(arm, PMK.reachabilityMap))) as data:
+        about = json.loads(str(data["about"]))
+        shape = tuple(about["grid"]["shape"])
+        grid = np.unpackbits(data[f"{side}/{kind}"])[: int(np.prod(shape))].reshape(shape)
+    bx, by = base_frame(robot_pose, point)
+    b = (bx, by, point[2] - robot_pose[0][2])
+    origin, step = about["grid"]["origin"][side], about["grid"]["step"]
+    f = [(b[a] - origin[a]) / step[a] for a in range(3)]
+    if any(v < 0 or v > shape[a] - 1 for a, v in enumerate(f)):
+        return False
+    total = 0.0
+    for corner in np.ndindex(2, 2, 2):
+        idx, weight = [], 1.0
+        for a in range(3):
+            i = min(int(f[a]), shape[a] - 2) + corner[a]
+            t = f[a] - min(int(f[a]), shape[a] - 2)
+            weight *= t if corner[a] else 1 - t
+            idx.append(i)
+        total += weight * grid[tuple(idx)]
+    return total >= 0.5
 
 
 def region_centre(surface_cls: str, pos, yaw: float, region: URIRef) -> tuple[float, float, float]:

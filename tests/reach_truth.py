@@ -1,0 +1,69 @@
+"""Whether the world itself finds a grasp or place pose for a YuMi arm at a point: the answer
+the reachability tests compare PMK's with (the world's own IK and grasp recipe, on the real
+pybullet twin, with nothing on the table but the table: reach is the arm's, collisions the
+world's business at execution). No test lives here."""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+from pmk_net.geometry import rotation_z
+
+SCENE = """
+[world]
+name = "reach"
+[[object]]
+id = "mainTable"
+class = "MainTable"
+tag = 6
+position = [0.0, 0.3825, 0.0]
+[[robot]]
+id = "yumi"
+class = "YuMi"
+position = [0.0, 0.0, 0.765]
+yaw = 1.5707963267948966
+[customer]
+position = [-1.8, 2.2, 0.0]
+"""
+
+
+@functools.lru_cache(maxsize=1)
+def world():
+    from pmk_net.sim.scene import parse_scene
+    from pmk_net.sim.world import World
+
+    return World(parse_scene(SCENE, "reach.toml"))
+
+
+def world_reaches(side: str, kind: str, point) -> bool:
+    """The world's verdict for the YuMi's ``side`` arm: a ``lateral`` or ``top`` grasp with its
+    tool point at ``point`` (world frame), or a ``place`` of an object held by a lateral grasp."""
+    from pmk_net.sim import motion
+    from pmk_net.sim.grasping import choose_grasp, grasp_frames
+    from pmk_net.wire.actions import Grasp
+
+    w = world()
+    robot = w.robot("yumi")
+    arm = robot.arm(side)
+    robot.reset({**robot.q(), **dict(zip(arm.joints, arm.home))})
+    g = np.array(point, dtype=float)
+    if kind in ("lateral", "top"):
+        a = Grasp(arm=side, mode=kind, position=tuple(g), width=0.008, lift=0.12)
+        return choose_grasp(w, robot, arm, grasp_frames(robot, arm, a, g), g, kind == "top", 0.12, 0.008) is not None
+    held = grasp_frames(robot, arm, Grasp(arm=side, mode="lateral", position=tuple(g), width=0.008, lift=0.12), g)
+    for R_held in held:
+        for t in (0.0, 0.4, -0.4, 0.8, -0.8, 1.2, -1.2):
+            R = rotation_z(t) @ R_held
+            if motion.approach_config(robot, arm, g + np.array([0, 0, 0.10]), R, [g], tries=1, world=w) is not None:
+                return True
+    return False
+
+
+def base_point(world_point, base=(0.0, 0.0, 0.765), yaw=math.pi / 2):
+    """A world point in the YuMi's base frame (x forward, y left)."""
+    dx, dy, dz = (world_point[k] - base[k] for k in range(3))
+    c, s = math.cos(yaw), math.sin(yaw)
+    return c * dx + s * dy, -s * dx + c * dy, dz
