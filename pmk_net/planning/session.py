@@ -20,7 +20,7 @@ from pmk_net.planning.solve import plan
 from pmk_net.planning.tasks import Scope, Task
 from pmk_net.vocab import world_ns
 
-__all__ = ["Session", "prepare", "instances", "goal_of"]
+__all__ = ["Session", "prepare", "instances", "goal_of", "choose_target"]
 
 
 
@@ -57,8 +57,26 @@ def goal_of(scope: Scope, find: Callable[[str], list[str]], target: str | None =
     return Goal(artifact=target, surface=surfaces[0])
 
 
+def choose_target(inq: Inquiry, targets: list[str], robot: str, *, mobile: bool = False,
+                  prefer: str | None = None) -> str:
+    """Of several individuals of the task's class, the one to serve: ``prefer`` (the one the
+    previous robot's goal holds) when it is one of them; else, for a robot that does not drive
+    there, the first that an arm of ``robot`` reaches (PMK's robot-reachability-grasping, asked
+    and kept in the transcript); else the first."""
+    if prefer in targets:
+        return prefer
+    if len(targets) < 2 or mobile:
+        return targets[0]
+    inq.step = "0. which of them to serve: one that an arm reaches"
+    for t in targets:
+        if inq("robot-reachability-grasping", artifact=t, robot=robot):
+            return t
+    return targets[0]
+
+
 def prepare(ask: Callable[[str, dict], Any], task: Task, *, world: str, robot: str,
-            robot_class: str, search: str = "astar", place: str | None = None) -> Session:
+            robot_class: str, search: str = "astar", place: str | None = None,
+            prefer: str | None = None) -> Session:
     """Ask PMK the paper's questions for ``robot``'s part of ``task`` and plan it."""
     inq = Inquiry(ask)
     scope = task.scope({robot_class})
@@ -67,6 +85,7 @@ def prepare(ask: Callable[[str, dict], Any], task: Task, *, world: str, robot: s
     targets = instances(inq, world, task.target_class)
     if not targets:
         raise MissingFact(task.target_class, "perceived individual (the task's target)")
+    targets = [choose_target(inq, targets, robot, mobile=scope.mobile, prefer=prefer)]
     goal = goal_of(scope, lambda c: instances(inq, world, c), targets[0])
     customer = None
     if scope.served:  # the place's individual (w:customer) where known, else its class
