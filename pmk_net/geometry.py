@@ -25,7 +25,7 @@ from pmk_net.errors import GeometryError
 __all__ = [
     "check_array", "check_transform", "transform", "invert", "apply", "rotation_z",
     "yaw_of", "rotation_angle", "quat_to_matrix", "matrix_to_quat", "pose_to_transform",
-    "look_at", "Intrinsics", "Frame", "box_aabb", "cylinder_aabb",
+    "look_at", "Intrinsics", "Frame", "box_aabb", "cylinder_aabb", "tag_mount",
 ]
 
 ArrayLike = Sequence[float] | np.ndarray
@@ -126,6 +126,30 @@ def yaw_of(R: ArrayLike) -> float:
     """
     R = check_array("R", R, (3, 3))
     return math.atan2(R[1, 0], R[0, 0])
+
+
+def tag_mount(normal: ArrayLike) -> np.ndarray:
+    """The rotation of a tag stuck on a face with outward ``normal`` (object frame): its z is
+    the normal; on a side face its y points up (the tag reads upright from in front) and its
+    x is ``up x normal``; on a top or bottom face its x runs along the object's x.
+
+    >>> tag_mount([0, 0, 1]).tolist() == np.eye(3).tolist()
+    True
+    >>> tag_mount([0, -1, 0]).round(6).tolist()  # the front face: x along x, y up
+    [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]
+    """
+    n = check_array("normal", normal, (3,))
+    length = float(np.linalg.norm(n))
+    if not length > 1e-9:
+        raise GeometryError(f"normal: expected a non-zero vector, got {n.tolist()}")
+    z = n / length
+    if abs(z[2]) > 0.9:  # a top or bottom face: x along the object's x
+        x = np.array([1.0, 0.0, 0.0]) - z[0] * z
+    else:
+        x = np.cross([0.0, 0.0, 1.0], z)
+    x /= np.linalg.norm(x)
+    R = np.column_stack([x, np.cross(z, x), z])
+    return R + 0.0  # no -0.0 entries
 
 
 def rotation_angle(Ra: ArrayLike, Rb: ArrayLike) -> float:

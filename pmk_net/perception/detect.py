@@ -3,8 +3,9 @@
 The fixes measured in ../shared/NOTES.md are applied here: APRILTAG corner refinement with its
 half-pixel offset removed, a SUBPIX pass for tags too small for it, IPPE_SQUARE with an IPPE
 fallback when it returns NaN, and the choice between the two planar solutions by the face
-normal the caller expects (a tag on a top face points up); a pose whose normal is still off
-is rejected rather than believed.
+normal the caller expects (a tag on a top face points up; one on a side wall of an upright
+object points level, whatever the object's yaw); a pose whose normal is still off is rejected
+rather than believed.
 """
 
 from __future__ import annotations
@@ -146,11 +147,17 @@ class TagDetector:
         return None
 
     def pose(self, frame: Frame, det: Detection, tag_size: float,
-             expected_normal: np.ndarray | None = None) -> TagPose | Rejection:
+             expected_normal: np.ndarray | None = None, *,
+             mount: np.ndarray | None = None) -> TagPose | Rejection:
         """The pose of one detected tag of side ``tag_size`` metres, or why there is none.
 
-        ``expected_normal`` (world frame, default +z) picks the right one of the two planar
-        solutions and rejects a pose that matches neither.
+        ``mount`` is the tag's rotation in the frame of the upright object that carries it
+        (``pmk_net.geometry.tag_mount`` of the face normal the ontology gives): the object's
+        yaw is unknown, so a pose is plausible when its normal makes the mount normal's angle
+        with the vertical, and ``upright`` refines only the object's x, y, z and yaw.
+        Without ``mount``, ``expected_normal`` (world frame, default +z) is the normal itself.
+        Either picks the right one of the two planar solutions and rejects a pose that
+        matches neither.
         """
         if not tag_size > 0:
             raise PerceptionError(f"tag {det.tag_id}: expected a positive tag size, got "
@@ -158,15 +165,20 @@ class TagDetector:
         if det.side_px < self.min_side_px:
             return Rejection(det.tag_id, f"too small: {det.side_px:.1f} px across "
                                          f"(minimum {self.min_side_px:g})")
-        normal = np.array([0.0, 0.0, 1.0]) if expected_normal is None else \
-            np.asarray(expected_normal, float) / np.linalg.norm(expected_normal)
+        if mount is not None:
+            mount = np.asarray(mount, float).reshape(3, 3)
+            normal = mount[:, 2]
+        else:
+            normal = np.array([0.0, 0.0, 1.0]) if expected_normal is None else \
+                np.asarray(expected_normal, float) / np.linalg.norm(expected_normal)
         candidates = _solve(det.corners, frame.K, tag_size)
         if not candidates:
             return Rejection(det.tag_id, "no finite pose from solvePnP")
         best = None
         for tag2camera, err in candidates:
             tag2world = frame.camera2world @ tag2camera
-            angle = _angle(tag2world[:3, 2], normal)
+            z = tag2world[:3, 2]
+            angle = _tilt_difference(z, normal) if mount is not None else _angle(z, normal)
             if best is None or angle < best[0]:
                 best = (angle, tag2camera, tag2world, err)
         angle, tag2camera, tag2world, err = best
@@ -176,7 +188,11 @@ class TagDetector:
         if tag2camera[2, 3] <= 0:
             return Rejection(det.tag_id, "implausible pose: behind the camera")
         if self.upright:
-            tag2world, err = refine_upright(det.corners, frame, tag_size, tag2world, normal)
+            if mount is not None:
+                tag2world, err = refine_upright(det.corners, frame, tag_size, tag2world,
+                                                mount=mount)
+            else:
+                tag2world, err = refine_upright(det.corners, frame, tag_size, tag2world, normal)
             tag2camera = frame.world2camera @ tag2world
         limit = max(self.max_reprojection_px, self.max_reprojection_rel * det.side_px)
         if not err <= limit:
@@ -185,16 +201,19 @@ class TagDetector:
         return TagPose(det, tag2camera, tag2world, err)
 
     def poses(self, frame: Frame, tag_sizes: Mapping[int, float],
-              expected_normals: Mapping[int, np.ndarray] | None = None,
+              expected_normals: Mapping[int, np.ndarray] | None = None, *,
+              mounts: Mapping[int, np.ndarray] | None = None,
               ) -> tuple[list[TagPose], list[Rejection]]:
-        """Detect and estimate every tag of ``frame`` whose id has a size in ``tag_sizes``."""
+        """Detect and estimate every tag of ``frame`` whose id has a size in ``tag_sizes``
+        (``mounts``: a tag's rotation on its upright object, as :meth:`pose` takes it)."""
         found, rejected = [], []
         for det in self.detect(frame.rgb):
             if det.tag_id not in tag_sizes:
                 rejected.append(Rejection(det.tag_id, "not in the catalogue"))
                 continue
             normal = (expected_normals or {}).get(det.tag_id)
-            result = self.pose(frame, det, tag_sizes[det.tag_id], normal)
+            result = self.pose(frame, det, tag_sizes[det.tag_id], normal,
+                               mount=(mounts or {}).get(det.tag_id))
             (found if isinstance(result, TagPose) else rejected).append(result)
         return found, rejected
 
@@ -264,16 +283,24 @@ def _normal_frame(normal: np.ndarray) -> np.ndarray:
 
 
 def refine_upright(corners: np.ndarray, frame: Frame, tag_size: float, tag2world: np.ndarray,
-                   normal: np.ndarray, iterations: int = 8) -> tuple[np.ndarray, float]:
-    """Gauss-Newton on (x, y, z, yaw) with the tag's normal held at ``normal``;
-    returns ``tag2world`` and the RMS reprojection error in pixels."""
-    base = _normal_frame(normal)
-    local = base.T @ tag2world[:3, :3]
+                   normal: np.ndarray | None = None, iterations: int = 8, *,
+                   mount: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """Gauss-Newton on (x, y, z, yaw) with the tag's normal held at ``normal`` (world), or,
+    given ``mount``, with the tag's rotation ``rotation_z(yaw) @ mount``: the yaw of the
+    upright object that carries it. Returns ``tag2world`` and the RMS reprojection error in
+    pixels."""
+    if mount is not None:
+        pre, post = np.eye(3), np.asarray(mount, float)
+    elif normal is not None:
+        pre, post = _normal_frame(np.asarray(normal, float)), np.eye(3)
+    else:
+        raise PerceptionError("refine_upright: expected a normal or a mount")
+    local = pre.T @ tag2world[:3, :3] @ post.T
     params = np.array([*tag2world[:3, 3], math.atan2(local[1, 0], local[0, 0])])
     world2camera = frame.world2camera
 
     def residual(q: np.ndarray) -> np.ndarray:
-        T = transform(base @ rotation_z(q[3]), q[:3])
+        T = transform(pre @ rotation_z(q[3]) @ post, q[:3])
         return (reprojection(world2camera @ T, frame.K, tag_size) - corners).reshape(-1)
 
     steps = np.array([1e-5, 1e-5, 1e-5, 1e-5])
@@ -286,7 +313,8 @@ def refine_upright(corners: np.ndarray, frame: Frame, tag_size: float, tag2world
         if np.max(np.abs(delta[:3])) < 1e-7 and abs(delta[3]) < 1e-7:
             break
     r = residual(params)
-    return transform(base @ rotation_z(params[3]), params[:3]), float(np.sqrt(np.mean(r ** 2)))
+    return (transform(pre @ rotation_z(params[3]) @ post, params[:3]),
+            float(np.sqrt(np.mean(r ** 2))))
 
 
 def reprojection(tag2camera: np.ndarray, K: np.ndarray, tag_size: float) -> np.ndarray:
@@ -299,6 +327,12 @@ def reprojection(tag2camera: np.ndarray, K: np.ndarray, tag_size: float) -> np.n
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
     c = float(np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b)))
     return math.acos(max(-1.0, min(1.0, c)))
+
+
+def _tilt_difference(a: np.ndarray, b: np.ndarray) -> float:
+    """How far apart two directions' angles with the vertical are (what yaw cannot change)."""
+    tilt = lambda v: math.acos(max(-1.0, min(1.0, float(v[2] / np.linalg.norm(v)))))  # noqa: E731
+    return abs(tilt(a) - tilt(b))
 
 
 def _ids(ids: np.ndarray | None) -> list[int]:

@@ -6,8 +6,11 @@ which individual of which class, the tag's size and mounting, the class's size) 
 image and the frame's ``camera2world`` — never from the simulator.
 
 Mounting (docs/vocabulary.md): ``pmk:tagOffsetX/Y/Z`` is the tag centre from the centre of the
-object's bottom face, in the object's frame; the tag faces +z with its x axis along the
-object's x, so the object's yaw is the tag's.
+object's bottom face, in the object's frame, and ``pmk:tagNormalX/Y/Z`` the outward normal of
+the face it is stuck on (default +z, a top face). The tag's rotation on the object is
+``pmk_net.geometry.tag_mount(normal)``: on a top face its x runs along the object's x, on a side
+wall its y points up. The object stands upright, so its yaw follows from the tag's rotation
+and the mount, and its pose from the tag's through the offset.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import numpy as np
 from rdflib import Literal, URIRef
 
 from pmk_net.errors import PerceptionError
-from pmk_net.geometry import Frame, box_aabb, cylinder_aabb, rotation_z, yaw_of
+from pmk_net.geometry import Frame, box_aabb, cylinder_aabb, rotation_z, tag_mount, yaw_of
 from pmk_net.perception.detect import Rejection, TagDetector, TagPose
 from pmk_net.vocab import PMK, RDF
 
@@ -52,6 +55,7 @@ class TaggedObject:
     tag_offset: tuple[float, float, float]
     size: tuple[float, float, float]
     shape: str = "box"
+    tag_normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
 
     def __post_init__(self) -> None:
         if isinstance(self.tag, bool) or not isinstance(self.tag, int) or self.tag < 0:
@@ -63,6 +67,15 @@ class TaggedObject:
         if len(self.tag_offset) != 3:
             raise PerceptionError(f"{self.iri}: expected tag_offset (x, y, z), got "
                                   f"{self.tag_offset!r}")
+        if len(self.tag_normal) != 3 or not math.isclose(
+                math.hypot(*(float(v) for v in self.tag_normal)), 1.0, abs_tol=1e-3):
+            raise PerceptionError(f"{self.iri}: expected tag_normal as a unit vector (x, y, z), "
+                                  f"got {self.tag_normal!r}")
+
+    @property
+    def mount(self) -> np.ndarray:
+        """The tag's rotation in the object's frame."""
+        return tag_mount(self.tag_normal)
 
     @classmethod
     def of(cls, entry: Any, *, size: Sequence[float] | None = None,
@@ -75,16 +88,17 @@ class TaggedObject:
                        tag_offset=tuple(float(v) for v in entry.tag_offset),  # type: ignore
                        size=tuple(float(v) for v in (size if size is not None
                                                       else entry.size)),  # type: ignore
-                       shape=shape if shape is not None else getattr(entry, "shape", "box"))
+                       shape=shape if shape is not None else getattr(entry, "shape", "box"),
+                       tag_normal=tuple(float(v) for v in getattr(  # type: ignore[arg-type]
+                           entry, "tag_normal", (0.0, 0.0, 1.0))))
         except AttributeError as exc:
             raise PerceptionError(f"catalogue entry {entry!r}: missing {exc.name}") from None
 
     def object2world(self, tag2world: np.ndarray) -> tuple[np.ndarray, float]:
         """The bottom-face centre and yaw of the object carrying a tag at ``tag2world``."""
-        yaw = yaw_of(tag2world[:3, :3])
-        ox, oy, oz = self.tag_offset
-        mount = np.array([ox, oy, oz + TAG_THICKNESS])
-        return tag2world[:3, 3] - rotation_z(yaw) @ mount, yaw
+        yaw = yaw_of(tag2world[:3, :3] @ self.mount.T)
+        face = np.asarray(self.tag_offset, float) + TAG_THICKNESS * np.asarray(self.tag_normal)
+        return tag2world[:3, 3] - rotation_z(yaw) @ face, yaw
 
     def aabb(self, position: np.ndarray, yaw: float) -> tuple[np.ndarray, np.ndarray]:
         w, d, h = self.size
@@ -163,7 +177,8 @@ def observe(frame: Frame, detector: TagDetector, objects: Iterable[TaggedObject]
     what ``pmk:perceivedBy`` names.
     """
     by_tag = _by_tag(objects)
-    poses, rejected = detector.poses(frame, {t: o.tag_size for t, o in by_tag.items()})
+    poses, rejected = detector.poses(frame, {t: o.tag_size for t, o in by_tag.items()},
+                                     mounts={t: o.mount for t, o in by_tag.items()})
     seen, kept = [], []
     for tp in poses:
         obj = by_tag[tp.detection.tag_id]

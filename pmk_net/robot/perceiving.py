@@ -1,7 +1,10 @@
 """A robot's eyes: frames from the world, tags to observations, observations to its own deltas.
 
 What an agent may know before looking is the scene's catalogue (tag id → individual and class)
-and the class sizes in the ontology; every pose comes from an image.
+and the class sizes in the ontology; every pose comes from an image. Each frame also says where
+its camera was (a fixed camera's calibration, a moving one's forward kinematics): asserted as
+the camera's ``pmk:eyeX/Y/Z``, ``pmk:viewX/Y/Z`` and ``pmk:imageRightX/Y/Z``, so that PMK's
+``perception`` predicate can answer which camera covers what now.
 """
 
 from __future__ import annotations
@@ -10,10 +13,11 @@ import dataclasses
 import logging
 from typing import Any, Protocol
 
-from rdflib import Graph
+from rdflib import Graph, Literal, URIRef
 
+from pmk_net.robot.knowing import own_values
 from pmk_net.perception import Observation, Sensor, TagDetector, TaggedObject, Tracker, observe
-from pmk_net.vocab import short
+from pmk_net.vocab import PMK, short
 from pmk_net.wire.actions import Action, ActionResult
 
 __all__ = ["WorldLink", "Knowledge", "Eyes"]
@@ -48,6 +52,7 @@ class Eyes:
         self.detector = TagDetector()
         self.tracker = Tracker()
         self.frames = 0
+        self.camera_facts: dict[str, list] = {}
 
     def look(self, camera: str) -> dict[str, Observation]:
         """One frame of ``camera``: what it saw, asserted as this agent's facts."""
@@ -55,6 +60,7 @@ class Eyes:
         frame = dataclasses.replace(self.world.frame(camera), camera=sensor.iri)
         self.frames += 1
         seen = observe(frame, self.detector, self.objects, sensor)
+        self.assert_camera(sensor.iri, frame.camera2world)
         self.assert_observations(seen.observations)
         log.info("%s saw %s", camera, ", ".join(f"{short(o.iri)} {tuple(round(v, 3) for v in o.position)}"
                                               for o in seen.observations))
@@ -66,6 +72,26 @@ class Eyes:
         if not update.empty:
             self.knowledge.assert_facts(add=update.add, remove=update.remove,
                                         source=_source(update.source))
+
+    def assert_camera(self, sensor: str, camera2world: Any) -> None:
+        """Where ``sensor`` took its last frame, replacing what was asserted before."""
+        s = URIRef(sensor)
+        values = [*camera2world[:3, 3], *camera2world[:3, 2], *camera2world[:3, 0]]
+        props = [PMK.eyeX, PMK.eyeY, PMK.eyeZ, PMK.viewX, PMK.viewY, PMK.viewZ,
+                 PMK.imageRightX, PMK.imageRightY, PMK.imageRightZ]
+        new = [(s, p, Literal(round(float(v), 4) + 0.0)) for p, v in zip(props, values)]
+        if sensor not in self.camera_facts:  # what a life before a restart asserted
+            self.camera_facts[sensor] = [(s, p, o) for p in props
+                                         for o in own_values(self.knowledge, p).get(sensor, [])]
+        old = self.camera_facts[sensor]
+        add, remove = [t for t in new if t not in old], [t for t in old if t not in new]
+        if add or remove:
+            self.knowledge.assert_facts(add=add, remove=remove)
+        self.camera_facts[sensor] = new
+
+    def covering(self, args: dict) -> list[dict]:
+        """PMK's answer to which of the sensors covers ``args`` (artifact= or region=) now."""
+        return list(self.knowledge.ask("perception", args).answers)
 
     def look_all(self, cameras: list[str] | None = None) -> dict[str, Observation]:
         out: dict[str, Observation] = {}

@@ -2,7 +2,10 @@
 
 The base frame of every body is the centre of its bounding box (so pybullet's centre of mass
 and the geometry agree); the scene's pose is the centre of the bottom face. The fiducial is a
-massless child link on a fixed joint (``pmk_net.sim.tags.tag_visual``).
+massless child link on a fixed joint (``pmk_net.sim.tags.tag_visual``), on the face and at the
+mount point the ontology gives (``pmk:tagOffsetX/Y/Z``, ``pmk:tagNormalX/Y/Z``); a tag mounted
+beyond a body's side sits on a lip the body carries (``pmk_net.sim.tags.tab_box``), so no
+tag floats.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import pybullet
 from pmk_net.errors import SimulationError
 from pmk_net.geometry import matrix_to_quat, rotation_z
 from pmk_net.sim.scene import SceneObject
-from pmk_net.sim.tags import TAG_LIFT, tag_visual
+from pmk_net.sim.tags import tab_box, tag_link_pose, tag_visual
 
 __all__ = ["build_object", "COLOURS"]
 
@@ -30,7 +33,13 @@ Part = tuple[str, tuple[float, ...], tuple[float, float, float], float]  # kind,
 
 
 def _parts(obj: SceneObject) -> list[Part]:
-    """Primitive parts in the base frame (origin at the bounding box centre)."""
+    """Primitive parts in the base frame (origin at the bounding box centre), and a tag's lip."""
+    tab = tab_box(obj.size, obj.tag_offset, obj.tag_normal, obj.tag_size)
+    lip: list[Part] = [] if tab is None else [("box", tab[0], tab[1], 0.0)]
+    return _body_parts(obj) + lip
+
+
+def _body_parts(obj: SceneObject) -> list[Part]:
     w, d, h = obj.size
     z0 = -h / 2
     if obj.shape == "box":
@@ -102,14 +111,14 @@ def build_object(client: Any, obj: SceneObject) -> int:
     if col < 0 or vis < 0:
         raise SimulationError(f"{obj.id}: pybullet could not create its shapes")
     w, d, h = obj.size
-    ox, oy, oz = obj.tag_offset
+    link_pos, link_orn = tag_link_pose(obj.tag_offset, obj.tag_normal, h)
     x, y, z = obj.position
     tag = tag_visual(client, obj.tag, obj.tag_size)
     body = client.createMultiBody(
         baseMass=obj.mass, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis,
         basePosition=[x, y, z + h / 2], baseOrientation=matrix_to_quat(rotation_z(obj.yaw)).tolist(),
         linkMasses=[0.0], linkCollisionShapeIndices=[-1], linkVisualShapeIndices=[tag],
-        linkPositions=[[ox, oy, oz - h / 2 + TAG_LIFT]], linkOrientations=[[0, 0, 0, 1]],
+        linkPositions=[link_pos], linkOrientations=[link_orn],
         linkInertialFramePositions=[[0, 0, 0]], linkInertialFrameOrientations=[[0, 0, 0, 1]],
         linkParentIndices=[0], linkJointTypes=[pybullet.JOINT_FIXED], linkJointAxis=[[0, 0, 1]])
     if body < 0:

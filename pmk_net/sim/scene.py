@@ -47,7 +47,7 @@ Vec3 = tuple[float, float, float]
 ROBOT_CLASSES = ("YuMi", "TIAGo")
 SHAPES = ("box", "openBox", "cylinder", "stemmedGlass", "cup")
 _OBJECT_KEYS = {"id", "class", "tag", "position", "yaw", "size", "mass", "state", "friction",
-                "colour", "shape"}
+                "colour", "shape", "tag_offset", "tag_normal"}
 _ROBOT_KEYS = {"id", "class", "position", "yaw"}
 _CAMERA_KEYS = {"id", "position", "look_at", "width", "height", "fov", "near", "far"}
 _TOP_KEYS = {"world", "object", "robot", "customer", "camera", "region"}
@@ -77,6 +77,7 @@ class SceneObject:
     state: str | None = None
     tag_size: float = _DEFAULT_TAG
     tag_offset: Vec3 = (0.0, 0.0, 0.0)
+    tag_normal: Vec3 = (0.0, 0.0, 1.0)
     wall: float = _DEFAULT_WALL
     waist: float | None = None
 
@@ -140,7 +141,8 @@ class Scene:
         """What the world tells an agent: identities and sizes, never where an object is."""
         objs = tuple(CatalogueObject(id=o.id, iri=individual(self.world, o.id), cls=o.cls,
                                      class_iri=o.class_iri, tag=o.tag, tag_size=o.tag_size,
-                                     tag_offset=o.tag_offset, size=o.size, shape=o.shape)
+                                     tag_offset=o.tag_offset, size=o.size, shape=o.shape,
+                                     tag_normal=o.tag_normal)
                      for o in self.objects)
         robots = tuple(CatalogueRobot(id=r.id, cls=r.cls, position=r.position, yaw=r.yaw)
                        for r in self.robots)
@@ -286,12 +288,19 @@ def _object(file: str, i: int, e: dict[str, Any], facts: ClassFacts) -> SceneObj
                     "tagSize", positive=True)
     offset = tuple(_num(file, where, facts.value(cls, p, d), "tag offset")
                    for p, d in ((PMK.tagOffsetX, 0.0), (PMK.tagOffsetY, 0.0), (PMK.tagOffsetZ, size[2])))
+    normal = tuple(_num(file, where, facts.value(cls, p, d), "tag normal")
+                   for p, d in ((PMK.tagNormalX, 0.0), (PMK.tagNormalY, 0.0), (PMK.tagNormalZ, 1.0)))
+    if "tag_offset" in e or "tag_normal" in e:  # where this lab stuck this object's tag
+        offset = _vec(file, where, e, "tag_offset") if "tag_offset" in e else offset
+        normal = _vec(file, where, e, "tag_normal") if "tag_normal" in e else normal
+    if not abs(math.hypot(*normal) - 1.0) < 1e-3:
+        raise SceneError(file, where, f"tag normal as a unit vector, got {list(normal)}")
     return SceneObject(
         id=ident, cls=cls, class_iri=str(iri), tag=tag, position=_vec(file, where, e, "position"),
         yaw=_num(file, where, e.get("yaw", 0.0), "yaw"), size=size, shape=shape, mass=mass,
         static=static, material=facts.value(cls, PMK.hasMaterial),
         colour=e.get("colour", facts.value(cls, PMK.colour)), state=state, tag_size=tag_size,
-        tag_offset=offset,  # type: ignore[arg-type]
+        tag_offset=offset, tag_normal=normal,  # type: ignore[arg-type]
         wall=_num(file, where, facts.value(cls, PMK.wallThickness, _DEFAULT_WALL), "wallThickness", True),
         waist=_waist(facts, cls), **kw)
 

@@ -15,16 +15,53 @@ from typing import Any, Sequence
 import pybullet
 
 from pmk_net.errors import SimulationError
-from pmk_net.geometry import matrix_to_quat, rotation_z
+from pmk_net.geometry import matrix_to_quat, rotation_z, tag_mount
 from pmk_net.sim.camera import bullet
 
-__all__ = ["TAG_DIR", "tag_file", "tag_visual", "tagged_body", "TAG_LIFT"]
+__all__ = ["TAG_DIR", "tag_file", "tag_visual", "tagged_body", "TAG_LIFT", "tag_link_pose",
+           "TAB_THICKNESS", "tab_box"]
 
 TAG_DIR = Path(__file__).resolve().parent / "assets" / "tags"
 #: the tag plate's thickness: the quad floats this far above its face. Under EGL (Mesa) 0.2 mm
 #: z-fought with a box top at 1 m, 1 mm still with a cylinder cap, 2 mm did not. Perception
 #: adds the same thickness (pmk_net.perception.observe.TAG_THICKNESS) from tag to object.
 TAG_LIFT = 0.002
+#: the plate a tag mounted beyond a body's side sits on (a crate's lip): this thick, and this
+#: much wider than the tag on every side
+TAB_THICKNESS = 0.005
+_TAB_MARGIN = 0.005
+
+
+def tag_link_pose(offset: Sequence[float], normal: Sequence[float],
+                  height: float) -> tuple[list[float], list[float]]:
+    """Where the tag's link sits in a body's base frame (its bounding-box centre): the mount
+    point ``offset`` (from the bottom-face centre) lifted ``TAG_LIFT`` along the face's
+    ``normal``, turned by :func:`pmk_net.geometry.tag_mount`; (position, quaternion)."""
+    n = [float(v) for v in normal]
+    pos = [float(o) + TAG_LIFT * k for o, k in zip(offset, n)]
+    pos[2] -= height / 2
+    return pos, matrix_to_quat(tag_mount(n)).tolist()
+
+
+def tab_box(size: Sequence[float], offset: Sequence[float], normal: Sequence[float],
+            tag_size: float) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None:
+    """The lip a tag on a top face needs when its square reaches beyond the body's footprint:
+    (half extents, centre in the base frame), from the body's side out under the tag, its top
+    at the mount height; None when the body's own top carries the tag (or it is on a side)."""
+    w, d, h = (float(v) for v in size)
+    ox, oy, oz = (float(v) for v in offset)
+    if float(normal[2]) < 0.99:
+        return None
+    r = tag_size / 2 + _TAB_MARGIN
+    if abs(ox) + r <= w / 2 + 1e-9 and abs(oy) + r <= d / 2 + 1e-9:
+        return None
+    lo_x, hi_x = (min(ox - r, w / 2), ox + r) if ox > w / 2 else \
+        ((ox - r, max(ox + r, -w / 2)) if ox < -w / 2 else (ox - r, ox + r))
+    lo_y, hi_y = (min(oy - r, d / 2), oy + r) if oy > d / 2 else \
+        ((oy - r, max(oy + r, -d / 2)) if oy < -d / 2 else (oy - r, oy + r))
+    half = ((hi_x - lo_x) / 2, (hi_y - lo_y) / 2, TAB_THICKNESS / 2)
+    centre = ((hi_x + lo_x) / 2, (hi_y + lo_y) / 2, oz - TAB_THICKNESS / 2 - h / 2)
+    return half, centre
 
 
 def tag_file(tag_id: int) -> Path:
@@ -61,12 +98,14 @@ def tag_visual(client: Any, tag_id: int, size_m: float,
 def tagged_body(client: Any, *, shape: str, size: Sequence[float], position: Sequence[float],
                 yaw: float, tag_id: int, tag_size: float,
                 tag_offset: Sequence[float] | None = None, mass: float = 0.0,
-                rgba: Sequence[float] = (0.6, 0.6, 0.6, 1.0)) -> int:
+                rgba: Sequence[float] = (0.6, 0.6, 0.6, 1.0),
+                tag_normal: Sequence[float] = (0.0, 0.0, 1.0)) -> int:
     """An upright box (``size`` = width, depth, height) or cylinder (diameter, _, height)
     standing with its bottom-face centre at ``position``, with a tag on its top face.
 
     ``tag_offset`` is the tag centre from the bottom-face centre, in the body's frame
-    (``pmk:tagOffsetX/Y/Z``; default: centred on the top face).
+    (``pmk:tagOffsetX/Y/Z``; default: centred on the top face), ``tag_normal`` the outward
+    normal of the face it is stuck on (``pmk:tagNormalX/Y/Z``).
     The tag is a massless child link on a fixed joint, so it moves with the body.
     """
     api = bullet(client)
@@ -81,7 +120,8 @@ def tagged_body(client: Any, *, shape: str, size: Sequence[float], position: Seq
                                     rgbaColor=list(rgba))
     else:
         raise SimulationError(f"shape: expected 'box' or 'cylinder', got {shape!r}")
-    ox, oy, oz = (float(v) for v in (tag_offset if tag_offset is not None else (0, 0, h)))
+    link_pos, link_orn = tag_link_pose(tag_offset if tag_offset is not None else (0, 0, h),
+                                       tag_normal, h)
     tag = tag_visual(client, tag_id, tag_size)
     # the base's frame is the body's centre; the tag link sits on the top face
     return api.createMultiBody(
@@ -89,7 +129,7 @@ def tagged_body(client: Any, *, shape: str, size: Sequence[float], position: Seq
         basePosition=[position[0], position[1], position[2] + h / 2],
         baseOrientation=matrix_to_quat(rotation_z(yaw)).tolist(),
         linkMasses=[0.0], linkCollisionShapeIndices=[-1], linkVisualShapeIndices=[tag],
-        linkPositions=[[ox, oy, oz - h / 2 + TAG_LIFT]], linkOrientations=[[0, 0, 0, 1]],
+        linkPositions=[link_pos], linkOrientations=[link_orn],
         linkInertialFramePositions=[[0, 0, 0]], linkInertialFrameOrientations=[[0, 0, 0, 1]],
         linkParentIndices=[0], linkJointTypes=[pybullet.JOINT_FIXED],
         linkJointAxis=[[0, 0, 1]])

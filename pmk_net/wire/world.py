@@ -60,6 +60,8 @@ class CatalogueObject:
     tag_offset: Vec3
     size: Vec3
     shape: str
+    #: the outward normal of the face the tag is stuck on, object frame (+z: a top face)
+    tag_normal: Vec3 = (0.0, 0.0, 1.0)
 
     @classmethod
     def from_dict(cls, m: Mapping[str, Any]) -> "CatalogueObject":
@@ -67,7 +69,8 @@ class CatalogueObject:
                    cls=_get(m, "cls", str, "a class name"), class_iri=_get(m, "class_iri", str, "an IRI"),
                    tag=_get(m, "tag", int, "a tag id"), tag_size=_num(m, "tag_size"),
                    tag_offset=_vec(m, "tag_offset"), size=_vec(m, "size"),
-                   shape=_get(m, "shape", str, "a shape name"))
+                   shape=_get(m, "shape", str, "a shape name"),
+                   tag_normal=_vec(m, "tag_normal") if "tag_normal" in m else (0.0, 0.0, 1.0))
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -12,6 +12,7 @@ import pytest
 
 from pmk_net.perception import Sensor, TaggedObject, TagDetector, Tracker, observe
 from pmk_net.perception.observe import yaw_difference
+from pmk_net.sim.tags import tab_box
 from pmk_net.vocab import IOC, individual
 from pmk_net.wire.actions import Look
 
@@ -112,10 +113,13 @@ def test_a_third_scene_is_perceived_from_images_only(world, monkeypatch):
         # small tags far away are mostly wrong in depth: ~1 % of the range at 20 px
         assert err < 0.015, (o.iri, err)
         assert yaw_difference(o.yaw, g["yaw"]) < math.radians(2), o.iri
-        # the perceived box agrees with the simulator's AABB of the body
+        # the perceived box agrees with the simulator's AABB of the body (but for the lip a
+        # box's rim tag sits on: it sticks out along the box's y)
         lo, hi = g["aabb"]
-        assert np.abs(np.subtract(o.aabb_min, lo)).max() < 0.03, o.iri
-        assert np.abs(np.subtract(o.aabb_max, hi)).max() < 0.03, o.iri
+        spec = scene.object(o.iri.rsplit("/", 1)[1])
+        axes = [0, 2] if tab_box(spec.size, spec.tag_offset, spec.tag_normal, spec.tag_size) else [0, 1, 2]
+        assert np.abs(np.subtract(o.aabb_min, lo))[axes].max() < 0.03, o.iri
+        assert np.abs(np.subtract(o.aabb_max, hi))[axes].max() < 0.03, o.iri
     assert np.median(errors) < 0.005, errors
     assert update.source == {"sensor": sensor.iri, "algorithm": sensor.algorithm}
     assert len(update.add) == 14 * len(scene.objects) and update.remove == []

@@ -12,6 +12,7 @@ import pytest
 from pmk_net.errors import BadArguments, SimulationError
 from pmk_net.sim import motion
 from pmk_net.sim.scene import load_scene
+from pmk_net.sim.tags import tab_box
 from pmk_net.sim.world import World
 from pmk_net.wire.actions import Drive, Grasp, Handover, Home, Place, Push
 
@@ -42,7 +43,9 @@ def test_world_builds_every_scene_at_rest_where_the_scene_says(name: str) -> Non
             lo, hi = np.array(got["aabb"])
             want_lo, want_hi = np.array(obj.aabb())  # the scene's box: class sizes turned by its yaw
             assert hi[2] - lo[2] == pytest.approx(obj.size[2], abs=0.002), obj.id
-            axes = 1 if obj.shape == "cup" else 2  # a cup's handle sticks out along its y
+            # a cup's handle and the lip under a box's rim tag stick out along their y
+            lip = tab_box(obj.size, obj.tag_offset, obj.tag_normal, obj.tag_size) is not None
+            axes = 1 if obj.shape == "cup" or lip else 2
             assert hi[:axes] - lo[:axes] == pytest.approx(want_hi[:axes] - want_lo[:axes], abs=0.01), obj.id
         assert set(world.robots) == {r.id for r in scene.robots}
 
