@@ -16,6 +16,7 @@ by the known boxes, ``pmk_net.reasoning.coverage``).
 from __future__ import annotations
 
 import numpy as np
+from rdflib import URIRef
 
 from pmk_net.errors import MissingFact
 from pmk_net.reasoning import coverage
@@ -121,7 +122,7 @@ def _cover(kb: Kb, picked: list[dict], args: dict) -> str | None:
     keep = [i for i, iri in enumerate(loc.iris) if iri not in spare]
     blocking = coverage.occluders(kb, [loc.iris[i] for i in keep], loc.boxes[keep], kb.name)
     for d in picked:
-        cam = coverage.view_of(kb, d["sensor"])
+        cam = coverage.view_of(kb, URIRef(d["sensor"]))
         if isinstance(cam, str):
             d["covers"], d["coverage"] = None, cam
         else:

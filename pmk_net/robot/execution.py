@@ -17,7 +17,7 @@ from typing import Any, Callable
 
 from rdflib import Literal, URIRef
 
-from pmk_net.robot import moves
+from pmk_net.robot import looking, moves
 from pmk_net.robot.knowing import all_poses, pose_of
 from pmk_net.robot.perceiving import Eyes, WorldLink
 from pmk_net.errors import PmkError
@@ -75,19 +75,12 @@ class Executor:
         self.rest = {name: a.get("tcp_position") for name, a in (state.get("arms") or {}).items()}
         self.world_name = eyes.objects[0].iri.split("/world/")[1].split("/")[0] if eyes.objects else ""
         self.stations: dict[str, tuple[float, float, float]] = {}
+        self.looked: list[str] = []                      # where it looked, for the transcript
 
     # --- perception ------------------------------------------------------------------------
     def see(self, where: tuple[float, float, float] | None = None, want: str | None = None) -> dict:
-        """Look with the fixed cameras; when ``want`` is not among what they saw (or they see
-        nothing of ``where``), point the look camera at ``where`` if its arm is free."""
-        seen = self.eyes.look_all(list(self.body.fixed_cameras)) if self.body.fixed_cameras else {}
-        if where is not None and self.body.look_camera and (want is None or want not in seen):
-            if self.body.look_arm in self.held:
-                return seen
-            res = self.world.act(self.body.robot, act.Look(camera=self.body.look_camera, target=where))
-            if res.ok:
-                seen.update(self.eyes.look(self.body.look_camera))
-        return seen
+        """The fixed cameras, and the look camera at ``where`` unless they saw ``want``."""
+        return looking.see(self, where, want)
 
     def home(self, step: Step, tcp: list | None = None) -> None:
         """Take the free arm out of the cameras' view without sweeping the table: up, then
@@ -214,6 +207,13 @@ class Executor:
     def look_at(self, where) -> dict:
         return self.see(where)
 
+    def find(self, o: str, near, region: str | None = None) -> dict:
+        """Look until ``o`` is seen (``pmk_net.robot.looking.find``)."""
+        last = self.last_seen(o)
+        height = last.aabb_max[2] - last.aabb_min[2] if last is not None else 0.0
+        return looking.find(self, lambda seen: o in seen, near=tuple(near), what=short(o),
+                            region=region, height=height)
+
     # --- one step ---------------------------------------------------------------------------
     def run(self, step: Step, sv: Survey) -> str:
         """Carry out ``step``; the perceived outcome, or :class:`StepFailed`."""
@@ -302,8 +302,7 @@ class Executor:
         self.held.pop(step.arm or "", None)
         self._holds(step, None)
         self.home(step, res.tcp_position)
-        seen = self.see(tuple(centre), want=o)
-        obs = seen.get(o)
+        obs = self.find(o, (centre[0], centre[1], centre[2] + looking.AIM_ABOVE), region=loc).get(o)
         if obs is None:
             raise StepFailed(step, f"after placing, no camera sees {short(o)} at {short(loc)}")
         half = sv.halves.get(loc, 0.05)

@@ -13,7 +13,7 @@ from typing import Any, Callable
 
 from rdflib import Graph, URIRef
 
-from pmk_net.robot import resume
+from pmk_net.robot import looking, resume
 from pmk_net.robot.execution import Executor, StepFailed
 from pmk_net.robot.knowing import all_poses, pose_of, rows, status_facts, task_ended
 from pmk_net.robot.report import print_plan, print_transcript, step_line
@@ -112,6 +112,7 @@ class Mission:
                     eyes.look(cam)
                 else:
                     self.scan(cam, f.destination or "")
+        self.search(self.task.target_class)
         if self.x.body.look_arm:
             # the arm that pointed its camera may now be over a table the next step needs
             self.x.stow(self.x.body.look_arm)
@@ -124,6 +125,15 @@ class Mission:
             if set(instances(Inquiry(self.k.ask), self.world, cls)) & set(seen):
                 return
         self.say(f"  ! {short(cls)} not seen by {cam}")
+
+    def search(self, cls: str) -> None:
+        """Active perception: when no instance of ``cls`` (the task's target) is perceived, look
+        for one over the workspace before any plan says it is missing."""
+        if not cls or instances(Inquiry(self.k.ask), self.world, cls):
+            return
+        self.say(f"  no {short(cls)} perceived: looking for one")
+        looking.find(self.x, lambda seen: bool(instances(Inquiry(self.k.ask), self.world, cls)),
+                     what=f"a {short(cls)}")
 
     def scan_targets(self) -> list[tuple[float, float, float]]:
         bx, by, yaw = self.x.body.base

@@ -53,11 +53,22 @@ class Eyes:
         self.tracker = Tracker()
         self.frames = 0
         self.camera_facts: dict[str, list] = {}
+        #: each camera's own image size, as the ontology gives it (pmk:imageWidth/Height)
+        self.sizes: dict[str, tuple[int, int]] = {}
+        for cam, iri in cameras.items():
+            w, h = (ontology.value(URIRef(iri), p) for p in (PMK.imageWidth, PMK.imageHeight))
+            if w is not None and h is not None:
+                self.sizes[cam] = (int(w), int(h))
 
-    def look(self, camera: str) -> dict[str, Observation]:
-        """One frame of ``camera``: what it saw, asserted as this agent's facts."""
+    def look(self, camera: str, scale: int = 1) -> dict[str, Observation]:
+        """One frame of ``camera``: what it saw, asserted as this agent's facts. ``scale`` > 1
+        asks for a frame that many times the camera's own size (a search look: small, far or
+        oblique tags are found at twice the pixels)."""
         sensor = self.sensors[camera]
-        frame = dataclasses.replace(self.world.frame(camera), camera=sensor.iri)
+        size = self.sizes.get(camera)
+        raw = (self.world.frame(camera, width=size[0] * scale, height=size[1] * scale)
+               if scale > 1 and size else self.world.frame(camera))
+        frame = dataclasses.replace(raw, camera=sensor.iri)
         self.frames += 1
         seen = observe(frame, self.detector, self.objects, sensor)
         self.assert_camera(sensor.iri, frame.camera2world)
