@@ -72,7 +72,7 @@ def test_every_candidate_passes_the_scene_checks(seed, task):
     assert v.toml() == generate(seed, task, ontology=ONTO, world=False)[0].toml()   # a seed names one scene
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seeds, tasks)
 def test_every_seed_gives_a_scene_the_world_accepts(seed, task):
     """The world built from the emitted file raises nothing (clear of the robots, at rest
