@@ -5,6 +5,7 @@ world's business at execution). No test lives here."""
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 
@@ -52,7 +53,14 @@ def world_reaches(side: str, kind: str, point) -> bool:
     g = np.array(point, dtype=float)
     if kind in ("lateral", "top"):
         a = Grasp(arm=side, mode=kind, position=tuple(g), width=0.008, lift=0.12)
-        return choose_grasp(w, robot, arm, grasp_frames(robot, arm, a, g), g, kind == "top", 0.12, 0.008) is not None
+        tries = [a]
+        if kind == "lateral":  # the agent's retries from other headings (robot/moves.turned_grasps)
+            ahead = math.atan2(g[1] - 0.0, g[0] - 0.0)
+            tries += [dataclasses.replace(a, approach=(math.cos(ahead + math.radians(t)),
+                                                       math.sin(ahead + math.radians(t)), 0.0))
+                      for t in (0, 30, -30, 60, -60)]
+        return any(choose_grasp(w, robot, arm, grasp_frames(robot, arm, t, g), g, kind == "top", 0.12, 0.008)
+                   is not None for t in tries)
     held = grasp_frames(robot, arm, Grasp(arm=side, mode="lateral", position=tuple(g), width=0.008, lift=0.12), g)
     for R_held in held:
         for t in (0.0, 0.4, -0.4, 0.8, -0.8, 1.2, -1.2):

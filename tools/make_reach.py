@@ -38,10 +38,17 @@ def main() -> None:
     ap.add_argument("--out", default=str(ROOT / "ontology" / "yumi-reach.npz"))
     ap.add_argument("--backend", choices=("auto", "pin", "numpy"), default="auto")
     ap.add_argument("--jobs", type=int, default=1, help="Processes (the machine has 2 cores, shared).")
+    ap.add_argument("--keep", default=None, help="A map file whose other kinds are kept as they are.")
     args = ap.parse_args()
     kinds = args.kinds.split(",")
     backend = ArmSolver("right", args.backend).backend
     maps = {kind: np.zeros(GRID.shape, dtype=bool) for kind in kinds}
+    if args.keep:
+        with np.load(args.keep) as old:
+            for key in old.files:
+                side, _, kind = key.partition("/")
+                if side == "right" and kind not in kinds:
+                    maps[kind] = np.unpackbits(old[key])[: int(np.prod(GRID.shape))].astype(bool).reshape(GRID.shape)
     jobs = [(kind, args.backend, k) for kind in kinds for k in range(GRID.shape[2])]
     t0 = time.monotonic()
     with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
@@ -49,7 +56,7 @@ def main() -> None:
             maps[kind][:, :, k] = level
             print(f"  {kind} z = {GRID.origin[2] + GRID.step[2] * k:.2f}: {int(level.sum())} points reached "
                   f"({secs:.0f} s; {time.monotonic() - t0:.0f} s in all)", flush=True)
-    for kind in kinds:
+    for kind in maps:
         print(f"{kind}: {int(maps[kind].sum())} of {maps[kind].size} points reached ({backend})")
     print(f"wrote {write_map(args.out, maps, GRID, backend=backend)}")
 

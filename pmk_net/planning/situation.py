@@ -204,7 +204,7 @@ def survey(inq: Inquiry, *, robot: str, target: str, mobile: bool = False,
     if not mobile:
         inq.step = "7. where each arm can place"
         for a in sorted(arms):
-            found = inq("robot-reachability-placement", arm=a, robot=robot)
+            found = inq("robot-reachability-placement", arm=a, robot=robot, artifact=target)
             place_reach[a] = [x["region"] for x in found]
             for x in found:
                 sv.note_region(x)

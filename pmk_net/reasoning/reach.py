@@ -40,7 +40,7 @@ from pmk_net.reasoning.spatial import rows_of
 from pmk_net.vocab import PMK, local_id, short
 
 __all__ = ["RobotArm", "robot_arms", "reaches", "SPEC_GRASP", "SPEC_PLACE", "run_grasping",
-           "run_placement", "find_arm", "grasp_points", "unreached", "PLACE_HEIGHT", "NEAR"]
+           "run_placement", "find_arm", "grasp_points", "unreached", "place_way", "PLACE_HEIGHT", "NEAR"]
 
 #: the tool's height above a surface when it sets a drink down there (a stem grasped 0.08
 #: above the glass's foot, released 6 mm up: planning.execute.place_action)
@@ -51,7 +51,7 @@ NEAR = 0.02
 
 SPEC_GRASP = {"artifact": Arg("individual", required=True), "robot": Arg("individual")}
 SPEC_PLACE = {"arm": Arg("individual", required=True, must_exist=False),
-              "robot": Arg("individual")}
+              "robot": Arg("individual"), "artifact": Arg("individual")}
 
 
 @dataclass(frozen=True)
@@ -217,11 +217,30 @@ def find_arm(kb: Kb, arm: URIRef, robot=None) -> list[RobotArm]:
     return hits
 
 
+def place_way(kb: Kb, artifact) -> tuple[str, float]:
+    """How ``artifact`` is held when it is set down, and the tool's height then above the
+    surface: by its first grasp part (a top grasp: the tool down on the rim, 2 cm below its top;
+    lateral: at the part's height), released 6 mm up (planning.execute.place_action); no
+    artifact or no grasp part: a lateral hold at :data:`PLACE_HEIGHT`."""
+    for part in kb.values(artifact, PMK.hasGraspPart) if artifact is not None else []:
+        h = kb.number(part, PMK.graspHeight)
+        if h is None:
+            continue
+        if "top" in {str(a) for a in kb.values(part, PMK.approach)}:
+            return "top", h - min(0.02, h / 2) + 0.006
+        return "place", h + 0.006
+    return "place", PLACE_HEIGHT
+
+
 def run_placement(ctx, kb: Kb, args: dict) -> Answer:
     hits = find_arm(kb, args["arm"], args["robot"])
     loc = locate(kb)
     regions, lines = placed_regions(kb, loc)
     tol, answers = Tolerances(), []
+    kind, height = place_way(kb, args.get("artifact"))
+    if args.get("artifact") is not None:
+        lines.append(f"{kb.name(args['artifact'])} set down held by a {'top' if kind == 'top' else 'lateral'} "
+                     f"grasp: the tool {height:.3f} m above the surface")
     for ra in hits:
         mapped = kb.text(ra.arm, PMK.reachabilityMap) is not None
         declared = set() if mapped else {r for ws in kb.values(ra.arm, PMK.hasWorkspaceRegion)
@@ -229,8 +248,8 @@ def run_placement(ctx, kb: Kb, args: dict) -> Answer:
         if not mapped and kb.number(ra.arm, PMK.reach) is None:
             raise MissingFact(kb.name(ra.arm), "pmk:reach (or pmk:reachabilityMap)")
         for pr in regions:
-            at = (pr.centre[0], pr.centre[1], pr.centre[2] + (PLACE_HEIGHT if mapped else 0.0))
-            ok, _, why = reaches(kb, ra, at, "place")
+            at = (pr.centre[0], pr.centre[1], pr.centre[2] + (height if mapped else 0.0))
+            ok, _, why = reaches(kb, ra, at, kind)
             if not ok and pr.region not in declared:
                 continue
             why = why if ok else "declared by pmk:containsRegion of its workspace"

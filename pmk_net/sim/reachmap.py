@@ -242,7 +242,13 @@ def reached(solver: ArmSolver, kind: str, g: Sequence[float], hints: dict | None
     toward /= np.linalg.norm(toward)
     lift = g + np.array([0.0, 0.0, LIFT])
     if kind == "lateral":
-        for n, R in enumerate(_lateral_frames(toward, (0.0, 0.5, -0.5))):
+        # the world's own frames (from the shoulder, turned either way), then those of the
+        # agent's retries while the arm cannot get there: headings around the line from the
+        # robot's base (robot/moves.turned_grasps: 0, ±30°, ±60°)
+        ahead = np.array([g[0], g[1], 0.0]) / max(1e-9, float(np.hypot(g[0], g[1])))
+        frames = _lateral_frames(toward, (0.0, 0.5, -0.5)) + _lateral_frames(
+            ahead, tuple(math.radians(t) for t in (0, 30, -30, 60, -60)))
+        for n, R in enumerate(frames):
             pre = g - R[:, 0] * _PRE
             if solver.approach(pre + np.array([0, 0, _RISE]), R, [pre, g, lift], hint=hints.setdefault(n, [None])):
                 return True

@@ -89,7 +89,7 @@ class GeoPmk:
         return [{"robot": W + "yumi", "arm": a} for a in self.w.arms
                 if self.w.reaches(a, self.w.things[artifact].xy)]
 
-    def robot_reachability_placement(self, arm: str, robot: str) -> list[dict]:
+    def robot_reachability_placement(self, arm: str, robot: str, artifact: str | None = None) -> list[dict]:
         return [{"region": r} for r, g in self.w.regions.items() if self.w.reaches(arm, g.xy)]
 
     def placement_region(self, artifact: str) -> list[dict]:

@@ -153,18 +153,16 @@ def test_reachability_grasping_follows_the_arms_maps(objects, target):
     assert len(got.explanation) >= 3
 
 
-def test_the_shipped_glass_in_the_box_is_reached_by_the_right_arm_and_the_fixtures_is_not():
-    """As the world's own IK finds (tests/reach_truth.py: True at the shipped scene's
-    (0.305, 0.42), False at this fixture's (0.295, 0.30), 0.3 m from the shoulder: a lateral
-    grasp from the shoulder cannot fold in that close; measured 2026-12-17)."""
+def test_the_glass_in_the_box_is_reached_by_the_right_arm_as_the_world_finds():
+    """At the shipped scene's (0.305, 0.42) and at this fixture's (0.295, 0.30), 0.3 m from the
+    shoulder: the world's own recipe (tests/reach_truth.py) reaches both, the second only from
+    another heading than the shoulder's, as the agent retries (measured 2026-12-17)."""
     shipped = [o for o in CASE1 if o[0] not in ("box01", "wineglass01")] + [
         ("box01", "Box", (0.305, 0.34, 0.765), 0.0), ("wineglass01", "WineGlass", (0.305, 0.42, 0.775), 0.0)]
-    arms = {a["arm"] for a in answer(context(shipped), "robot-reachability-grasping",
-                                     {"artifact": "wineglass01"}).answers}
-    assert str(RIGHT) in arms
-    fixture = {a["arm"] for a in answer(context(CASE1), "robot-reachability-grasping",
-                                        {"artifact": "wineglass01"}).answers}
-    assert str(RIGHT) not in fixture
+    for objects in (shipped, CASE1):
+        arms = {a["arm"] for a in answer(context(objects), "robot-reachability-grasping",
+                                         {"artifact": "wineglass01"}).answers}
+        assert str(RIGHT) in arms
 
 
 def _placements(ctx, arm):
