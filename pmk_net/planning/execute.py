@@ -154,13 +154,14 @@ def push_action(arm: str | None, push: Push) -> act.Push:
 
 def station(target: Sequence[float], surface: Pose, *, reach: tuple[float, float],
             clearance: float, start: Sequence[float], obstacles: Sequence[Pose] = (),
-            side_offset: float = 0.0) -> tuple[float, float, float]:
+            side_offset: float = 0.0, avoid: Sequence[Sequence[float]] = ()) -> tuple[float, float, float]:
     """A base pose ``(x, y, yaw)`` facing ``target`` from outside ``surface``, in arm's reach.
 
     ``reach`` is the (min, max) forward distance the arm handles; ``clearance`` the base's
     radius; ``side_offset`` where the arm sits left (+) or right (−) of the base's axis. Of the
     four sides of the surface, those free of ``obstacles`` and with a straight drive from
-    ``start`` clear of them come first, then the nearest.
+    ``start`` clear of them come first, then the nearest; a side within 5 cm of a pose in
+    ``avoid`` (one from which the arm found no pose) only when no other is left.
     """
     if not reach[0] < reach[1]:
         raise BadArguments(f"reach must be (min, max) with min < max, got {reach}")
@@ -182,10 +183,11 @@ def station(target: Sequence[float], surface: Pose, *, reach: tuple[float, float
         if any(_overlaps((bx, by), clearance, o) for o in (surface, *obstacles)):
             continue
         blocked = any(_crosses(start, (bx, by), clearance, o) for o in (surface, *obstacles))
-        found.append((blocked, math.hypot(bx - start[0], by - start[1]), (bx, by, yaw)))
+        tried = any(math.hypot(bx - a[0], by - a[1]) < 0.05 for a in avoid)
+        found.append((tried, blocked, math.hypot(bx - start[0], by - start[1]), (bx, by, yaw)))
     if not found:
         raise MissingFact("the surface", "side a mobile base can stand at within the arm's reach")
-    return min(found)[2]
+    return min(found)[3]
 
 
 def _crosses(a: Sequence[float], b: Sequence[float], r: float, o: Pose, n: int = 40) -> bool:

@@ -50,6 +50,7 @@ class Mission:
         self.wait_turn = wait_turn
         self.place: str | None = None  # where a mobile base stands now, as a planning place
         self.prefer: str | None = None  # the target the previous robot's goal holds
+        self.avoid: list = []  # base poses from which the arm found no pose
 
     def iri(self) -> str:
         return individual(self.world, self.robot)
@@ -182,7 +183,7 @@ class Mission:
                 self.x.stations[st.target] = ex.station(
                     drink.position, pose_of(self.k, surface), reach=self.x.body.reach,
                     clearance=self.x.body.clearance, start=self.x.body.base[:2],
-                    side_offset=self.x.body.side_offset, obstacles=furniture)
+                    side_offset=self.x.body.side_offset, obstacles=furniture, avoid=self.avoid)
             else:
                 c = pose_of_point(self.k, st.target)
                 here = ex.Pose(position=c, lo=(c[0] - 0.05, c[1] - 0.05, 0), hi=(c[0] + 0.05, c[1] + 0.05, 0.1))
@@ -276,6 +277,12 @@ class Mission:
         self.k.assert_facts(add=ex.unreached_facts(self.world, exc.step.arm, kind, p, exc.why))
         self.say(f"  PMK corrected: {short(exc.step.arm)} does not reach ({p[0]:.3f}, {p[1]:.3f}, "
                  f"{p[2]:.3f}) for a {kind} {'place' if kind == 'place' else 'grasp'} (pmk:UnreachedPose)")
+        if self.scope.mobile and self.place in self.x.stations:
+            # a mobile base tries another way: another side of the surface
+            self.avoid.append(self.x.stations.pop(self.place))
+            self.say(f"  not from base pose ({self.avoid[-1][0]:.2f}, {self.avoid[-1][1]:.2f}) again: "
+                     "another side of the surface")
+            self.place = None
         return True
 
     def succeed(self, s: Session, replans: int, done: int) -> Outcome:

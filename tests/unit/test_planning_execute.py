@@ -72,3 +72,15 @@ def test_a_station_faces_the_target_within_reach_and_clear_of_furniture() -> Non
         assert not (b.lo[0] - 0.35 < x < b.hi[0] + 0.35 and b.lo[1] - 0.35 < y < b.hi[1] + 0.35)
     with pytest.raises(BadArguments):
         station(target, table, reach=(0.8, 0.3), clearance=0.35, start=(0, 0))
+
+
+def test_a_station_the_arm_could_not_work_from_is_avoided_while_another_side_is_left() -> None:
+    table = box(-0.73, 0.22, 0.25, 0.35, 0.0, 0.76)
+    target = (-0.58, 0.22, 0.76)
+    first = station(target, table, reach=(0.3, 0.8), clearance=0.35, start=(-1.6, 1.2))
+    second = station(target, table, reach=(0.3, 0.8), clearance=0.35, start=(-1.6, 1.2), avoid=[first])
+    assert math.hypot(second[0] - first[0], second[1] - first[1]) > 0.2
+    fwd = (target[0] - second[0]) * math.cos(second[2]) + (target[1] - second[1]) * math.sin(second[2])
+    assert 0.3 <= fwd <= 0.8
+    for b in (table,):   # still outside the table by the base's radius
+        assert not (b.lo[0] - 0.35 < second[0] < b.hi[0] + 0.35 and b.lo[1] - 0.35 < second[1] < b.hi[1] + 0.35)
