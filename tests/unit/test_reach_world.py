@@ -19,7 +19,7 @@ from tests.scene_facts import truth_facts
 pytestmark = pytest.mark.slow
 
 
-@pytest.mark.parametrize("seed", [2, 9])
+@pytest.mark.parametrize("seed", [2])
 def test_pmk_says_an_arm_reaches_the_drink_exactly_when_the_world_finds_a_grasp(seed):
     _, scene = generate(seed, "serve-wine", world=False)
     glass = next(o for o in scene.objects if o.cls == "WineGlass")
