@@ -94,13 +94,13 @@ def starts(lo, hi, n, rng):
     return [np.zeros(len(lo))] + [rng.uniform(np.maximum(lo, -2.5), np.minimum(hi, 2.5)) for _ in range(n)]
 
 
-def check_map(n: int) -> None:
+def check_map(n: int, kinds: tuple[str, ...] = ("lateral", "top", "place")) -> None:
     from pmk_net.reasoning.reachmap import load_map
     from tests.reach_truth import base_point, world_reaches
 
     rng = np.random.default_rng(7)
     print(f"bench/ik.py --map — {platform.node()}, python {platform.python_version()}, {time.strftime('%Y-%m-%d')}")
-    for kind in ("lateral", "top", "place"):
+    for kind in kinds:
         agree = reached = 0
         t_map = t_world = 0.0
         wrong = []
@@ -130,9 +130,10 @@ def main() -> None:
     ap.add_argument("--targets", type=int, default=200)
     ap.add_argument("--restarts", type=int, default=4)
     ap.add_argument("--map", type=int, default=0, help="Check the shipped map at this many points a kind.")
+    ap.add_argument("--kinds", default="lateral,top,place", help="With --map: which ways of handling.")
     args = ap.parse_args()
     if args.map:
-        check_map(args.map)
+        check_map(args.map, tuple(args.kinds.split(",")))
         return
     rng = np.random.default_rng(1)
     kin, joints, tcp = own_arm()
