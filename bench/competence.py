@@ -11,6 +11,7 @@ of runs at a time and lets go between slices, so that others' tests get the mach
 Results go to a JSON-lines file as they come; ``--resume`` skips the runs already in it.
 
     .venv/bin/python bench/competence.py --seeds 1-40 [--task both] [--slice 4] [--resume]
+    .venv/bin/python bench/competence.py --seeds 1-40 --plan-only     (true poses, no processes)
 """
 
 from __future__ import annotations
@@ -113,6 +114,49 @@ def run_one(seed: int, task: str, out: Path, timeout: float) -> dict:
             "notes": list(variation.notes), **found}
 
 
+def plan_only(seeds: list[int], tasks: tuple[str, ...]) -> None:
+    """No processes and no lock: with every object's true pose and box as the facts (what
+    perfect perception would assert), does the YuMi's part plan? The reasoning and planning
+    layers' own share of the competence."""
+    from rdflib import Graph, Literal, URIRef
+
+    from pmk_net.knowledge.ontology import load_ontology
+    from pmk_net.planning.session import prepare
+    from pmk_net.planning.tasks import load_task
+    from pmk_net.reasoning import Context, answer
+    from pmk_net.sim.generate import generate
+    from pmk_net.vocab import IOC, PMK, RDF, individual
+
+    onto, failed = load_ontology(), []
+    names = {"serve-wine": "ServeWine", "serve-coffee": "ServeCoffee"}
+    for task in tasks:
+        for seed in seeds:
+            _, scene = generate(seed, task, ontology=onto, world=False)
+            g = Graph()
+            for o in scene.objects:
+                s = URIRef(individual(scene.world, o.id))
+                lo, hi = o.aabb()
+                g.add((s, RDF.type, URIRef(o.class_iri)))
+                for p, v in zip((PMK.positionX, PMK.positionY, PMK.positionZ, PMK.yaw, PMK.aabbMinX, PMK.aabbMinY,
+                                 PMK.aabbMinZ, PMK.aabbMaxX, PMK.aabbMaxY, PMK.aabbMaxZ), (*o.position, o.yaw, *lo, *hi)):
+                    g.add((s, p, Literal(float(v))))
+            for r in scene.robots:
+                s = URIRef(individual(scene.world, r.id))
+                g.add((s, RDF.type, IOC[r.cls]))
+                for p, v in zip((PMK.positionX, PMK.positionY, PMK.positionZ, PMK.yaw), (*r.position, r.yaw)):
+                    g.add((s, p, Literal(float(v))))
+            ctx = Context(world=scene.world, ontology=onto, facts=g)
+            try:
+                prepare(lambda q, a: answer(ctx, q, a), load_task(onto, names[task]), world=scene.world,
+                        robot=individual(scene.world, "yumi"), robot_class=str(IOC.YuMi))
+            except Exception as exc:  # noqa: BLE001 - every failure is a figure here
+                failed.append((seed, task, f"{type(exc).__name__}: {exc}"))
+    total = len(seeds) * len(tasks)
+    print(f"plan with true poses: {total - len(failed)}/{total}")
+    for seed, task, why in failed:
+        print(f"  seed {seed} {task}: {reason_class(why)}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", default="1-40")
@@ -122,7 +166,12 @@ def main() -> None:
     ap.add_argument("--out", default=str(ROOT / "logs" / "competence"))
     ap.add_argument("--timeout", type=float, default=600.0, help="Each demo's own --timeout.")
     ap.add_argument("--resume", action="store_true", help="Skip the runs already in the results file.")
+    ap.add_argument("--plan-only", action="store_true",
+                    help="No demo: does the YuMi's part plan with true poses? (no lock, seconds)")
     args = ap.parse_args()
+    if args.plan_only:
+        plan_only(seed_list(args.seeds), TASKS if args.task == "both" else (args.task,))
+        return
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results_file = out / "results.jsonl"

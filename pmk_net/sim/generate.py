@@ -248,7 +248,9 @@ def vary(seed: int, task: str, attempt: int = 0, layout: Layout | None = None) -
                               note=f"takes the region {region.label}"))
         occupied = region.label
         notes.append(f"{ident} ({cls}) takes {region.label}")
-    # the servingTable along the YuMi's left, its drinks region within the left arm's reach
+    # the servingTable along the YuMi's left, where its left arm can set the drink down on the
+    # drinks region, held as the task holds it (the arm's sampled-IK map: a lab sets its
+    # serving table within the robot's reach)
     shoulder = (-0.0725, 0.05355)
     main_lo, _ = _table_rect(main_at, main)
     sv_region = lay.regions("ServingTable", (0.0, 0.0))[0]
@@ -256,7 +258,7 @@ def vary(seed: int, task: str, attempt: int = 0, layout: Layout | None = None) -
         sx = rng.uniform(main_lo[0] - serving[0] / 2 - 0.06, main_lo[0] - serving[0] / 2 - 0.025)
         sy = rng.uniform(0.0, 0.40)
         c = (sx + sv_region.centre[0], sy + sv_region.centre[1])
-        if math.dist(c, shoulder) <= _SV_REACH:
+        if math.dist(c, shoulder) <= _SV_REACH and _left_sets_down(target_cls, c, serving[2], size[2]):
             break
     objects.insert(1, Placed("servingTable", "ServingTable", tags["ServingTable"], (sx, sy, 0.0),
                              note="along the YuMi's left"))
@@ -275,6 +277,18 @@ def vary(seed: int, task: str, attempt: int = 0, layout: Layout | None = None) -
                  f"the customer at ({cu[0]:.2f}, {cu[1]:.2f})")
     return Variation(seed=seed, task=task, attempt=attempt, objects=tuple(objects), tiago=(*t, tyaw),
                      customer=cu, box_side=where, blocker=blocker, occupied=occupied, notes=tuple(notes))
+
+
+def _left_sets_down(cls: str, at: tuple[float, float], top: float, drink_height: float) -> bool:
+    """Whether the YuMi's left arm (base at the origin, 0.765 up, facing +y) has a pose to set
+    a drink of ``cls`` down at ``at`` on a surface ``top`` high: a cup held by its rim (the top
+    map, the tool 2 cm below the rim, released 6 mm up), else by its stem (the place map at
+    reasoning.reach.PLACE_HEIGHT)."""
+    from pmk_net.reasoning.reach import PLACE_HEIGHT
+    from pmk_net.reasoning.reachmap import load_map
+
+    kind, height = ("top", drink_height - 0.02 + 0.006) if cls == "Cup" else ("place", PLACE_HEIGHT)
+    return load_map("yumi-reach.npz", "left", kind).reaches((at[1], -at[0], top + height - 0.765))
 
 
 def _inside(v: Variation, lay: Layout) -> None:
