@@ -3,8 +3,8 @@
 While the arm cannot get there (the world refuses before the fingers touch anything), the same
 grasp from other headings around the line from the base to the object (a lateral grasp's
 approach, a top grasp's closing: another rim point of a cup, whichever way its handle points).
-When the fingers closed on nothing, the object may have been nudged: look again, aim at where
-it is seen now, and try the headings again, at most :data:`LOOKS` times, before the step fails
+When the fingers closed on nothing, the object may have been nudged: take the hand away, look
+again, aim at where it is seen now, and try the headings again, at most :data:`LOOKS` times, before the step fails
 and the mission replans.
 """
 
@@ -46,6 +46,7 @@ def take(x: "Executor", step: "Step", action: act.Grasp, obj: ex.Pose, part: dic
     for look in range(1, LOOKS + 1):
         if res.ok or MISSED not in res.reason:
             break
+        x.stow(step.arm or "")  # the open hand, still by the object, would hide it from the cameras
         seen = x.see(obj.position, want=o).get(o)
         if seen is None:
             x.say(f"    the fingers closed on nothing and no camera sees {short(o)} now")
