@@ -289,7 +289,8 @@ class Executor:
         self.feel()  # where it goes down: what a restart looks at if this agent dies now
         res = self.perform(step, action)
         if not res.ok and ex.NO_POSE[1] in res.reason:  # still held: PMK said the arm reaches there
-            raise StepFailed(step, f"the place failed: {res.reason}", unreached=("place", action.position))
+            raise StepFailed(step, f"the place failed: {res.reason}",  # as PMK looks a place up (reach.place_way)
+                             unreached=("top" if approach == "top" else "place", action.position))
         if not res.ok and "stuck" in res.reason:
             # open wide and let go before the arm moves on, or it drags the object along
             self.world.act(self.body.robot, act.Gripper(arm=self._arm(step), open=True))

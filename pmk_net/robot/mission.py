@@ -276,7 +276,7 @@ class Mission:
         kind, p = exc.unreached
         self.k.assert_facts(add=ex.unreached_facts(self.world, exc.step.arm, kind, p, exc.why))
         self.say(f"  PMK corrected: {short(exc.step.arm)} does not reach ({p[0]:.3f}, {p[1]:.3f}, "
-                 f"{p[2]:.3f}) for a {kind} {'place' if kind == 'place' else 'grasp'} (pmk:UnreachedPose)")
+                 f"{p[2]:.3f}) with a {kind} pose (pmk:UnreachedPose)")
         if self.scope.mobile and self.place in self.x.stations:
             # a mobile base tries another way: another side of the surface
             self.avoid.append(self.x.stations.pop(self.place))

@@ -98,3 +98,22 @@ def test_a_missing_map_file_is_a_clear_error(tmp_path):
     ctx = Context(WORLD, onto, facts_of(CASE1, [("yumi", "YuMi", (0.0, 0.0, 0.765), math.pi / 2)]))
     with pytest.raises(MissingFact, match="nowhere.npz"):
         answer(ctx, "robot-reachability-grasping", {"artifact": "wineglass01"})
+
+
+def test_a_place_the_world_refused_is_off_the_list_for_that_hold_only(tmp_path):
+    """A cup held by its rim is set down with the top map at its rim height; the correction the
+    agent records for it (kind "top", the tool point it was refused) takes that region off the
+    arm's placements for a cup, and not for a glass held by its stem."""
+    onto = ontology_with(made_map(tmp_path))
+    robots = [("yumi", "YuMi", (0.0, 0.0, 0.765), math.pi / 2)]
+    objects = CASE1 + [("cup01", "Cup", (0.20, 0.10, 0.765), 0.0)]
+    ask = lambda extra, art: {a["region"]: a["centre"] for a in answer(  # noqa: E731
+        Context(WORLD, onto, facts_of(objects, robots, extra)), "robot-reachability-placement",
+        {"arm": str(IOC.YuMi_LeftArm), "artifact": art}).answers}
+    before = ask((), "cup01")
+    region, c = next(iter(sorted(before.items())))
+    cup_h = float(ONTO.value(IOC.Cup_Rim, PMK.graspHeight))
+    tool = (c[0] + 0.002, c[1] - 0.001, c[2] + cup_h - 0.02 + 0.006)   # where the world refused it
+    fix = unreached_facts(WORLD, str(IOC.YuMi_LeftArm), "top", tool, "the place pose … is out of reach")
+    assert region not in ask(fix, "cup01") and set(ask(fix, "cup01")) == set(before) - {region}
+    assert region in ask(fix, "wineglass01")
