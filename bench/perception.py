@@ -56,7 +56,7 @@ def run_one(scene_path: str, renderer: str, width: int, height: int, repeats: in
     scene = load_scene(scene_path)
     objects = [TaggedObject(tag=o.tag, iri=individual(scene.world, o.id), class_iri=o.class_iri,
                             tag_size=o.tag_size, tag_offset=o.tag_offset, size=o.size,
-                            shape=o.shape) for o in scene.objects]
+                            shape=o.shape, tag_normal=o.tag_normal) for o in scene.objects]
     detector = TagDetector(align=align)
     rows, render_s, perceive_s, rejected = [], [], [], []
     with World(scene, renderer=renderer) as world:

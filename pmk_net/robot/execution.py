@@ -116,8 +116,9 @@ class Executor:
         then the world's joint-space home, and rest there from now on, as at a first start."""
         state = self.arm_state(name)
         here, rot = state.get("tcp_position"), state.get("tcp_rotation")
-        if here and rot and lift:
-            self.world.act(self.body.robot, moves.raised(name, here, rot))
+        if here and rot and lift:  # up, drawn back over the base: home then sweeps nothing
+            for move in (moves.raised(name, here, rot), moves.retracted(name, here, self.body.base, rot)):
+                self.world.act(self.body.robot, move)
         res = self.world.act(self.body.robot, act.Home(arm=name or None))
         log.info("home %s: %s", name, res.reason or "ok")
         self.rest[name or "arm"] = self.arm_state(name).get("tcp_position")

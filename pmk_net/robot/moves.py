@@ -16,7 +16,7 @@ from typing import Sequence
 
 from pmk_net.wire.actions import Grasp, Move
 
-__all__ = ["keeping", "to_rest", "raised", "carries", "tucks", "presentations", "turned_grasps"]
+__all__ = ["keeping", "to_rest", "raised", "retracted", "carries", "tucks", "presentations", "turned_grasps"]
 
 Rotation = Sequence[Sequence[float]]
 
@@ -36,12 +36,23 @@ def raised(name: str | None, here: Sequence[float], rot: Rotation, by: float = 0
     return Move(arm=name, position=[here[0], here[1], here[2] + by], **keeping(rot))
 
 
+def retracted(name: str | None, here: Sequence[float], base: Sequence[float], rot: Rotation,
+              by: float = 0.15, keep: float = 0.6) -> Move:
+    """Up by ``by`` and drawn back toward the base ``(x, y, ...)``, to ``keep`` of the way out:
+    the world's joint-space home from there sweeps nothing the hand just put down."""
+    x, y = base[0] + keep * (here[0] - base[0]), base[1] + keep * (here[1] - base[1])
+    return Move(arm=name, position=[x, y, here[2] + by], **keeping(rot))
+
+
 def carries(name: str | None, tcp: Sequence[float], to: Sequence[float], rot: Rotation) -> list[tuple[Move, Move]]:
     """Straight up and straight over to above ``to``, at the highest travel first: a detour via
-    home swings a held object over the table."""
+    home swings a held object over the table. A hand already high above ``to`` (a carry that
+    ran on after its agent died) may also travel at its own height."""
     out = []
-    for lift in (0.12, 0.08, 0.05):  # the highest travel the arm reaches at both ends
-        high = max(to[2], tcp[2]) + lift
+    highs = [max(to[2], tcp[2]) + lift for lift in (0.12, 0.08, 0.05)]
+    if tcp[2] >= to[2] + 0.05:
+        highs.append(tcp[2])
+    for high in highs:  # the highest travel the arm reaches at both ends
         out.append((Move(arm=name, detour=False, position=[tcp[0], tcp[1], high], **keeping(rot)),
                     Move(arm=name, detour=False, position=[to[0], to[1], high], **keeping(rot))))
     return out

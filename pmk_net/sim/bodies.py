@@ -4,8 +4,8 @@ The base frame of every body is the centre of its bounding box (so pybullet's ce
 and the geometry agree); the scene's pose is the centre of the bottom face. The fiducial is a
 massless child link on a fixed joint (``pmk_net.sim.tags.tag_visual``), on the face and at the
 mount point the ontology gives (``pmk:tagOffsetX/Y/Z``, ``pmk:tagNormalX/Y/Z``); a tag mounted
-beyond a body's side sits on a lip the body carries (``pmk_net.sim.tags.tab_box``), so no
-tag floats.
+beyond a body's side sits on a lip the body carries (``pmk_net.sim.tags.tab_box``, drawn
+only: it has no collision shape), so no tag floats.
 """
 
 from __future__ import annotations
@@ -107,7 +107,11 @@ def _shapes(client: Any, parts: list[Part], rgba: tuple[float, ...]) -> tuple[in
 def build_object(client: Any, obj: SceneObject) -> int:
     """Create ``obj`` in ``client`` with its physical properties and its tag; the body id."""
     rgba = COLOURS.get((obj.colour or "").lower(), _DEFAULT_RGBA)
-    col, vis = _shapes(client, _parts(obj), rgba)
+    # the lip under a tag is drawn, not simulated: as a collision part it changed the box's
+    # contacts with the right arm during the pick, and the glass then fell over when placed on
+    # ST1 (2 of 2 demo runs; without it 2 of 2 served)
+    col, _ = _shapes(client, _body_parts(obj), rgba)
+    _, vis = _shapes(client, _parts(obj), rgba)
     if col < 0 or vis < 0:
         raise SimulationError(f"{obj.id}: pybullet could not create its shapes")
     w, d, h = obj.size

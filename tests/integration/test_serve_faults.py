@@ -29,8 +29,11 @@ from pmk_net.transport.simlink import SimClient
 pytestmark = pytest.mark.slow
 
 TASK = "ServeWine"
-#: kill points that passed in runs of 2026-12-14 (docs/reliability.md)
-DEFAULT_SEED = 2918
+#: the kill points that failed until the robots looked again after a place (issue 12: 1103,
+#: the YuMi killed carrying the glass to SV1; 31337, killed holding it, placed on ST1 after the
+#: restart); 2918 passed before (docs/reliability.md)
+DEFAULT_SEEDS = (1103, 31337)
+SEEDS = [int(os.environ["PMK_FAULT_SEED"])] if os.environ.get("PMK_FAULT_SEED") else list(DEFAULT_SEEDS)
 #: PMK_FAULT_VERBOSE=1 or 2: the restarted agents log at INFO or DEBUG
 VERBOSE = ["-v"] * int(os.environ.get("PMK_FAULT_VERBOSE", 0))
 
@@ -106,10 +109,9 @@ def done_steps(lines: list[str], action: str) -> int:
     return sum(1 for l in lines if l.strip().startswith("✓") and f". {action} " in l)
 
 
-def test_killed_agents_resume_the_serve_task(tmp_path: Path) -> None:
-    # a fixed default, so that CI repeats one run's kill points; PMK_FAULT_SEED=<n> tries others
-    # (seed 1103, the YuMi killed while carrying the glass to SV1, still fails: docs/reliability.md)
-    seed_value = int(os.environ.get("PMK_FAULT_SEED", DEFAULT_SEED))
+@pytest.mark.parametrize("seed_value", SEEDS)
+def test_killed_agents_resume_the_serve_task(tmp_path: Path, seed_value: int) -> None:
+    # fixed defaults, so that CI repeats these runs' kill points; PMK_FAULT_SEED=<n> tries others
     rng = random.Random(seed_value)
     print(f"\nkill points seed {seed_value} (PMK_FAULT_SEED={seed_value} repeats them)")
     world = f"faults{os.getpid()}"
@@ -135,6 +137,16 @@ def test_killed_agents_resume_the_serve_task(tmp_path: Path) -> None:
         with SimClient(world, ZenohOptions(connect=(seed,))) as sim:
             truth = sim.ground_truth()
             served, why = check_served(truth, load_task(load_ontology(), TASK).target_class)
+    except BaseException:
+        # for the reader of a failed run: where the simulator has the objects now
+        try:
+            with SimClient(world, ZenohOptions(connect=(seed,))) as sim:
+                print("objects at the failure (ground truth, for the reader): " + "; ".join(
+                    f"{k} {[round(v, 3) for v in o['position']]} up {[round(v, 2) for v in o['up']]}"
+                    for k, o in sorted(sim.ground_truth()["objects"].items())))
+        except Exception as exc:  # the failure itself is what the test reports
+            print(f"(no ground truth: {exc})")
+        raise
     finally:
         digests.halt.set()
         sup.stop()
