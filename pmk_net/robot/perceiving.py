@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-from typing import Any, Protocol
+from typing import Any, Callable, Protocol
 
 from rdflib import Graph, Literal, URIRef
 
+from pmk_net.geometry import Frame
 from pmk_net.robot.knowing import own_values
-from pmk_net.perception import Observation, Sensor, TagDetector, TaggedObject, Tracker, observe
+from pmk_net.perception import Observation, Perception, Sensor, TagDetector, TaggedObject, Tracker, observe
 from pmk_net.vocab import PMK, short
 from pmk_net.wire.actions import Action, ActionResult
 
@@ -59,6 +60,8 @@ class Eyes:
             w, h = (ontology.value(URIRef(iri), p) for p in (PMK.imageWidth, PMK.imageHeight))
             if w is not None and h is not None:
                 self.sizes[cam] = (int(w), int(h))
+        #: called with (frame, perception) after each look, e.g. to show it (robot/showing.py)
+        self.on_frame: Callable[[Frame, Perception], None] | None = None
 
     def look(self, camera: str, scale: int = 1) -> dict[str, Observation]:
         """One frame of ``camera``: what it saw, asserted as this agent's facts. ``scale`` > 1
@@ -73,6 +76,8 @@ class Eyes:
         seen = observe(frame, self.detector, self.objects, sensor)
         self.assert_camera(sensor.iri, frame.camera2world)
         self.assert_observations(seen.observations)
+        if self.on_frame is not None:
+            self.on_frame(frame, seen)
         log.info("%s saw %s", camera, ", ".join(f"{short(o.iri)} {tuple(round(v, 3) for v in o.position)}"
                                               for o in seen.observations))
         return {o.iri: o for o in seen.observations}
