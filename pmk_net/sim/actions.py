@@ -23,7 +23,7 @@ import numpy as np
 from pmk_net.errors import BadArguments
 from pmk_net.geometry import look_at, rotation_z
 from pmk_net.sim import motion
-from pmk_net.sim.grasping import choose_grasp, grasp_frames, rim_points, shoulder, unit
+from pmk_net.sim.grasping import choose_grasp, grasp_frames, held_point, rim_points, shoulder, unit
 from pmk_net.sim.robots import FINGER_WALL, Arm, Robot
 from pmk_net.wire.actions import (
     Action, ActionResult, Drive, Grasp, Gripper, Handover, Home, Look, Move, Place, Push, action_from_dict,
@@ -194,7 +194,7 @@ def _grasp(world: "World", robot: Robot, a: Grasp) -> Result:
             ai = replace(a, closing=radial.tolist()) if radial is not None else a
             plan = choose_grasp(world, robot, arm, grasp_frames(robot, arm, ai, rim), rim, top, lift, width)
             if plan is not None:
-                g, a = rim, ai
+                g, a = (rim if top else held_point(robot, plan[0], rim)), ai
                 break
         if plan is not None:
             break
@@ -283,7 +283,9 @@ def _place(world: "World", robot: Robot, a: Place) -> Result:
         return _result(False, why, a, robot, arm)
     _release(robot, arm)
     motion.set_fingers(world, robot, arm, arm.finger_open, steps=36)
-    back = robot.tcp_pose(arm)[0] - R[:, 0] * retreat if R[2, 0] > -0.7 else robot.tcp_pose(arm)[0]
+    # out the way the hand came in (a steep lateral hold too: straight up, its open fingers would
+    # run up the stem into the bowl and tip the glass over); a top grasp's is straight up anyway
+    back = robot.tcp_pose(arm)[0] - R[:, 0] * retreat if R[2, 0] > -0.95 else robot.tcp_pose(arm)[0]
     motion.line(world, robot, arm, back, R, pieces=2, tolerate_block=True)
     motion.line(world, robot, arm, back + np.array([0, 0, 0.08]), R, pieces=2, tolerate_block=True)
     still = motion.finger_contacts(robot, arm)

@@ -56,13 +56,32 @@ def grasp_frames(robot: Robot, arm: Arm, a: Grasp, g: np.ndarray) -> list[np.nda
         apps = [_rot_z(base, t) for t in (0.0, 0.5, -0.5)]
     frames = []
     for app in apps:
-        for pitch in (0.0, 0.35):  # tilt the approach down when the level one is out of reach
+        for pitch in PITCHES:  # tilt the approach down when the level one is out of reach
             d = app.copy()
             d[2] = 0.0
             d = unit(d, "approach") * math.cos(pitch) + np.array([0, 0, -math.sin(pitch)])
             for up in (1, -1):
                 frames.append(motion.tool_rotation(d, np.cross([0, 0, up], d)))
     return frames
+
+
+#: a lateral grasp's tilts of the approach below level (rad), tried in order: level, a little
+#: down when level is out of reach, and steeply down (57 degrees), which brings the wrist and
+#: forearm over the walls of a box the drink stands in (seeds 1, 3, 5 of the generated serve-wine
+#: layouts: no level or 0.35-rad pose kept the arm out of the box's walls; bench/competence.py)
+PITCHES = (0.0, 0.35, 1.0)
+#: a hold that steep sits this much lower on the grasp part: at the part's own height the
+#: gripper's body, 6 cm up the approach, runs into what overhangs the part (a wineglass's bowl
+#: 3 cm above its stem's grasp point: the glass was tipped 10 degrees and fell when set down)
+STEEP_DROP = 0.04
+
+
+def held_point(robot: Robot, R: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Where a two-finger hand's tool point goes for a lateral grasp aimed at ``g`` with
+    rotation ``R``: ``g``, or :data:`STEEP_DROP` lower for a steep approach."""
+    if robot.model.hand != FINGER_WALL and -0.95 < R[2, 0] < -0.7:
+        return g - np.array([0.0, 0.0, STEEP_DROP])
+    return g
 
 
 #: TIAGo's Hey5 hand, measured in its grasping frame from its links' boxes: the fingers form a
@@ -160,6 +179,8 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
             tcp, approach, back, rise = claw, R[:, 1], CLAW_GAP, 0.18
         elif wall:
             tcp, approach = _palm_point(world, R, g, width), R[:, 1]
+        elif not top:
+            tcp = held_point(robot, R, g)
         pre = tcp - approach * back
         above = pre + np.array([0, 0, rise])
         then = [pre, tcp, tcp + np.array([0.0, 0.0, lift])]
