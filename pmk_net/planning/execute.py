@@ -24,7 +24,7 @@ from pmk_net.vocab import PMK, RDF, RDFS, individual, short
 from pmk_net.wire import actions as act
 
 __all__ = ["Pose", "Push", "push_plan", "push_plans", "grasp_part", "grasp_action", "place_action",
-           "push_action", "station", "PUSH_MARGIN", "unreached_facts", "NO_POSE"]
+           "push_action", "station", "route", "PUSH_MARGIN", "unreached_facts", "NO_POSE"]
 
 #: what the world's reason says when an arm has no pose for a grasp or a place (sim/actions.py)
 NO_POSE = ("no grasp pose", "the place pose")
@@ -194,6 +194,53 @@ def _crosses(a: Sequence[float], b: Sequence[float], r: float, o: Pose, n: int =
     """Whether a base of radius ``r`` driving straight from a to b touches the box ``o``."""
     return any(_overlaps((a[0] + (b[0] - a[0]) * k / n, a[1] + (b[1] - a[1]) * k / n), r, o)
                for k in range(n + 1))
+
+
+def route(start: Sequence[float], goal: Sequence[float], clearance: float,
+          obstacles: Sequence[Pose] = (), margin: float = 0.08) -> list[tuple[float, float]]:
+    """Waypoints ``[..., goal]`` for a base of radius ``clearance`` from ``start`` to ``goal``
+    that drive straight between them clear of ``obstacles`` (boxes seen from above): straight
+    when that is clear, else the shortest way round by the corners of the boxes grown by
+    ``clearance + margin``. A box that holds ``start`` or ``goal`` within ``clearance`` (a base
+    already at its station) does not count for the legs leaving or reaching that point. No
+    clear way at all: ``[goal]`` (the straight drive, which stops if it bumps).
+
+    >>> table = Pose(position=(0.0, 0.0, 0.4), lo=(-0.5, -0.3, 0.0), hi=(0.5, 0.3, 0.8))
+    >>> route((-1.0, 0.0), (1.0, 0.0), 0.3, [table])
+    [(-0.88, -0.68), (0.88, -0.68), (1.0, 0.0)]
+    >>> route((-1.0, 1.0), (1.0, 1.0), 0.3, [table])
+    [(1.0, 1.0)]
+    """
+    s, g = (float(start[0]), float(start[1])), (float(goal[0]), float(goal[1]))
+    grow = clearance + margin
+    nodes = [s, g] + [(round(x, 4), round(y, 4)) for o in obstacles
+                      for x in (o.lo[0] - grow, o.hi[0] + grow) for y in (o.lo[1] - grow, o.hi[1] + grow)
+                      if not any(_overlaps((x, y), clearance, q) for q in obstacles)]
+
+    def clear(a, b) -> bool:
+        return not any(_crosses(a, b, clearance, o) for o in obstacles
+                       if not any(_overlaps(e, clearance, o) for e in (a, b) if e in (s, g)))
+
+    if clear(s, g):
+        return [g]
+    best, prev, todo = {0: 0.0}, {}, {0}
+    while todo:
+        i = min(todo, key=best.__getitem__)
+        todo.discard(i)
+        if i == 1:
+            break
+        for j in range(1, len(nodes)):
+            d = best[i] + math.dist(nodes[i], nodes[j])
+            if j != i and d < best.get(j, math.inf) and clear(nodes[i], nodes[j]):
+                best[j], prev[j] = d, i
+                todo.add(j)
+    if 1 not in prev:
+        return [g]
+    out, k = [], 1
+    while k != 0:
+        out.append(nodes[k])
+        k = prev[k]
+    return out[::-1]
 
 
 def unreached_facts(world: str, arm: str, kind: str, point: Sequence[float], why: str) -> list[tuple]:

@@ -76,6 +76,7 @@ class Executor:
         self.rest = {name: a.get("tcp_position") for name, a in (state.get("arms") or {}).items()}
         self.world_name = eyes.objects[0].iri.split("/world/")[1].split("/")[0] if eyes.objects else ""
         self.stations: dict[str, tuple[float, float, float]] = {}
+        self.furniture: list = []   # boxes seen when the stations were chosen: drives go round
         self.looked: list[str] = []                      # where it looked, for the transcript
 
     # --- perception ------------------------------------------------------------------------
@@ -362,6 +363,13 @@ class Executor:
         if pose is None:
             raise StepFailed(step, f"no station known for {short(to)}")
         self.tuck()
+        # round the furniture it knows of (a straight drive met tables: docs/benchmarks.md)
+        legs = ex.route(self.body.base[:2], pose[:2], self.body.clearance, self.furniture)
+        for (wx, wy), (nx, ny) in zip(legs, legs[1:]):
+            res = self.perform(step, act.Drive(pose=(wx, wy, math.atan2(ny - wy, nx - wx))))
+            if not res.ok:
+                raise StepFailed(step, f"the base did not get round to ({wx:.2f}, {wy:.2f}): {res.reason}")
+            self.body.base = list(res.base or (wx, wy, 0.0))
         res = self.perform(step, act.Drive(pose=pose))
         if not res.ok:
             raise StepFailed(step, f"the base did not get there: {res.reason}")

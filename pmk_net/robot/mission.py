@@ -173,6 +173,7 @@ class Mission:
         """Where the base must stand for each navigate step (from perceived poses)."""
         drink = pose_of(self.k, s.target)
         furniture = [p for iri, p in all_poses(self.k).items() if iri != s.target]
+        self.x.furniture = furniture   # what a drive goes round (execute.route)
         for st in s.plan.steps:
             if st.action != "navigate" or st.target is None:
                 continue
