@@ -55,13 +55,17 @@ def grasp_frames(robot: Robot, arm: Arm, a: Grasp, g: np.ndarray) -> list[np.nda
         base = _horizontal_from(robot, arm, g)
         apps = [_rot_z(base, t) for t in (0.0, 0.5, -0.5)]
     frames = []
-    for app in apps:
-        for pitch in PITCHES:  # tilt the approach down when the level one is out of reach
-            d = app.copy()
-            d[2] = 0.0
-            d = unit(d, "approach") * math.cos(pitch) + np.array([0, 0, -math.sin(pitch)])
-            for up in (1, -1):
-                frames.append(motion.tool_rotation(d, np.cross([0, 0, up], d)))
+    # each heading level, then tilted down when the level one is out of reach; the steep tilt
+    # only after every heading's gentler ones (first it took seed 4's glass, which a turned
+    # level hold had taken before, and the glass fell when set down)
+    for pitches in (PITCHES[:-1], PITCHES[-1:]):
+        for app in apps:
+            for pitch in pitches:
+                d = app.copy()
+                d[2] = 0.0
+                d = unit(d, "approach") * math.cos(pitch) + np.array([0, 0, -math.sin(pitch)])
+                for up in (1, -1):
+                    frames.append(motion.tool_rotation(d, np.cross([0, 0, up], d)))
     return frames
 
 
