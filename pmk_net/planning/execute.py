@@ -217,9 +217,14 @@ def route(start: Sequence[float], goal: Sequence[float], clearance: float,
                       for x in (o.lo[0] - grow, o.hi[0] + grow) for y in (o.lo[1] - grow, o.hi[1] + grow)
                       if not any(_overlaps((x, y), clearance, q) for q in obstacles)]
 
-    def clear(a, b) -> bool:
-        return not any(_crosses(a, b, clearance, o) for o in obstacles
-                       if not any(_overlaps(e, clearance, o) for e in (a, b) if e in (s, g)))
+    def gap(p, o: Pose) -> float:
+        return math.hypot(max(o.lo[0] - p[0], 0.0, p[0] - o.hi[0]), max(o.lo[1] - p[1], 0.0, p[1] - o.hi[1]))
+
+    def clear(a, b) -> bool:   # sampled every centimetre
+        n = max(2, int(math.dist(a, b) / 0.01))
+        near = [o for o in obstacles if not any(gap(e, o) < clearance for e in (a, b) if e in (s, g))]
+        return all(gap((a[0] + (b[0] - a[0]) * k / n, a[1] + (b[1] - a[1]) * k / n), o) > clearance
+                   for o in near for k in range(n + 1))
 
     if clear(s, g):
         return [g]

@@ -46,7 +46,7 @@ def test_a_route_keeps_the_base_clear_of_every_table_and_ends_at_the_goal(tables
     assert legs[-1] == (float(goal[0]), float(goal[1]))
     path = [tuple(start), *legs]
     straight = min(_path_gap([tuple(start), tuple(goal)], o) for o in tables)
-    if straight > R * math.sqrt(2) + 0.01:   # the module grows a box by a square of the radius
+    if straight > R * math.sqrt(2) + 0.01:   # clearly clear (the slack of an earlier square test)
         assert legs == [legs[-1]], "the straight drive was clear"
     elif len(legs) > 1:   # a way round was found: every leg clear of every table
         assert min(_path_gap(path, o) for o in tables) > R - 1e-6, legs
