@@ -17,11 +17,17 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
+from rdflib import Literal, URIRef
+
 from pmk_net.errors import BadArguments, MissingFact
+from pmk_net.vocab import PMK, RDF, RDFS, individual, short
 from pmk_net.wire import actions as act
 
 __all__ = ["Pose", "Push", "push_plan", "push_plans", "grasp_part", "grasp_action", "place_action",
-           "push_action", "station", "PUSH_MARGIN"]
+           "push_action", "station", "route", "PUSH_MARGIN", "unreached_facts", "NO_POSE"]
+
+#: what the world's reason says when an arm has no pose for a grasp or a place (sim/actions.py)
+NO_POSE = ("no grasp pose", "the place pose")
 
 #: how far beyond the region's edge an obstacle is pushed (the detection error is ~mm)
 PUSH_MARGIN = 0.015
@@ -148,13 +154,14 @@ def push_action(arm: str | None, push: Push) -> act.Push:
 
 def station(target: Sequence[float], surface: Pose, *, reach: tuple[float, float],
             clearance: float, start: Sequence[float], obstacles: Sequence[Pose] = (),
-            side_offset: float = 0.0) -> tuple[float, float, float]:
+            side_offset: float = 0.0, avoid: Sequence[Sequence[float]] = ()) -> tuple[float, float, float]:
     """A base pose ``(x, y, yaw)`` facing ``target`` from outside ``surface``, in arm's reach.
 
     ``reach`` is the (min, max) forward distance the arm handles; ``clearance`` the base's
     radius; ``side_offset`` where the arm sits left (+) or right (−) of the base's axis. Of the
     four sides of the surface, those free of ``obstacles`` and with a straight drive from
-    ``start`` clear of them come first, then the nearest.
+    ``start`` clear of them come first, then the nearest; a side within 5 cm of a pose in
+    ``avoid`` (one from which the arm found no pose) only when no other is left.
     """
     if not reach[0] < reach[1]:
         raise BadArguments(f"reach must be (min, max) with min < max, got {reach}")
@@ -176,13 +183,83 @@ def station(target: Sequence[float], surface: Pose, *, reach: tuple[float, float
         if any(_overlaps((bx, by), clearance, o) for o in (surface, *obstacles)):
             continue
         blocked = any(_crosses(start, (bx, by), clearance, o) for o in (surface, *obstacles))
-        found.append((blocked, math.hypot(bx - start[0], by - start[1]), (bx, by, yaw)))
+        tried = any(math.hypot(bx - a[0], by - a[1]) < 0.05 for a in avoid)
+        found.append((tried, blocked, math.hypot(bx - start[0], by - start[1]), (bx, by, yaw)))
     if not found:
         raise MissingFact("the surface", "side a mobile base can stand at within the arm's reach")
-    return min(found)[2]
+    return min(found)[3]
 
 
 def _crosses(a: Sequence[float], b: Sequence[float], r: float, o: Pose, n: int = 40) -> bool:
     """Whether a base of radius ``r`` driving straight from a to b touches the box ``o``."""
     return any(_overlaps((a[0] + (b[0] - a[0]) * k / n, a[1] + (b[1] - a[1]) * k / n), r, o)
                for k in range(n + 1))
+
+
+def route(start: Sequence[float], goal: Sequence[float], clearance: float,
+          obstacles: Sequence[Pose] = (), margin: float = 0.08) -> list[tuple[float, float]]:
+    """Waypoints ``[..., goal]`` for a base of radius ``clearance`` from ``start`` to ``goal``
+    that drive straight between them clear of ``obstacles`` (boxes seen from above): straight
+    when that is clear, else the shortest way round by the corners of the boxes grown by
+    ``clearance + margin``. A box that holds ``start`` or ``goal`` within ``clearance`` (a base
+    already at its station) does not count for the legs leaving or reaching that point. No
+    clear way at all: ``[goal]`` (the straight drive, which stops if it bumps).
+
+    >>> table = Pose(position=(0.0, 0.0, 0.4), lo=(-0.5, -0.3, 0.0), hi=(0.5, 0.3, 0.8))
+    >>> route((-1.0, 0.0), (1.0, 0.0), 0.3, [table])
+    [(-0.88, -0.68), (0.88, -0.68), (1.0, 0.0)]
+    >>> route((-1.0, 1.0), (1.0, 1.0), 0.3, [table])
+    [(1.0, 1.0)]
+    """
+    s, g = (float(start[0]), float(start[1])), (float(goal[0]), float(goal[1]))
+    grow = clearance + margin
+    nodes = [s, g] + [(round(x, 4), round(y, 4)) for o in obstacles
+                      for x in (o.lo[0] - grow, o.hi[0] + grow) for y in (o.lo[1] - grow, o.hi[1] + grow)
+                      if not any(_overlaps((x, y), clearance, q) for q in obstacles)]
+
+    def gap(p, o: Pose) -> float:
+        return math.hypot(max(o.lo[0] - p[0], 0.0, p[0] - o.hi[0]), max(o.lo[1] - p[1], 0.0, p[1] - o.hi[1]))
+
+    def clear(a, b) -> bool:   # sampled every centimetre
+        n = max(2, int(math.dist(a, b) / 0.01))
+        near = [o for o in obstacles if not any(gap(e, o) < clearance for e in (a, b) if e in (s, g))]
+        return all(gap((a[0] + (b[0] - a[0]) * k / n, a[1] + (b[1] - a[1]) * k / n), o) > clearance
+                   for o in near for k in range(n + 1))
+
+    if clear(s, g):
+        return [g]
+    best, prev, todo = {0: 0.0}, {}, {0}
+    while todo:
+        i = min(todo, key=best.__getitem__)
+        todo.discard(i)
+        if i == 1:
+            break
+        for j in range(1, len(nodes)):
+            d = best[i] + math.dist(nodes[i], nodes[j])
+            if j != i and d < best.get(j, math.inf) and clear(nodes[i], nodes[j]):
+                best[j], prev[j] = d, i
+                todo.add(j)
+    if 1 not in prev:
+        return [g]
+    out, k = [], 1
+    while k != 0:
+        out.append(nodes[k])
+        k = prev[k]
+    return out[::-1]
+
+
+def unreached_facts(world: str, arm: str, kind: str, point: Sequence[float], why: str) -> list[tuple]:
+    """The knowledge that ``arm`` found no ``kind`` pose at ``point`` (world frame) although PMK
+    said it reaches: a ``pmk:UnreachedPose`` that overrules the arm's map near the point.
+
+    >>> t = unreached_facts("lab", "https://w3id.org/pmk-net/ioclab#YuMi_LeftArm", "lateral",
+    ...                     (-0.2091, 0.16, 0.854), "no grasp pose")
+    >>> short(t[0][0]), len(t)
+    ('unreached-YuMi_LeftArm-lateral--209_160_854', 7)
+    """
+    mm = "_".join(str(int(round(float(c) * 1000))) for c in point)
+    node = URIRef(individual(world, f"unreached-{short(arm)}-{kind}-{mm}"))
+    return [(node, RDF.type, PMK.UnreachedPose), (node, PMK.unreachedBy, URIRef(arm)),
+            (node, PMK.reachKind, Literal(kind)),
+            *[(node, p, Literal(round(float(c), 4))) for p, c in zip((PMK.pointX, PMK.pointY, PMK.pointZ), point)],
+            (node, RDFS.comment, Literal(f"execution: {why}"))]

@@ -13,7 +13,7 @@ from typing import Any, Callable
 
 from rdflib import Graph, URIRef
 
-from pmk_net.robot import resume
+from pmk_net.robot import looking, resume
 from pmk_net.robot.execution import Executor, StepFailed
 from pmk_net.robot.knowing import all_poses, pose_of, rows, status_facts, task_ended
 from pmk_net.robot.report import print_plan, print_transcript, step_line
@@ -24,7 +24,10 @@ from pmk_net.planning.session import Session, instances, prepare
 from pmk_net.planning.tasks import Task, attribute
 from pmk_net.vocab import IOC, PMK, individual, short
 
-__all__ = ["Mission", "Outcome"]
+__all__ = ["Mission", "Outcome", "MAX_CORRECTIONS"]
+
+#: replans after a corrected reach, on top of the failures' own (each adds a fact: no loop)
+MAX_CORRECTIONS = 4
 
 
 @dataclass
@@ -46,6 +49,8 @@ class Mission:
         self.status: dict[str, str] = {}
         self.wait_turn = wait_turn
         self.place: str | None = None  # where a mobile base stands now, as a planning place
+        self.prefer: str | None = None  # the target the previous robot's goal holds
+        self.avoid: list = []  # base poses from which the arm found no pose
 
     def iri(self) -> str:
         return individual(self.world, self.robot)
@@ -89,6 +94,7 @@ class Mission:
         for t in targets:
             for s in surfaces:
                 if self.ask("spatial", {"subject": t, "relation": "on", "object": s}).answers:
+                    self.prefer = t
                     self.say(f"  PMK: spatial(subject={short(t)}, relation=on, object={short(s)}) holds "
                              f"in the shared knowledge: {short(self.robot)}'s turn")
                     return True
@@ -112,6 +118,7 @@ class Mission:
                     eyes.look(cam)
                 else:
                     self.scan(cam, f.destination or "")
+        self.search(self.task.target_class)
         if self.x.body.look_arm:
             # the arm that pointed its camera may now be over a table the next step needs
             self.x.stow(self.x.body.look_arm)
@@ -124,6 +131,15 @@ class Mission:
             if set(instances(Inquiry(self.k.ask), self.world, cls)) & set(seen):
                 return
         self.say(f"  ! {short(cls)} not seen by {cam}")
+
+    def search(self, cls: str) -> None:
+        """Active perception: when no instance of ``cls`` (the task's target) is perceived, look
+        for one over the workspace before any plan says it is missing."""
+        if not cls or instances(Inquiry(self.k.ask), self.world, cls):
+            return
+        self.say(f"  no {short(cls)} perceived: looking for one")
+        looking.find(self.x, lambda seen: bool(instances(Inquiry(self.k.ask), self.world, cls)),
+                     what=f"a {short(cls)}")
 
     def scan_targets(self) -> list[tuple[float, float, float]]:
         bx, by, yaw = self.x.body.base
@@ -146,7 +162,7 @@ class Mission:
     # --- planning and execution ---------------------------------------------------------------
     def plan(self) -> Session:
         s = prepare(self.ask, self.task, world=self.world, robot=self.iri(),
-                    robot_class=str(IOC[self.cls]), place=self.place)
+                    robot_class=str(IOC[self.cls]), place=self.place, prefer=self.prefer)
         print_transcript(s.inquiry.transcript, self.say)
         print_plan(s.plan, self.say)
         if self.scope.mobile:
@@ -157,6 +173,7 @@ class Mission:
         """Where the base must stand for each navigate step (from perceived poses)."""
         drink = pose_of(self.k, s.target)
         furniture = [p for iri, p in all_poses(self.k).items() if iri != s.target]
+        self.x.furniture = furniture   # what a drive goes round (execute.route)
         for st in s.plan.steps:
             if st.action != "navigate" or st.target is None:
                 continue
@@ -167,7 +184,7 @@ class Mission:
                 self.x.stations[st.target] = ex.station(
                     drink.position, pose_of(self.k, surface), reach=self.x.body.reach,
                     clearance=self.x.body.clearance, start=self.x.body.base[:2],
-                    side_offset=self.x.body.side_offset, obstacles=furniture)
+                    side_offset=self.x.body.side_offset, obstacles=furniture, avoid=self.avoid)
             else:
                 c = pose_of_point(self.k, st.target)
                 here = ex.Pose(position=c, lo=(c[0] - 0.05, c[1] - 0.05, 0), hi=(c[0] + 0.05, c[1] + 0.05, 0.1))
@@ -214,7 +231,7 @@ class Mission:
             self.say(f"  {'resuming: ' if restarted else ''}{why} in the shared knowledge: "
                      f"my part is done")
             return self.reached(why)
-        replans, done = 0, 0
+        replans, done, corrections = 0, 0, 0
         while True:
             try:
                 s = self.plan()
@@ -237,6 +254,10 @@ class Mission:
             except StepFailed as exc:
                 self.say(f"  ✗ {step_line(i, exc.step)}: {exc.why}")
                 self.set_status(owner, "failed")
+                if self.correct(exc) and corrections < MAX_CORRECTIONS:
+                    corrections += 1  # knowledge was wrong and now is not: not a replan's worth
+                    self.say(f"  replanning with the corrected knowledge ({corrections}/{MAX_CORRECTIONS})")
+                    continue
                 if replans >= self.max_replans:
                     return self.fail(f"gave up after {replans} replans: {exc.why}", replans, done)
                 replans += 1
@@ -246,6 +267,24 @@ class Mission:
             except PmkError as exc:
                 return self.fail(f"{type(exc).__name__}: {exc}", replans, done)
             return self.succeed(s, replans, done)
+
+    def correct(self, exc: StepFailed) -> bool:
+        """An arm that found no pose where PMK said it reaches: that is knowledge now (a
+        pmk:UnreachedPose in this agent's graph, which overrules the arm's map near the point),
+        so the replan tries another arm or another way. True when it corrected something."""
+        if exc.unreached is None or not exc.step.arm:
+            return False
+        kind, p = exc.unreached
+        self.k.assert_facts(add=ex.unreached_facts(self.world, exc.step.arm, kind, p, exc.why))
+        self.say(f"  PMK corrected: {short(exc.step.arm)} does not reach ({p[0]:.3f}, {p[1]:.3f}, "
+                 f"{p[2]:.3f}) with a {kind} pose (pmk:UnreachedPose)")
+        if self.scope.mobile and self.place in self.x.stations:
+            # a mobile base tries another way: another side of the surface
+            self.avoid.append(self.x.stations.pop(self.place))
+            self.say(f"  not from base pose ({self.avoid[-1][0]:.2f}, {self.avoid[-1][1]:.2f}) again: "
+                     "another side of the surface")
+            self.place = None
+        return True
 
     def succeed(self, s: Session, replans: int, done: int) -> Outcome:
         for st in self.scope.subtasks:
