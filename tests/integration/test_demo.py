@@ -95,8 +95,8 @@ def test_serve_wine_seen_in_foxglove(serve_wine) -> None:
 
     from pmk_net.knowledge.ontology import functional_properties
     from pmk_net.lab.demo import SERVED_WITHIN
-    from pmk_net.recording.inspect import knowledge_of
     from pmk_net.recording.load import Recording
+    from pmk_net.recording.rebuild import state_at
     from pmk_net.sim.scene import load_scene
     from pmk_net.vocab import PMK, individual, short
     from tests.foxglove_read import ns, read_export, top_view
@@ -156,8 +156,8 @@ def test_serve_wine_arms_and_steps_in_foxglove(serve_wine) -> None:
 
     from pmk_net.geometry import quat_to_matrix, transform
     from pmk_net.knowledge.ontology import functional_properties
-    from pmk_net.recording.inspect import knowledge_of
     from pmk_net.recording.load import Recording
+    from pmk_net.recording.rebuild import state_at
     from pmk_net.vocab import IOC, PMK, individual
     from tests.foxglove_read import read_export
 
@@ -169,7 +169,9 @@ def test_serve_wine_arms_and_steps_in_foxglove(serve_wine) -> None:
         if child in arms:
             assert parent == child.split("/")[0] and fx.reaches_world(child, stamp), (child, stamp)
     rec = Recording.load(recorded(tmp_path))
-    facts = knowledge_of(rec, "tiago", rec.end).replica(functional_properties()).merged.graph
+    # every recorded delta, as the export draws them: TIAGo's last digest (knowledge_of) may
+    # precede its last step's facts by up to a digest period
+    facts = state_at(rec, rec.end).replica(functional_properties()).merged.graph
     arm = IOC.TIAGo_Arm
     v = [float(facts.value(arm, p).toPython()) for p in (PMK.toolX, PMK.toolY, PMK.toolZ, PMK.toolQX,
                                                          PMK.toolQY, PMK.toolQZ, PMK.toolQW)]
