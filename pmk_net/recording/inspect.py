@@ -43,12 +43,18 @@ def parse_at(text: str | None, rec: Any) -> int:
 
 
 def knowledge_of(rec: Recording, who: str, t: int) -> State:
-    """What agent ``who`` held at ``t``: the writers' graphs at its last digest's vv."""
+    """What agent ``who`` held at ``t``: the others' graphs at its last digest's vv, and its own
+    graph to its last delta recorded by ``t`` (an agent applies its own deltas before it sends
+    them, so its last digest may lag its own graph by up to a digest period)."""
     digest = rec.digests_at(t).get(who)
     if digest is None:
         raise BadArguments(f"{who} published no digest by that time (agents with digests: "
                            f"{', '.join(sorted({g.agent for _, g in rec.digests})) or 'none'})")
-    return state_at_vv(rec, digest.vv)
+    vv = dict(digest.vv)
+    own = [d.seq for log_time, d in rec.deltas.get(who, ()) if log_time <= t]
+    if own:
+        vv[who] = max(vv.get(who, 0), max(own))
+    return state_at_vv(rec, vv)
 
 
 def state_for(rec: Recording, spec: str, at: int) -> State:

@@ -205,13 +205,17 @@ class Feed:
         self.views.json("/stats/digests", "pmk.Digests", {"agree": int(same), "agents": held}, t)
 
     def _catch_up(self, agent: str) -> None:
-        """Bring ``agent``'s replica to its last digest's vv with the deltas held."""
+        """Bring ``agent``'s replica to its last digest's vv with the deltas held, and its own
+        graph to its last delta held (an agent applies its own deltas before it sends them)."""
         g, held = self.digests[agent], self.topics[f"{ALL}/{agent}"]
+        vv = dict(g.vv)
+        if self.deltas.get(agent):
+            vv[agent] = max(vv.get(agent, 0), max(self.deltas[agent]))
         r = held.replica
-        if any(r.seq(w) > seq for w, seq in g.vv.items()) or any(w not in g.vv for w in r.vv()):
+        if any(r.seq(w) > seq for w, seq in vv.items()) or any(w not in vv for w in r.vv()):
             held.replica = r = self._replica()  # it went back (a restart): live it again from the start
             held.dirty = True
-        for w, seq in g.vv.items():
+        for w, seq in vv.items():
             mine = self.deltas.get(w, {})
             while r.seq(w) < seq and (r.seq(w) + 1) in mine:
                 r.offer(mine[r.seq(w) + 1])

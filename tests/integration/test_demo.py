@@ -95,8 +95,8 @@ def test_serve_wine_seen_in_foxglove(serve_wine) -> None:
 
     from pmk_net.knowledge.ontology import functional_properties
     from pmk_net.lab.demo import SERVED_WITHIN
+    from pmk_net.recording.inspect import knowledge_of
     from pmk_net.recording.load import Recording
-    from pmk_net.recording.rebuild import state_at
     from pmk_net.sim.scene import load_scene
     from pmk_net.vocab import PMK, individual, short
     from tests.foxglove_read import ns, read_export, top_view

@@ -354,3 +354,21 @@ def _replica_at(deltas, n):
     for d in deltas[:n]:
         r.offer(d)
     return r
+
+
+def test_an_agents_knowledge_holds_its_own_deltas_sent_after_its_last_digest(tmp_path):
+    """An agent applies its own deltas before it sends them: what it held at ``t`` is the others'
+    graphs at its last digest's vv and its own graph to its last delta by ``t`` (a demo that ends
+    between a robot's last step and its next digest still shows that step in its knowledge)."""
+    from pmk_net.wire import Digest
+    _, _, items = _run(10)
+    t = items[-1][0]
+    dig = lambda agent, vv: Digest(agent=agent, time_ns=t, ontology="0" * 64, vv=vv,
+                                   hashes={}).to_msgpack()
+    # both digests lag: a's says a 6, b 4; b's says a 7, b 3 — and every delta was sent by t
+    items += [(t + 1, keys.digest(W, "a"), dig("a", {"a": 6, "b": 4}), "put"),
+              (t + 2, keys.digest(W, "b"), dig("b", {"a": 7, "b": 3}), "put")]
+    _write(tmp_path / "own.mcap", items)
+    rec = Recording.load(tmp_path / "own.mcap")
+    ka, kb = ops.knowledge_of(rec, "a", rec.end), ops.knowledge_of(rec, "b", rec.end)
+    assert ka.vv() == {"a": 10, "b": 4} and kb.vv() == {"a": 7, "b": 10}
