@@ -1,7 +1,7 @@
 """The views as Foxglove messages, on the channels of one ``foxglove.Context``: the same channels
 go to an MCAP file (``pmk inspect --foxglove``) and to the WebSocket (``pmk view``).
 
-    /beliefs/<agent>  foxglove.SceneUpdate   what <agent>'s replica holds (at its last digest)
+    /beliefs/<agent>  foxglove.SceneUpdate   what <agent>'s replica holds (its last digest; its own graph to its last delta)
     /beliefs          foxglove.SceneUpdate   everything the traffic held (the viewer's replica)
     /truth            foxglove.SceneUpdate   the simulator's ground truth (live only; comparison)
     /tf               foxglove.FrameTransforms  world -> robot bases -> arms' tool points, cameras

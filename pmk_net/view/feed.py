@@ -2,8 +2,8 @@
 a recording, in receive order) and ``pmk view`` (the same entries, live from zenoh).
 
 It keeps every delta seen, a replica of everything (``/beliefs``) and, for each agent that sends
-digests, a replica at that digest's version vector: what that agent's own replica held
-(``/beliefs/<agent>``). Call :meth:`Feed.take` for each entry and :meth:`Feed.tick` every
+digests, a replica at that digest's version vector, its own graph to its last delta: what that
+agent's own replica held (``/beliefs/<agent>``). Call :meth:`Feed.take` for each entry and :meth:`Feed.tick` every
 ``period`` of (recorded or wall) time; one thread only.
 
     feed = Feed("ioclab", views, ontology=load_ontology())
