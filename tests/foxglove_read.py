@@ -53,6 +53,19 @@ class Export:
             frame = max(parents)[1]
         return True
 
+    def world_pose(self, frame: str, at: int) -> Any:
+        """``frame``'s 4x4 pose in ``world``: its chain of the latest transforms stamped by ``at``."""
+        import numpy as np
+
+        from pmk_net.geometry import quat_to_matrix, transform
+        T = np.eye(4)
+        while frame != "world":
+            _, parent, _, tf = max((x for x in self.tf if x[2] == frame and x[0] <= at), key=lambda x: x[0])
+            r, t = tf.rotation, tf.translation
+            T = transform(quat_to_matrix([r.x, r.y, r.z, r.w]), [t.x, t.y, t.z]) @ T
+            frame = parent
+        return T
+
 
 def read_export(path: str | Path) -> Export:
     out = Export()

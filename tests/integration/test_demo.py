@@ -176,7 +176,7 @@ def test_serve_wine_arms_and_steps_in_foxglove(serve_wine) -> None:
     v = [float(facts.value(arm, p).toPython()) for p in (PMK.toolX, PMK.toolY, PMK.toolZ, PMK.toolQX,
                                                          PMK.toolQY, PMK.toolQZ, PMK.toolQW)]
     end = max(t for t, *_ in fx.tf)
-    T = _chain(fx, "tiago/TIAGo_Arm", end)
+    T = fx.world_pose("tiago/TIAGo_Arm", end)
     assert np.allclose(T, transform(quat_to_matrix(v[3:]), v[:3]), atol=1e-6)
     glass = [float(facts.value(URIRef(individual(rec.world, "wineglass01")), p).toPython())
              for p in (PMK.positionX, PMK.positionY)]
@@ -196,19 +196,6 @@ def test_serve_wine_arms_and_steps_in_foxglove(serve_wine) -> None:
     assert printed and logged == printed, (logged - printed, printed - logged)
     started = [m for _, _, m in fx.topics["/log"] if m.message.startswith("step started: (")]
     assert len(started) == sum(printed.values())
-
-
-def _chain(fx, frame: str, at: int):
-    import numpy as np
-
-    from pmk_net.geometry import quat_to_matrix, transform
-    T = np.eye(4)
-    while frame != "world":
-        _, parent, _, tf = max((x for x in fx.tf if x[2] == frame and x[0] <= at), key=lambda x: x[0])
-        r, t = tf.rotation, tf.translation
-        T = transform(quat_to_matrix([r.x, r.y, r.z, r.w]), [t.x, t.y, t.z]) @ T
-        frame = parent
-    return T
 
 
 def test_serve_coffee(tmp_path: Path) -> None:

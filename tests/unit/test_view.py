@@ -79,19 +79,8 @@ def test_the_export_shows_each_generated_layout_at_its_own_geometry(tmp_path, se
     assert [(p.x, p.y) for p in notes.points[0].points] == list(frame.tags[0].corners)
     assert "out of range" in " ".join(t.text for t in notes.texts)
     assert fx.reaches_world(image.frame_id, frame.time_ns)
-    chain = _world_pose(fx, image.frame_id, frame.time_ns)
+    chain = fx.world_pose(image.frame_id, frame.time_ns)
     assert np.allclose(chain, c2w, atol=1e-9)  # world -> tiago's base -> camera is the camera's pose
-
-
-def _world_pose(fx, frame: str, at: int) -> np.ndarray:
-    from pmk_net.geometry import quat_to_matrix
-    T = np.eye(4)
-    while frame != "world":
-        _, parent, _, tf = max((x for x in fx.tf if x[2] == frame and x[0] <= at), key=lambda x: x[0])
-        r, t = tf.rotation, tf.translation
-        T = transform(quat_to_matrix([r.x, r.y, r.z, r.w]), [t.x, t.y, t.z]) @ T
-        frame = parent
-    return T
 
 
 def test_bad_traffic_is_logged_and_changes_nothing(tmp_path):
