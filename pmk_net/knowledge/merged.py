@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Iterable
 from rdflib import Graph, URIRef
 
 from pmk_net.knowledge.history import FactHistory
-from pmk_net.knowledge.store import CountedMemory
+from pmk_net.knowledge.idstore import IdStore
 from pmk_net.wire.codec import Term, Triple, intern_iri
 
 if TYPE_CHECKING:
@@ -26,7 +26,7 @@ class MergedView:
     def __init__(self, functional: Iterable[URIRef] = (), history: FactHistory | None = None) -> None:
         # the decoder's own IRI objects: a set lookup then hits by identity, not URIRef.__eq__
         self.functional = frozenset(intern_iri(str(p)) for p in functional)
-        self.graph = Graph(store=CountedMemory())
+        self.graph = Graph(store=IdStore())
         # the store's own add/remove: the triples are checked terms already, and Graph.add's
         # per-call checks cost as much as the store's work
         self._store_add = self.graph.store.add

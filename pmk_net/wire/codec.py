@@ -26,7 +26,7 @@ from pmk_net.vocab import PROTOCOL_VERSION
 __all__ = [
     "Term", "Triple", "encode_term", "decode_term", "encode_triple", "decode_triple",
     "canonical_term", "canonical_line", "triple_hash", "hex256", "MOD", "pack", "unpack",
-    "float_lexical", "MAX_PAYLOAD", "intern_iri",
+    "float_lexical", "MAX_PAYLOAD", "intern_iri", "number_literal",
 ]
 
 Term = Union[URIRef, Literal]
@@ -57,7 +57,7 @@ _IRI_CACHE: dict[str, URIRef] = {}
 _IRI_CACHE_MAX = 200_000
 
 
-def _number_literal(lexical: str, datatype: URIRef, value: int | float) -> Literal:
+def number_literal(lexical: str, datatype: URIRef, value: int | float) -> Literal:
     """A numeric Literal built without rdflib re-parsing a lexical form we produced ourselves
     (decoding is the hot path of every delta). tests/unit/test_wire.py holds it equal to
     ``Literal(lexical, datatype=datatype, normalize=False)``."""
@@ -67,6 +67,9 @@ def _number_literal(lexical: str, datatype: URIRef, value: int | float) -> Liter
     inst._value = value
     inst._ill_typed = False
     return inst
+
+
+_number_literal = number_literal
 
 
 def float_lexical(value: float) -> str:

@@ -13,11 +13,13 @@ from __future__ import annotations
 import math
 import re
 
+import pytest
 from hypothesis import given, settings, strategies as st
 from rdflib import Graph, Literal, URIRef
 from rdflib.namespace import XSD
 
 from pmk_net.errors import BadTerm
+from pmk_net.knowledge.idstore import IdStore
 from pmk_net.knowledge.store import CountedMemory
 from pmk_net.wire.codec import canonical_line, decode_term, encode_term, float_lexical, triple_hash
 from tests import reference
@@ -80,7 +82,10 @@ def test_encode_term_gives_what_the_regex_checked_version_gave(lex, dt):
 
 nodes = st.sampled_from([URIRef(f"http://x/n{i}") for i in range(4)])
 objs = st.one_of(nodes, st.sampled_from([Literal(1.5), Literal(1), Literal("a"), Literal("a", lang="en"),
-                                         Literal(-0.0), Literal(True)]))
+                                         Literal(-0.0), Literal(True), Literal("a", datatype=XSD.string),
+                                         Literal("1e5", datatype=XSD.double, normalize=False),
+                                         Literal("a b", datatype=URIRef("http://example.org/dt#x")),
+                                         Literal("x@y", lang="en-GB"), Literal(2.5), Literal("2.5")]))
 triples = st.tuples(nodes, nodes, objs)
 ops = st.lists(st.tuples(st.booleans(), triples), max_size=60)
 patterns = st.tuples(st.one_of(st.none(), nodes), st.one_of(st.none(), nodes), st.one_of(st.none(), objs))
@@ -88,8 +93,9 @@ patterns = st.tuples(st.one_of(st.none(), nodes), st.one_of(st.none(), nodes), s
 
 @settings(max_examples=300, deadline=None)
 @given(ops, st.lists(patterns, min_size=1, max_size=8))
-def test_counted_memory_answers_as_rdflibs_memory_store(steps, asked):
-    fast, plain = Graph(store=CountedMemory()), Graph()
+@pytest.mark.parametrize("store", [CountedMemory, IdStore])
+def test_the_merged_views_stores_answer_as_rdflibs_memory_store(store, steps, asked):
+    fast, plain = Graph(store=store()), Graph()
     for add, t in steps:
         for g in (fast, plain):
             g.add(t) if add else g.remove(t)
@@ -101,4 +107,6 @@ def test_counted_memory_answers_as_rdflibs_memory_store(steps, asked):
         plain.remove(pattern)
         assert set(fast) == set(plain) and len(fast) == len(plain)
     fast.remove((None, None, None))
-    assert len(fast) == 0 and fast.store.index_sizes() == (0, 0, 0)
+    assert len(fast) == 0 and not any(fast.store.index_sizes())
+    if store is IdStore:  # every term released: none kept once no triple holds it
+        assert len(fast.store.terms) == 0

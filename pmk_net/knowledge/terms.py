@@ -1,0 +1,192 @@
+"""Interned terms: each RDF term of a replica once, as a compact key string, with an int id; the
+rdflib term is made only when a reader asks for it (and kept in a bounded cache).
+
+A key is the term's own string for an IRI (an absolute IRI starts with a letter), and for a
+literal a control character naming its kind, then the rest: ``\\x01lex`` a plain literal,
+``\\x02lex`` xsd:double, ``\\x03lex`` xsd:integer, ``\\x04lex`` xsd:boolean, ``\\x05lang@lex`` a
+language-tagged one, ``\\x06datatype lex`` any other datatype (an IRI holds no space, a language
+tag no ``@``). Two terms that rdflib holds equal have one key (lexical form, datatype and
+language compared as strings, as rdflib's ``Literal.__eq__`` does, bar the case of a language
+tag), and :func:`canonical_key` gives the §6 form of a key without making the term.
+
+>>> from rdflib import Literal, URIRef
+>>> t = TermTable()
+>>> i = t.acquire(Literal(0.5)); t.acquire(Literal(0.5)) == i, t.key(i), t.term(i)
+(True, '\\x020.5', rdflib.term.Literal('0.5', datatype=rdflib.term.URIRef('http://www.w3.org/2001/XMLSchema#double')))
+>>> canonical_key(t.key(i)), t.find(Literal("0.5")) is None
+('"0.5"^^<http://www.w3.org/2001/XMLSchema#double>', True)
+>>> t.release(i); t.release(i); len(t), t.find(Literal(0.5))
+(0, None)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rdflib import Literal, URIRef
+from rdflib.namespace import XSD
+
+from pmk_net.errors import BadTerm
+from pmk_net.wire.codec import float_lexical, intern_iri, number_literal
+
+__all__ = ["TermTable", "key_of", "term_of", "canonical_key", "BITS", "pack", "unpack"]
+
+_DOUBLE, _INTEGER, _BOOLEAN, _STRING = XSD.double, XSD.integer, XSD.boolean, XSD.string
+_KIND = {_DOUBLE: "\x02", _INTEGER: "\x03", _BOOLEAN: "\x04"}
+_DT_OF = {"\x02": _DOUBLE, "\x03": _INTEGER, "\x04": _BOOLEAN}
+_DT_TEXT = {"\x02": f"^^<{_DOUBLE}>", "\x03": f"^^<{_INTEGER}>", "\x04": f"^^<{_BOOLEAN}>"}
+
+#: bits of each id in a packed triple: (s << 2·BITS) | (p << BITS) | o, 87 bits, a 36-byte int
+BITS = 29
+_MASK = (1 << BITS) - 1
+
+
+def pack(s: int, p: int, o: int) -> int:
+    return (s << (2 * BITS)) | (p << BITS) | o
+
+
+def unpack(t: int) -> tuple[int, int, int]:
+    return t >> (2 * BITS), (t >> BITS) & _MASK, t & _MASK
+
+
+def key_of(term: Any) -> str | None:
+    """The key of an rdflib term; None for what a replica cannot hold (a blank node, a variable)."""
+    if type(term) is URIRef:
+        return str(term)
+    if isinstance(term, Literal):
+        lex = str(term)
+        lang = term._language
+        if lang:
+            return f"\x05{lang}@{lex}"
+        dt = term._datatype
+        if dt is None:
+            return "\x01" + lex
+        kind = _KIND.get(dt)
+        return kind + lex if kind is not None else f"\x06{dt} {lex}"
+    if isinstance(term, URIRef):
+        return str(term)
+    return None
+
+
+def term_of(key: str) -> Any:
+    """The rdflib term of a key, equal to the one it was made from."""
+    kind = key[:1]
+    if kind > "\x06" or not kind:
+        try:
+            return intern_iri(key)
+        except BadTerm:  # a relative IRI that a reader put in a graph of its own
+            return URIRef(key)
+    if kind == "\x02":
+        lex = key[1:]
+        try:
+            value = float(lex)
+        except ValueError:
+            value = None
+        if value is not None and float_lexical(value) == lex:  # what the decoder makes of a float
+            return number_literal(lex, _DOUBLE, value)
+    elif kind == "\x01":
+        return Literal(key[1:])
+    if kind == "\x05":
+        lang, _, lex = key[1:].partition("@")
+        return Literal(lex, lang=lang, normalize=False)
+    if kind == "\x06":
+        dt, _, lex = key[1:].partition(" ")
+        return Literal(lex, datatype=URIRef(dt), normalize=False)
+    return Literal(key[1:], datatype=_DT_OF[kind], normalize=False)
+
+
+def _quote(lex: str) -> str:
+    return '"' + lex.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\r", "\\r") + '"'
+
+
+def canonical_key(key: str) -> str:
+    """The §6 form of a key's term (``wire.codec.canonical_term`` of it)."""
+    kind = key[:1]
+    if kind > "\x06" or not kind:
+        return f"<{key}>"
+    if kind == "\x01":
+        return _quote(key[1:])
+    if kind == "\x05":
+        lang, _, lex = key[1:].partition("@")
+        return f"{_quote(lex)}@{lang}"
+    if kind == "\x06":
+        dt, _, lex = key[1:].partition(" ")
+        return _quote(lex) if dt == _STRING else f"{_quote(lex)}^^<{dt}>"
+    return _quote(key[1:]) + _DT_TEXT[kind]
+
+
+class TermTable:
+    """Key ↔ id for the terms in use, each with a count of its holders: a term whose count
+    falls to zero is forgotten and its id given to the next new term (a long run of pose
+    updates would otherwise keep every value it ever saw). Also a bounded cache of the rdflib
+    terms made for readers. Not thread-safe for writing; reading a term of an id in use is
+    safe from any thread."""
+
+    def __init__(self, cache: int = 100_000) -> None:
+        self.ids: dict[str, int] = {}
+        self.keys: list[str | None] = []
+        self.refs: list[int] = []
+        self._free: list[int] = []
+        self._made: dict[int, Any] = {}
+        self._cache = cache
+
+    def __len__(self) -> int:
+        """Terms in use."""
+        return len(self.ids)
+
+    def acquire(self, term: Any) -> int:
+        """The id of ``term``, interned if new, with one more holder."""
+        key = key_of(term)
+        if key is None:
+            raise TypeError(f"not a term a replica holds: {term!r}")
+        return self.acquire_key(key, term)
+
+    def acquire_key(self, key: str, term: Any = None) -> int:
+        i = self.ids.get(key)
+        if i is not None:
+            self.refs[i] += 1
+            return i
+        if self._free:
+            i = self._free.pop()
+            self.keys[i], self.refs[i] = key, 1
+        else:
+            i = len(self.keys)
+            if i > _MASK:
+                raise OverflowError(f"more than {_MASK + 1} terms in use")
+            self.keys.append(key)
+            self.refs.append(1)
+        self.ids[key] = i
+        if term is not None:
+            self._keep(i, term)
+        return i
+
+    def release(self, i: int) -> None:
+        """One holder fewer of id ``i``; at none the term is forgotten."""
+        n = self.refs[i] - 1
+        self.refs[i] = n
+        if n == 0:
+            del self.ids[self.keys[i]]
+            self.keys[i] = None
+            self._made.pop(i, None)
+            self._free.append(i)
+
+    def find(self, term: Any) -> int | None:
+        """The id of ``term`` if in use, else None (nothing is added)."""
+        key = key_of(term)
+        return None if key is None else self.ids.get(key)
+
+    def key(self, i: int) -> str:
+        return self.keys[i]  # type: ignore[return-value]
+
+    def term(self, i: int) -> Any:
+        t = self._made.get(i)
+        if t is None:
+            t = term_of(self.keys[i])  # type: ignore[arg-type]
+            self._keep(i, t)
+        return t
+
+    def _keep(self, i: int, term: Any) -> None:
+        made = self._made
+        if len(made) >= self._cache:
+            made.clear()
+        made[i] = term
