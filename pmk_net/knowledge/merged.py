@@ -5,13 +5,14 @@ property the most recent assertion wins and a tie goes to the writer whose name 
 from __future__ import annotations
 
 import threading
-from typing import TYPE_CHECKING, Iterable
+from typing import TYPE_CHECKING, Any, Iterable
 
 from rdflib import Graph, URIRef
 
 from pmk_net.knowledge.history import FactHistory
 from pmk_net.knowledge.idstore import IdStore
-from pmk_net.wire.codec import Term, Triple, intern_iri
+from pmk_net.knowledge.terms import BITS, MASK, Copied, TermTable, pack
+from pmk_net.wire.codec import Triple, intern_iri
 
 if TYPE_CHECKING:
     from pmk_net.knowledge.asof import AsOf
@@ -21,22 +22,26 @@ __all__ = ["MergedView"]
 
 
 class MergedView:
-    """Kept up to date one triple at a time; ``graph`` is the rdflib graph queries read."""
+    """Kept up to date one triple at a time, in packed term ids (:mod:`.terms`); ``graph`` is
+    the rdflib graph queries read, over an :class:`IdStore` of the same ids. :meth:`apply`
+    takes packed triples whose terms the caller holds (a replica's writer graphs hold them);
+    :meth:`add` and :meth:`remove` take rdflib triples and hold their terms themselves."""
 
     def __init__(self, functional: Iterable[URIRef] = (), history: FactHistory | None = None) -> None:
         # the decoder's own IRI objects: a set lookup then hits by identity, not URIRef.__eq__
         self.functional = frozenset(intern_iri(str(p)) for p in functional)
-        self.graph = Graph(store=IdStore())
-        # the store's own add/remove: the triples are checked terms already, and Graph.add's
-        # per-call checks cost as much as the store's work
-        self._store_add = self.graph.store.add
-        self._store_remove = self.graph.store.remove
+        self.terms = TermTable()
+        self.store = IdStore(terms=self.terms)
+        self.graph = Graph(store=self.store)
+        #: the functional predicates' ids, held for the view's life
+        self.functional_ids = frozenset(self.terms.acquire(p) for p in self.functional)
         self.history = history if history is not None else FactHistory()
-        self._count: dict[Triple, int] = {}
-        # (s, p) of a functional p -> {(writer, o): time_ns}
-        self._candidates: dict[tuple[URIRef, URIRef], dict[tuple[str, Term], int]] = {}
-        self._winner: dict[tuple[URIRef, URIRef], Term] = {}
-        self._dirty: set[tuple[URIRef, URIRef]] = set()
+        self._count: dict[int, int] = {}
+        #: (s << BITS | p) of a functional p -> its one candidate (writer, o, time_ns), or
+        #: {(writer, o): time_ns} when there are several
+        self._candidates: dict[int, Any] = {}
+        self._dirty: set[int] = set()
+        self._release: list[int] = []  # packed triples that :meth:`remove` let go, at the next flush
         #: when not None, every triple that enters (+1) or leaves (-1) the merged graph, in
         #: order, for a copy of the view kept elsewhere (the agent's query process)
         self.changes: list[tuple[int, Triple]] | None = None
@@ -56,119 +61,143 @@ class MergedView:
             self.views.append(view)
         return view
 
-    def apply(self, writer: str, remove: Iterable[Triple], add: Iterable[tuple[Triple, int]], time_ns: int) -> None:
-        """Apply one writer's change: removals first, then additions (with their times); a
-        functional property is resolved once per change, so a replaced value never flickers."""
-        for triple in remove:
-            self.remove(writer, triple, time_ns, flush=False)
-        # ``add`` inlined: a snapshot of 100k triples comes through here in one call
-        functional, candidates, dirty, count, show = (self.functional, self._candidates, self._dirty,
-                                                      self._count, self._show)
-        for triple, t in add:
-            s, p, o = triple
-            if p in functional:
-                key = (s, p)
-                cands = candidates.get(key)
-                if cands is None:
-                    candidates[key] = {(writer, o): t}
-                else:
-                    cands[(writer, o)] = t
-                dirty.add(key)
-                continue
-            n = count.get(triple, 0)
-            count[triple] = n + 1
-            if n == 0:
-                show(triple, t)
+    def apply(self, writer: str, remove: Iterable[int], add: Iterable[tuple[int, int]], time_ns: int) -> None:
+        """Apply one writer's change, in packed triples: removals first, then additions (with
+        their times); a functional property is resolved once per change, so a replaced value
+        never flickers."""
+        for k in remove:
+            self._remove(writer, k, time_ns)
+        add_one = self._add
+        for k, t in add:
+            add_one(writer, k, t)
         self.flush(time_ns)
+
+    def _add(self, writer: str, k: int, t: int) -> None:
+        if (k >> BITS) & MASK in self.functional_ids:
+            sp, o = k >> BITS, k & MASK
+            candidates = self._candidates
+            c = candidates.get(sp)
+            if c is None or (type(c) is tuple and c[0] == writer and c[1] == o):
+                candidates[sp] = (writer, o, t)
+            elif type(c) is tuple:
+                candidates[sp] = {(c[0], c[1]): c[2], (writer, o): t}
+            else:
+                c[(writer, o)] = t
+            self._dirty.add(sp)
+            return
+        count = self._count
+        n = count.get(k, 0)
+        count[k] = n + 1
+        if n == 0:
+            self._show(k, t)
 
     def flush(self, time_ns: int) -> None:
         dirty, self._dirty = self._dirty, set()
-        for s, p in dirty:
-            self._resolve(s, p, time_ns)
+        for sp in dirty:
+            self._resolve(sp, time_ns)
+        if self._release:
+            release, self._release = self._release, []
+            for k in release:
+                self.terms.release_triple(k)
 
     def add(self, writer: str, triple: Triple, time_ns: int, flush: bool = True) -> None:
-        s, p, o = triple
-        if p in self.functional:
-            self._candidates.setdefault((s, p), {})[(writer, o)] = time_ns
-            self._touch((s, p), time_ns, flush)
-            return
-        n = self._count.get(triple, 0)
-        self._count[triple] = n + 1
-        if n == 0:
-            self._show(triple, time_ns)
-
-    def remove(self, writer: str, triple: Triple, time_ns: int, flush: bool = True) -> None:
-        s, p, o = triple
-        if p in self.functional:
-            cands = self._candidates.get((s, p))
-            if cands is not None and cands.pop((writer, o), None) is not None:
-                if not cands:
-                    del self._candidates[(s, p)]
-                self._touch((s, p), time_ns, flush)
-            return
-        n = self._count.get(triple, 0)
-        if n <= 1:
-            if n == 1:
-                del self._count[triple]
-                self._hide(triple, time_ns)
-        else:
-            self._count[triple] = n - 1
-
-    def _touch(self, key: tuple[URIRef, URIRef], time_ns: int, flush: bool) -> None:
-        """A functional (s, p) has other candidates: resolve it now or with the change."""
-        self._dirty.add(key)
+        self._add(writer, self.terms.acquire_triple(triple), time_ns)
         if flush:
             self.flush(time_ns)
 
-    def _show(self, triple: Triple, time_ns: int) -> None:
+    def remove(self, writer: str, triple: Triple, time_ns: int, flush: bool = True) -> None:
+        k = self.terms.find_triple(triple)
+        if k is None:
+            return
+        if self._remove(writer, k, time_ns):
+            self._release.append(k)  # after the flush: a hidden winner's terms are read then
+            if flush:
+                self.flush(time_ns)
+
+    def _remove(self, writer: str, k: int, time_ns: int) -> bool:
+        """Take one writer's ``k`` away (a functional (s, p) is marked for resolving); False if
+        it had none."""
+        if (k >> BITS) & MASK in self.functional_ids:
+            sp, o = k >> BITS, k & MASK
+            candidates = self._candidates
+            c = candidates.get(sp)
+            if c is None:
+                return False
+            if type(c) is tuple:
+                if c[0] != writer or c[1] != o:
+                    return False
+                del candidates[sp]
+            else:
+                if c.pop((writer, o), None) is None:
+                    return False
+                if len(c) == 1:
+                    ((w, x), t), = c.items()
+                    candidates[sp] = (w, x, t)
+            self._dirty.add(sp)
+            return True
+        n = self._count.get(k, 0)
+        if n == 0:
+            return False
+        if n == 1:
+            del self._count[k]
+            self._hide(k, time_ns)
+        else:
+            self._count[k] = n - 1
+        return True
+
+    def _show(self, k: int, time_ns: int) -> None:
         """A triple enters the merged graph: its history begins with it."""
+        triple = self.terms.triple(k)
+        s, p, o = k >> (2 * BITS), (k >> BITS) & MASK, k & MASK
         if self.views:
             with self.lock:
                 for v in self.views:
                     v.noted(triple)
-                self._store_add(triple, self.graph)
+                self.store.add_ids(s, p, o)
         else:
-            self._store_add(triple, self.graph)
+            self.store.add_ids(s, p, o)
         self.history.began(triple, time_ns)
         if self.changes is not None:
             self.changes.append((1, triple))
 
-    def _hide(self, triple: Triple, time_ns: int) -> None:
+    def _hide(self, k: int, time_ns: int) -> None:
+        triple = self.terms.triple(k)
+        s, p, o = k >> (2 * BITS), (k >> BITS) & MASK, k & MASK
         if self.views:
             with self.lock:
                 for v in self.views:
                     v.noted(triple)
-                self._store_remove(triple, self.graph)
+                self.store.remove_ids(s, p, o)
         else:
-            self._store_remove(triple, self.graph)
+            self.store.remove_ids(s, p, o)
         self.history.ended(triple, time_ns)
         if self.changes is not None:
             self.changes.append((-1, triple))
 
-    def _resolve(self, s: URIRef, p: URIRef, time_ns: int) -> None:
-        cands = self._candidates.get((s, p))
-        old = self._winner.get((s, p))
+    def _resolve(self, sp: int, time_ns: int) -> None:
+        c = self._candidates.get(sp)
+        po = self.store.spo.get(sp >> BITS)
+        old = po.get(sp & MASK) if po is not None else None
         new = None
-        if cands:
-            if len(cands) == 1:
-                (_, new), = cands
+        if c is not None:
+            if type(c) is tuple:
+                new = c[1]
             else:
                 # most recent first; then writer name ascending; then the term, for determinism
-                (_, new), _ = min(cands.items(), key=lambda kv: (-kv[1], kv[0][0], str(kv[0][1])))
+                text = self.terms.text
+                (_, new), _ = min(c.items(), key=lambda kv: (-kv[1], kv[0][0], text(kv[0][1])))
         if new == old:
             return
         if old is not None:
-            self._hide((s, p, old), time_ns)
-            del self._winner[(s, p)]
+            self._hide((sp << BITS) | old, time_ns)
         if new is not None:
-            self._show((s, p, new), time_ns)
-            self._winner[(s, p)] = new
+            self._show((sp << BITS) | new, time_ns)
 
-    def triples(self) -> list[Triple]:
-        """Every triple of the merged graph, copied (C-level list copies: ~1 ms for 100k)."""
-        out = list(self._count)
-        out += [(s, p, o) for (s, p), o in self._winner.items()]
-        return out
+    def triples(self) -> Copied:
+        """Every triple of the merged graph, copied (ids and keys now, C-level list copies; the
+        rdflib terms made when read, on any thread)."""
+        packed = [pack(s, p, o) for s, p, o in self.store.match(None, None, None)]
+        return self.terms.copied(packed)
 
     def __len__(self) -> int:
         return len(self.graph)

@@ -23,6 +23,7 @@ from rdflib import Dataset, Graph, URIRef
 from pmk_net.errors import ProtocolError, WrongWriter
 from pmk_net.knowledge.history import FactHistory
 from pmk_net.knowledge.merged import MergedView
+from pmk_net.knowledge.terms import BITS, MASK, Copied
 from pmk_net.vocab import agent_of_graph, check_name, graph_iri
 from pmk_net.wire.codec import MOD, Triple, hex256, triple_hash
 from pmk_net.wire.messages import Delta, Digest, Snapshot, Source
@@ -40,7 +41,9 @@ class Impersonation(WrongWriter):
 @dataclass
 class WriterState:
     seq: int = 0
-    triples: dict[Triple, int] = field(default_factory=dict)  # triple -> time_ns asserted
+    #: packed term ids of a triple (knowledge/terms.py) -> time_ns asserted; the writer graph
+    #: holds its triples' terms in the replica's term table
+    triples: dict[int, int] = field(default_factory=dict)
     hash: int = 0
     held: dict[int, Delta] = field(default_factory=dict)
     #: seq -> the delta, or its wire encoding when the caller had it (one untracked bytes object
@@ -66,6 +69,7 @@ class Replica:
         self.agent = check_name("agent", agent)
         self.writers: dict[str, WriterState] = {}
         self.merged = MergedView(functional, history)
+        self.terms = self.merged.terms
         self.max_log = max_log
         self.observers: list[Callable[[Delta], None]] = []
         self._last_time = 0
@@ -94,7 +98,7 @@ class Replica:
 
     def triples(self, writer: str) -> frozenset[Triple]:
         ws = self.writers.get(writer)
-        return frozenset(ws.triples) if ws else frozenset()
+        return frozenset(map(self.terms.triple, ws.triples)) if ws else frozenset()
 
     def gaps(self) -> dict[str, tuple[int, int]]:
         """Per writer with held deltas: the inclusive seq range still missing before them."""
@@ -174,19 +178,23 @@ class Replica:
 
     def _apply(self, ws: WriterState, delta: Delta, raw: bytes | None = None) -> None:
         removed, added = [], []
-        triples, h = ws.triples, ws.hash
+        triples, h, terms, now = ws.triples, ws.hash, self.terms, delta.time_ns
+        find, functional = terms.find_triple, self.merged.functional_ids
         for t in delta.remove:
-            if triples.pop(t, None) is not None:
+            k = find(t)
+            if k is not None and triples.pop(k, None) is not None:
                 h -= triple_hash(t)
-                removed.append(t)
+                removed.append(k)
         for t in delta.add:
-            if t not in triples:
+            k = find(t)
+            if k is None or k not in triples:
+                k = terms.acquire_triple(t)
                 h += triple_hash(t)
-                added.append((t, delta.time_ns))
-            elif t[1] in self.merged.functional and triples[t] != delta.time_ns:
+                added.append((k, now))
+            elif (k >> BITS) & MASK in functional and triples[k] != now:
                 # re-asserted: its time moves on, which decides functional properties
-                added.append((t, delta.time_ns))
-            triples[t] = delta.time_ns
+                added.append((k, now))
+            triples[k] = now
         ws.hash = h % MOD
         ws.seq = delta.seq
         ws.log[delta.seq] = delta if raw is None else raw
@@ -197,6 +205,8 @@ class Replica:
             del ws.log[oldest]
             ws.log_from = oldest + 1
         self.merged.apply(delta.agent, removed, added, delta.time_ns)
+        for k in removed:  # after the merged view has read them
+            terms.release_triple(k)
         for observer in self.observers:
             observer(delta)
 
@@ -218,10 +228,10 @@ class Replica:
         any thread, while this replica moves on."""
         copies = [(graph_iri(self.world, w), dict(ws.triples)) for w, ws in sorted(self.writers.items())
                   if ws.seq > 0]
-        agent, vv = self.agent, self.vv()
+        agent, vv, keys = self.agent, self.vv(), list(self.terms.keys)
 
         def build() -> Snapshot:
-            graphs = {g: tuple(triples) for g, triples in copies}
+            graphs = {g: tuple(Copied(list(triples), keys)) for g, triples in copies}
             times = {g: tuple(triples.values()) for g, triples in copies}
             return Snapshot(agent=agent, vv=vv, graphs=graphs, times=times)
 
@@ -254,15 +264,20 @@ class Replica:
 
     def _replace(self, writer: str, ws: WriterState, target: dict[Triple, int]) -> None:
         now = max(target.values(), default=0)
-        removed = [t for t in ws.triples if t not in target]
-        added = [(t, ti) for t, ti in target.items()
-                 if t not in ws.triples or (t[1] in self.merged.functional and ws.triples[t] != ti)]
-        ws.triples = dict(target)
+        acquire, functional = self.terms.acquire_triple, self.merged.functional_ids
+        new = {acquire(t): ti for t, ti in target.items()}
+        old = ws.triples
+        removed = [k for k in old if k not in new]
+        added = [(k, ti) for k, ti in new.items()
+                 if k not in old or ((k >> BITS) & MASK in functional and old[k] != ti)]
+        ws.triples = new
         h = 0
-        for t in ws.triples:
+        for t in target:
             h += triple_hash(t)
         ws.hash = h % MOD
         self.merged.apply(writer, removed, added, now)
+        for k in old:
+            self.terms.release_triple(k)
 
     # --- views ------------------------------------------------------------------------------
     def dataset(self) -> Dataset:
@@ -271,7 +286,7 @@ class Replica:
         ds = Dataset()
         for writer, ws in sorted(self.writers.items()):
             g = ds.graph(URIRef(graph_iri(self.world, writer)))
-            for t in ws.triples:
+            for t in map(self.terms.triple, ws.triples):
                 g.add(t)
         return ds
 

@@ -29,7 +29,8 @@ from rdflib.namespace import XSD
 from pmk_net.errors import BadTerm
 from pmk_net.wire.codec import float_lexical, intern_iri, number_literal
 
-__all__ = ["TermTable", "key_of", "term_of", "canonical_key", "BITS", "pack", "unpack"]
+__all__ = ["TermTable", "Copied", "key_of", "term_of", "text_of", "canonical_key", "BITS", "MASK", "pack",
+           "unpack"]
 
 _DOUBLE, _INTEGER, _BOOLEAN, _STRING = XSD.double, XSD.integer, XSD.boolean, XSD.string
 _KIND = {_DOUBLE: "\x02", _INTEGER: "\x03", _BOOLEAN: "\x04"}
@@ -38,7 +39,7 @@ _DT_TEXT = {"\x02": f"^^<{_DOUBLE}>", "\x03": f"^^<{_INTEGER}>", "\x04": f"^^<{_
 
 #: bits of each id in a packed triple: (s << 2·BITS) | (p << BITS) | o, 87 bits, a 36-byte int
 BITS = 29
-_MASK = (1 << BITS) - 1
+_MASK = MASK = (1 << BITS) - 1
 
 
 def pack(s: int, p: int, o: int) -> int:
@@ -95,6 +96,18 @@ def term_of(key: str) -> Any:
     return Literal(key[1:], datatype=_DT_OF[kind], normalize=False)
 
 
+def text_of(key: str) -> str:
+    """``str()`` of a key's term (an IRI, or a literal's lexical form), without making it."""
+    kind = key[:1]
+    if kind > "\x06" or not kind:
+        return key
+    if kind == "\x05":
+        return key.partition("@")[2]
+    if kind == "\x06":
+        return key.partition(" ")[2]
+    return key[1:]
+
+
 def _quote(lex: str) -> str:
     return '"' + lex.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\r", "\\r") + '"'
 
@@ -122,7 +135,7 @@ class TermTable:
     terms made for readers. Not thread-safe for writing; reading a term of an id in use is
     safe from any thread."""
 
-    def __init__(self, cache: int = 100_000) -> None:
+    def __init__(self, cache: int = 20_000) -> None:
         self.ids: dict[str, int] = {}
         self.keys: list[str | None] = []
         self.refs: list[int] = []
@@ -170,6 +183,43 @@ class TermTable:
             self._made.pop(i, None)
             self._free.append(i)
 
+    def find_triple(self, t: Any) -> int | None:
+        """The packed ids of a triple of terms all in use, else None."""
+        ids = self.ids
+        s = ids.get(key_of(t[0]))  # type: ignore[arg-type]
+        if s is None:
+            return None
+        p = ids.get(key_of(t[1]))  # type: ignore[arg-type]
+        if p is None:
+            return None
+        o = ids.get(key_of(t[2]))  # type: ignore[arg-type]
+        if o is None:
+            return None
+        return (s << (2 * BITS)) | (p << BITS) | o
+
+    def acquire_triple(self, t: Any) -> int:
+        """The packed ids of a triple of terms, each with one more holder."""
+        acquire = self.acquire
+        return (acquire(t[0]) << (2 * BITS)) | (acquire(t[1]) << BITS) | acquire(t[2])
+
+    def release_triple(self, k: int) -> None:
+        self.release(k >> (2 * BITS))
+        self.release((k >> BITS) & _MASK)
+        self.release(k & _MASK)
+
+    def triple(self, k: int) -> tuple:
+        """The rdflib triple of packed ids."""
+        term = self.term
+        return term(k >> (2 * BITS)), term((k >> BITS) & _MASK), term(k & _MASK)
+
+    def text(self, i: int) -> str:
+        return text_of(self.keys[i])  # type: ignore[arg-type]
+
+    def copied(self, packed: Any) -> "Copied":
+        """``packed`` (triples of ids), readable as rdflib triples from any thread while this
+        table moves on: the keys are copied now (one C-level list copy), the terms made when read."""
+        return Copied(list(packed), list(self.keys))
+
     def find(self, term: Any) -> int | None:
         """The id of ``term`` if in use, else None (nothing is added)."""
         key = key_of(term)
@@ -190,3 +240,31 @@ class TermTable:
         if len(made) >= self._cache:
             made.clear()
         made[i] = term
+
+
+class Copied:
+    """A list of rdflib triples made lazily from packed ids and a copy of the keys they name."""
+
+    def __init__(self, packed: list[int], keys: list[str | None]) -> None:
+        self._packed, self._keys, self._made = packed, keys, {}
+
+    def _term(self, i: int) -> Any:
+        t = self._made.get(i)
+        if t is None:
+            t = self._made[i] = term_of(self._keys[i])  # type: ignore[arg-type]
+        return t
+
+    def _triple(self, k: int) -> tuple:
+        term = self._term
+        return term(k >> (2 * BITS)), term((k >> BITS) & _MASK), term(k & _MASK)
+
+    def __len__(self) -> int:
+        return len(self._packed)
+
+    def __iter__(self) -> Any:
+        return map(self._triple, self._packed)
+
+    def __getitem__(self, i: Any) -> Any:
+        if isinstance(i, slice):
+            return [self._triple(k) for k in self._packed[i]]
+        return self._triple(self._packed[i])

@@ -64,6 +64,19 @@ def test_any_delivery_order_with_duplicates_converges(deltas, rnd, dups):
     assert set(other.merged.graph) == set(in_order.merged.graph)
 
 
+def assert_terms_counted(r: Replica) -> None:
+    """The replica's term table holds exactly the terms of its writer graphs (and of its
+    functional predicates, held for good), each with one reference per place it is used: no
+    term is freed while a triple holds it, and none outlives its last triple."""
+    from collections import Counter
+    uses = Counter(r.terms.key(i) for i in r.merged.functional_ids)
+    for writer in r.writers:
+        for t in r.triples(writer):
+            uses.update(r.terms.key(r.terms.find(x)) for x in t)
+    held = {k: r.terms.refs[i] for k, i in r.terms.ids.items()}
+    assert held == dict(uses)
+
+
 class ReplicaMachine(RuleBasedStateMachine):
     """A writer and a reader under arbitrary delivery; the hash is always the from-scratch one."""
 
@@ -88,6 +101,20 @@ class ReplicaMachine(RuleBasedStateMachine):
     def deliver_all(self):
         for d in reversed(self.outbox):
             self.reader.offer(d)
+
+    @rule()
+    def late_joiner(self):
+        """A replica that loads the reader's snapshot equals it (hashes, merged graph, terms)."""
+        late = Replica(W, "late", functional=FUNCTIONAL)
+        late.load_snapshot(self.reader.snapshot())
+        assert late.hashes() == self.reader.hashes()
+        assert set(late.merged.graph) == set(self.reader.merged.graph)
+        assert_terms_counted(late)
+
+    @invariant()
+    def terms_are_counted(self):
+        for r in (self.writer, self.reader):
+            assert_terms_counted(r)
 
     @invariant()
     def hash_is_incremental_and_exact(self):
