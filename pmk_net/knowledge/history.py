@@ -15,12 +15,20 @@ from __future__ import annotations
 from collections import deque
 from typing import Any, Iterator
 
-__all__ = ["FactHistory"]
+from pmk_net.knowledge.terms import BITS, pack
+
+__all__ = ["FactHistory", "Spans"]
 
 
 class FactHistory:
     """Validity intervals ``(start_ns, end_ns | None)`` of facts; keeps the newest
-    ``max_closed`` closed intervals (older ones are forgotten first)."""
+    ``max_closed`` closed intervals (older ones are forgotten first).
+
+    Standalone, a fact is any hashable. A merged view :meth:`attach`-es its term table and
+    store: then facts are packed term ids inside (what the view gives :meth:`began` and
+    :meth:`ended`), each closed interval holds its fact's terms in the table, the facts that
+    hold now are the store's (no second index of them), and the readers' methods take and give
+    rdflib triples as before."""
 
     def __init__(self, max_closed: int = 200_000) -> None:
         self._open: dict[Any, int] = {}
@@ -28,15 +36,30 @@ class FactHistory:
         self._order: deque[Any] = deque()
         self._max_closed = max_closed
         #: (subject, predicate) -> the facts with intervals: what a temporal question of one
-        #: fact reads without scanning the whole history
-        self._by_sp: dict[tuple, dict[Any, None]] = {}
+        #: fact reads without scanning the whole history (attached: the closed ones only, by
+        #: s << BITS | p)
+        self._by_sp: dict[Any, dict[Any, None]] = {}
+        self._terms: Any = None
+        self._store: Any = None
+
+    def attach(self, terms: Any, store: Any) -> None:
+        """Keep facts as packed ids of ``terms`` (a :class:`~pmk_net.knowledge.terms.TermTable`)
+        whose open ones are the triples of ``store`` (an :class:`~pmk_net.knowledge.idstore.IdStore`)."""
+        if self._terms is not None and self._terms is not terms:
+            raise ValueError("this fact history is another merged view's already (one history per replica)")
+        if len(self) and self._terms is None:
+            raise ValueError("a fact history is attached to a term table before its first fact")
+        self._terms, self._store = terms, store
+
+    def _sp(self, fact: Any) -> Any:
+        return fact >> BITS if self._terms is not None else (fact[0], fact[1])
 
     def began(self, fact: Any, time_ns: int) -> None:
         # two lookups keyed by the fact: a Literal's hash runs in Python (~1 µs), and this is
         # on the path of every triple that enters the merged view
         n = len(self._open)
         self._open.setdefault(fact, time_ns)
-        if len(self._open) != n:
+        if len(self._open) != n and self._terms is None:
             self._by_sp.setdefault((fact[0], fact[1]), {})[fact] = None
 
     def ended(self, fact: Any, time_ns: int) -> None:
@@ -44,6 +67,10 @@ class FactHistory:
         if start is None:
             return
         span = (start, max(time_ns, start))
+        terms = self._terms
+        if terms is not None:  # a closed interval holds its fact's terms
+            terms.retain_triple(fact)
+            self._by_sp.setdefault(fact >> BITS, {})[fact] = None
         self._closed.setdefault(fact, []).append(span)
         self._order.append((fact, *span))
         while len(self._order) > self._max_closed:
@@ -52,14 +79,21 @@ class FactHistory:
             spans.pop(0)
             if not spans:
                 del self._closed[old]
-                if old not in self._open:
-                    key = (old[0], old[1])
+                if terms is not None or old not in self._open:
+                    key = self._sp(old)
                     facts = self._by_sp[key]
                     del facts[old]
                     if not facts:
                         del self._by_sp[key]
+            if terms is not None:
+                terms.release_triple(old)
+
+    def _id(self, fact: Any) -> Any:
+        """The key of a reader's fact inside (None: one this history cannot hold)."""
+        return fact if self._terms is None else self._terms.find_triple(fact)
 
     def intervals(self, fact: Any) -> list[tuple[int, int | None]]:
+        fact = self._id(fact)
         out: list[tuple[int, int | None]] = list(self._closed.get(fact, ()))
         if fact in self._open:
             out.append((self._open[fact], None))
@@ -67,32 +101,65 @@ class FactHistory:
 
     def since(self, fact: Any) -> int | None:
         """When a fact that holds now began to hold."""
-        return self._open.get(fact)
+        return self._open.get(self._id(fact))
 
     def all(self) -> Iterator[tuple[Any, int, int | None]]:
         """Every recorded interval: (fact, start_ns, end_ns or None while it holds)."""
-        for fact, spans in self._closed.items():
+        made = (lambda f: f) if self._terms is None else self._terms.triple
+        for fact, spans in list(self._closed.items()):
             for start, end in spans:
-                yield fact, start, end
-        for fact, start in self._open.items():
-            yield fact, start, None
+                yield made(fact), start, end
+        for fact, start in list(self._open.items()):
+            yield made(fact), start, None
 
-    def snapshot(self) -> list[tuple[Any, int, int | None]]:
+    def snapshot(self) -> Any:
         """:meth:`all` as one list, copied at C speed (a few ms at the 200,000-interval cap):
-        a consistent view that another thread may read while this history moves on."""
+        a consistent view that another thread may read while this history moves on (attached:
+        the ids and a copy of the table's keys; the rdflib triples are made when read)."""
         out: list[tuple[Any, int, int | None]] = list(self._order)
         out += [(fact, start, None) for fact, start in self._open.items()]
-        return out
+        if self._terms is None:
+            return out
+        return Spans(out, self._terms.copied(()))
 
     def of(self, subject: Any, predicate: Any) -> list[tuple[Any, int, int | None]]:
         """The intervals of the facts ``(subject, predicate, *)``, copied (as :meth:`snapshot`,
         but only those: no scan of the rest of the history)."""
         out: list[tuple[Any, int, int | None]] = []
-        for fact in self._by_sp.get((subject, predicate), ()):
-            out += [(fact, a, b) for a, b in self._closed.get(fact, ())]
-            if fact in self._open:
-                out.append((fact, self._open[fact], None))
+        terms = self._terms
+        if terms is None:
+            for fact in self._by_sp.get((subject, predicate), ()):
+                out += [(fact, a, b) for a, b in self._closed.get(fact, ())]
+                if fact in self._open:
+                    out.append((fact, self._open[fact], None))
+            return out
+        s, p = terms.find(subject), terms.find(predicate)
+        if s is None or p is None:
+            return out
+        for fact in self._by_sp.get((s << BITS) | p, ()):
+            out += [(terms.triple(fact), a, b) for a, b in self._closed[fact]]
+        opened = self._open
+        for triple in self._store.match(s, p, None):
+            fact = pack(*triple)
+            if fact in opened:
+                out.append((terms.triple(fact), opened[fact], None))
         return out
 
     def __len__(self) -> int:
         return len(self._open) + len(self._order)
+
+
+class Spans:
+    """A history's snapshot when attached: (fact, start, end) with the fact made from packed ids
+    by a copy of the term table's keys, on whichever thread reads it."""
+
+    def __init__(self, spans: list, copied: Any) -> None:
+        self._spans, self._copied = spans, copied
+
+    def __len__(self) -> int:
+        return len(self._spans)
+
+    def __iter__(self) -> Iterator[tuple[Any, int, int | None]]:
+        triple = self._copied.triple
+        for fact, a, b in self._spans:
+            yield triple(fact), a, b

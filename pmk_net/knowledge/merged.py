@@ -36,6 +36,7 @@ class MergedView:
         #: the functional predicates' ids, held for the view's life
         self.functional_ids = frozenset(self.terms.acquire(p) for p in self.functional)
         self.history = history if history is not None else FactHistory()
+        self.history.attach(self.terms, self.store)
         self._count: dict[int, int] = {}
         #: (s << BITS | p) of a functional p -> its one candidate (writer, o, time_ns), or
         #: {(writer, o): time_ns} when there are several
@@ -147,8 +148,8 @@ class MergedView:
 
     def _show(self, k: int, time_ns: int) -> None:
         """A triple enters the merged graph: its history begins with it."""
-        triple = self.terms.triple(k)
         s, p, o = k >> (2 * BITS), (k >> BITS) & MASK, k & MASK
+        triple = self.terms.triple(k) if self.views or self.changes is not None else None
         if self.views:
             with self.lock:
                 for v in self.views:
@@ -156,13 +157,13 @@ class MergedView:
                 self.store.add_ids(s, p, o)
         else:
             self.store.add_ids(s, p, o)
-        self.history.began(triple, time_ns)
+        self.history.began(k, time_ns)
         if self.changes is not None:
             self.changes.append((1, triple))
 
     def _hide(self, k: int, time_ns: int) -> None:
-        triple = self.terms.triple(k)
         s, p, o = k >> (2 * BITS), (k >> BITS) & MASK, k & MASK
+        triple = self.terms.triple(k) if self.views or self.changes is not None else None
         if self.views:
             with self.lock:
                 for v in self.views:
@@ -170,7 +171,7 @@ class MergedView:
                 self.store.remove_ids(s, p, o)
         else:
             self.store.remove_ids(s, p, o)
-        self.history.ended(triple, time_ns)
+        self.history.ended(k, time_ns)
         if self.changes is not None:
             self.changes.append((-1, triple))
 

@@ -202,6 +202,13 @@ class TermTable:
         acquire = self.acquire
         return (acquire(t[0]) << (2 * BITS)) | (acquire(t[1]) << BITS) | acquire(t[2])
 
+    def retain_triple(self, k: int) -> None:
+        """One more holder of each term of packed ids in use."""
+        refs = self.refs
+        refs[k >> (2 * BITS)] += 1
+        refs[(k >> BITS) & _MASK] += 1
+        refs[k & _MASK] += 1
+
     def release_triple(self, k: int) -> None:
         self.release(k >> (2 * BITS))
         self.release((k >> BITS) & _MASK)
@@ -254,7 +261,7 @@ class Copied:
             t = self._made[i] = term_of(self._keys[i])  # type: ignore[arg-type]
         return t
 
-    def _triple(self, k: int) -> tuple:
+    def triple(self, k: int) -> tuple:
         term = self._term
         return term(k >> (2 * BITS)), term((k >> BITS) & _MASK), term(k & _MASK)
 
@@ -262,9 +269,9 @@ class Copied:
         return len(self._packed)
 
     def __iter__(self) -> Any:
-        return map(self._triple, self._packed)
+        return map(self.triple, self._packed)
 
     def __getitem__(self, i: Any) -> Any:
         if isinstance(i, slice):
-            return [self._triple(k) for k in self._packed[i]]
-        return self._triple(self._packed[i])
+            return [self.triple(k) for k in self._packed[i]]
+        return self.triple(self._packed[i])

@@ -9,7 +9,7 @@ from rdflib.compare import isomorphic
 from rdflib import Graph, Literal, URIRef
 from rdflib.namespace import XSD
 
-from pmk_net.knowledge import Replica
+from pmk_net.knowledge import FactHistory, Replica
 from pmk_net.vocab import PMK
 from pmk_net.wire.codec import encode_triple, hex256, triple_hash
 from tests import reference
@@ -65,14 +65,18 @@ def test_any_delivery_order_with_duplicates_converges(deltas, rnd, dups):
 
 
 def assert_terms_counted(r: Replica) -> None:
-    """The replica's term table holds exactly the terms of its writer graphs (and of its
-    functional predicates, held for good), each with one reference per place it is used: no
-    term is freed while a triple holds it, and none outlives its last triple."""
+    """The replica's term table holds exactly the terms of its writer graphs, of its history's
+    closed intervals and of its functional predicates (held for good), each with one reference
+    per place it is used: no term is freed while a triple holds it, and none outlives its last
+    holder."""
     from collections import Counter
     uses = Counter(r.terms.key(i) for i in r.merged.functional_ids)
     for writer in r.writers:
         for t in r.triples(writer):
             uses.update(r.terms.key(r.terms.find(x)) for x in t)
+    for fact, _, end in r.history.all():
+        if end is not None:
+            uses.update(r.terms.key(r.terms.find(x)) for x in fact)
     held = {k: r.terms.refs[i] for k, i in r.terms.ids.items()}
     assert held == dict(uses)
 
@@ -84,6 +88,8 @@ class ReplicaMachine(RuleBasedStateMachine):
         super().__init__()
         self.writer = Replica(W, "alpha", functional=FUNCTIONAL)
         self.reader = Replica(W, "reader", functional=FUNCTIONAL)
+        # a history that forgets its oldest intervals: what they held is let go
+        self.capped = Replica(W, "capped", functional=FUNCTIONAL, history=FactHistory(max_closed=3))
         self.outbox = []
 
     @rule(add=st.lists(facts, max_size=3), n_remove=st.integers(0, 2), t=st.integers(1, 100))
@@ -101,6 +107,7 @@ class ReplicaMachine(RuleBasedStateMachine):
     def deliver_all(self):
         for d in reversed(self.outbox):
             self.reader.offer(d)
+            self.capped.offer(d)
 
     @rule()
     def late_joiner(self):
@@ -113,7 +120,7 @@ class ReplicaMachine(RuleBasedStateMachine):
 
     @invariant()
     def terms_are_counted(self):
-        for r in (self.writer, self.reader):
+        for r in (self.writer, self.reader, self.capped):
             assert_terms_counted(r)
 
     @invariant()
