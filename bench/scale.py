@@ -5,7 +5,8 @@
 Sections (each prints its baseline first):
 
 - stores: the merged view's candidates on the same triples and the same work — rdflib's
-  ``CountedMemory`` (today's), pyoxigraph (from Python, terms converted both ways), and
+  ``CountedMemory`` (the store before the third round), ``IdStore`` (the replica's now,
+  through rdflib's Graph API), pyoxigraph (from Python, terms converted both ways), and
   interned-term indexes of our own (ids in nested dicts) — load, 10-triple deltas, one-subject
   lookups, the spatial join's fact read, SPARQL; baseline: pyoxigraph's ``bulk_load`` of the
   same N-Triples;
@@ -40,6 +41,7 @@ import time
 
 from rdflib import Graph, Literal, URIRef
 
+from pmk_net.knowledge.idstore import IdStore
 from pmk_net.knowledge.store import CountedMemory
 from pmk_net.vocab import IOC, PMK, RDF, individual
 
@@ -47,10 +49,11 @@ W = "scale"
 PROPS = (PMK.positionX, PMK.positionY, PMK.positionZ, PMK.yaw, PMK.mass, PMK.width, PMK.depth, PMK.height)
 
 
-def facts(n: int) -> list[tuple]:
-    """``n`` triples: objects with a type, eight numbers and a state (10 triples each)."""
+def facts(n: int, first: int = 0) -> list[tuple]:
+    """``n`` triples: objects with a type, eight numbers and a state (10 triples each), from
+    the ``first``-th triple of the whole sequence on."""
     out = []
-    for i in range(n // 10):
+    for i in range(first // 10, (first + n) // 10):
         o = URIRef(individual(W, f"o{i}"))
         out.append((o, RDF.type, PMK.Artifact))
         out.append((o, PMK.hasState, Literal("ok")))
@@ -73,10 +76,11 @@ def ntriples(triples: list[tuple]) -> str:
 
 # --- the candidates ---------------------------------------------------------------------
 class RdflibStore:
-    name = "rdflib CountedMemory (today)"
+    name = "rdflib CountedMemory (before)"
+    store = CountedMemory
 
     def __init__(self) -> None:
-        self.g = Graph(store=CountedMemory())
+        self.g = Graph(store=self.store())
         self._add, self._remove = self.g.store.add, self.g.store.remove
 
     def load(self, triples):
@@ -97,6 +101,11 @@ class RdflibStore:
 
     def sparql(self, q):
         return len(list(self.g.query(q)))
+
+
+class IdGraph(RdflibStore):
+    name = "IdStore via rdflib Graph (now)"
+    store = IdStore
 
 
 class OxStore:
@@ -189,7 +198,7 @@ class InternedStore:
         return None  # no SPARQL engine of our own
 
 
-CANDIDATES = (RdflibStore, OxStore, InternedStore)
+CANDIDATES = (RdflibStore, IdGraph, OxStore, InternedStore)
 SPARQL = ("SELECT ?s ?x ?y WHERE { ?s <%s> ?x . ?s <%s> ?y . FILTER(?x > ?y) }"
           % (PMK.positionX, PMK.mass))
 
@@ -243,9 +252,10 @@ def memory_child(kind: str, n: int) -> None:
         keep = Replica(W, "m", functional=functional_properties(load_ontology()))
         gc.collect()
         before = _rss()
-        triples = facts(n)
-        for i in range(0, n, 1000):
-            keep.commit(add=triples[i:i + 1000])
+        for i in range(0, n, 1000):  # made a delta at a time: the terms alive after are the replica's
+            d = keep.commit(add=facts(1000, i))
+            keep.logged_as(d.seq, d.to_msgpack())  # as an agent keeps its own deltas: their wire bytes
+        del d
     elif kind == "oxigraph":
         triples = facts(n)
         from pmk_net.knowledge.oxstore import FactStore
@@ -271,7 +281,7 @@ def memory(sizes: list[int]) -> None:
     print("\n## memory — bytes per triple (RSS growth of a fresh process while it builds the store; the "
           "input triples, made before and alive after, are not counted)")
     for n in sizes:
-        for kind in ("replica", "oxigraph", RdflibStore.name, InternedStore.name):
+        for kind in ("replica", "oxigraph", RdflibStore.name, IdGraph.name, InternedStore.name):
             out = subprocess.run([sys.executable, __file__, "--memory-child", kind, str(n)], capture_output=True,
                                  text=True, timeout=1800)
             got = json.loads(out.stdout.strip().splitlines()[-1]) if out.returncode == 0 else None
@@ -394,6 +404,24 @@ def temporal(cap: int = 200_000) -> None:
 
 
 # --- the loop under query load (real zenoh on 127.0.0.1) -----------------------------------------
+def sample(z, seconds: float, stats_key: str, timeout: float) -> tuple[list[float], list[float], list]:
+    """For ``seconds``, every 50 ms: a raw zenoh get of ``scale/raw`` (the baseline) and a get of
+    ``stats_key``, each timed (ms); with the last ``stats`` reply. A ``stats`` with no answer
+    stops the bench."""
+    stats_ms, raw_ms, got = [], [], []
+    t_end = time.monotonic() + seconds
+    while time.monotonic() < t_end:
+        t0 = time.perf_counter()
+        list(z.get("scale/raw", timeout=5))
+        raw_ms.append((time.perf_counter() - t0) * 1000)
+        t0 = time.perf_counter()
+        got = list(z.get(stats_key, timeout=timeout))
+        stats_ms.append((time.perf_counter() - t0) * 1000)
+        assert got and got[0].ok is not None, f"no answer from {stats_key} within {timeout} s"
+        time.sleep(0.05)
+    return raw_ms, stats_ms, got
+
+
 def loop_load(seconds: float) -> None:
     import msgpack
     import zenoh
@@ -429,17 +457,7 @@ def loop_load(seconds: float) -> None:
         threads = [threading.Thread(target=f, daemon=True) for f in (write, hostile)]
         for th in threads:
             th.start()
-        stats_ms, raw_ms = [], []
-        t_end = time.monotonic() + seconds
-        while time.monotonic() < t_end:
-            t0 = time.perf_counter()
-            list(z.get("scale/raw", timeout=5))
-            raw_ms.append((time.perf_counter() - t0) * 1000)
-            t0 = time.perf_counter()
-            victim_stats = list(z.get(keys.query(W, "victim", "stats"), timeout=10))
-            stats_ms.append((time.perf_counter() - t0) * 1000)
-            assert victim_stats and victim_stats[0].ok is not None
-            time.sleep(0.05)
+        raw_ms, stats_ms, victim_stats = sample(z, seconds, keys.query(W, "victim", "stats"), 10)
         stop.set()
         loop = victim.statistics()
         st = msgpack.unpackb(victim_stats[0].ok.payload.to_bytes(), raw=False)["answers"][0]
@@ -575,17 +593,7 @@ def predicate_load(seconds: float, n: int) -> None:
             threads = [threading.Thread(target=f, daemon=True) for f in (write, load)]
             for th in threads:
                 th.start()
-            stats_ms, raw_ms = [], []
-            t_end = time.monotonic() + seconds
-            while time.monotonic() < t_end:
-                t0 = time.perf_counter()
-                list(z.get("scale/raw", timeout=5))
-                raw_ms.append((time.perf_counter() - t0) * 1000)
-                t0 = time.perf_counter()
-                got = list(z.get(keys.query(W, "victim", "stats"), timeout=30))
-                stats_ms.append((time.perf_counter() - t0) * 1000)
-                assert got and got[0].ok is not None
-                time.sleep(0.05)
+            raw_ms, stats_ms, _ = sample(z, seconds, keys.query(W, "victim", "stats"), 30)
             stop.set()
             for th in threads:
                 th.join(60)
