@@ -254,7 +254,7 @@ class Replica:
             g = graph_iri(self.world, writer)
             new_triples = snap.graphs.get(g, ())
             new_times = snap.times.get(g) or (0,) * len(new_triples)
-            self._replace(writer, ws, dict(zip(new_triples, new_times)))
+            self._replace(writer, ws, zip(new_triples, new_times))
             ws.seq = seq
             ws.log_from = seq + 1
             if writer == self.agent:
@@ -262,22 +262,30 @@ class Replica:
             applied += self._drain(ws)
         return applied
 
-    def _replace(self, writer: str, ws: WriterState, target: dict[Triple, int]) -> None:
-        now = max(target.values(), default=0)
-        acquire, functional = self.terms.acquire_triple, self.merged.functional_ids
-        new = {acquire(t): ti for t, ti in target.items()}
+    def _replace(self, writer: str, ws: WriterState, target: Iterable[tuple[Triple, int]]) -> None:
+        """``writer``'s graph becomes ``target`` (triple, time) — interned as it comes, no dict of
+        rdflib triples built (their hashes run in Python); a triple given twice keeps its last time."""
+        acquire, release, functional = self.terms.acquire_triple, self.terms.release_triple, self.merged.functional_ids
+        new: dict[int, int] = {}
+        h = now = 0
+        for t, ti in target:
+            k = acquire(t)
+            if k in new:
+                release(k)  # held once already
+            else:
+                h += triple_hash(t)
+            new[k] = ti
+            if ti > now:
+                now = ti
         old = ws.triples
         removed = [k for k in old if k not in new]
         added = [(k, ti) for k, ti in new.items()
                  if k not in old or ((k >> BITS) & MASK in functional and old[k] != ti)]
         ws.triples = new
-        h = 0
-        for t in target:
-            h += triple_hash(t)
         ws.hash = h % MOD
         self.merged.apply(writer, removed, added, now)
         for k in old:
-            self.terms.release_triple(k)
+            release(k)
 
     # --- views ------------------------------------------------------------------------------
     def dataset(self) -> Dataset:
