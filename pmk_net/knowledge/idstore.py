@@ -169,8 +169,11 @@ class IdStore(Store):
         if ids is None:
             return
         term = self.terms.term
+        a, b, c = triple_pattern
+        # the pattern's own terms where it has one (equal to the store's: one lookup fewer)
         for s, p, o in self.match(*ids):
-            yield (term(s), term(p), term(o)), iter(_NONE)
+            yield (a if a is not None else term(s), b if b is not None else term(p),
+                   c if c is not None else term(o)), iter(_NONE)
 
     def __len__(self, context: Any = None) -> int:
         return self._n

@@ -140,6 +140,7 @@ class TermTable:
         self.keys: list[str | None] = []
         self.refs: list[int] = []
         self._free: list[int] = []
+        #: id -> its rdflib term: every IRI read, and up to ``cache`` literals
         self._made: dict[int, Any] = {}
         self._cache = cache
 
@@ -238,15 +239,18 @@ class TermTable:
     def term(self, i: int) -> Any:
         t = self._made.get(i)
         if t is None:
-            t = term_of(self.keys[i])  # type: ignore[arg-type]
-            self._keep(i, t)
+            key = self.keys[i]
+            t = term_of(key)  # type: ignore[arg-type]
+            if key[:1] > "\x06":  # an IRI: few and read often (subjects, predicates), kept while used
+                self._made[i] = t
+            else:
+                self._keep(i, t)
         return t
 
     def _keep(self, i: int, term: Any) -> None:
         made = self._made
-        if len(made) >= self._cache:
-            made.clear()
-        made[i] = term
+        if len(made) < self._cache:  # when full, the terms made stay until theirs are released:
+            made[i] = term          # a scan wider than the cache still finds most of it
 
 
 class Copied:
