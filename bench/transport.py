@@ -147,13 +147,19 @@ def catch_up(triples: int, opts: ZenohOptions, z: zenoh.Session) -> dict[str, fl
         local.load_snapshot(Snapshot.from_msgpack(snap))
         decode_load = time.perf_counter() - t0
         assert local.hashes() == target.hashes
+        import pyoxigraph as ox  # the goal's baseline: a bulk load of the same triples' N-Triples
+        text = "".join(f"{s.n3()} {p.n3()} {o.n3()} .\n" for s, p, o in local.triples("writer"))
+        t0 = time.perf_counter()
+        ox.Store().bulk_load(text, ox.RdfFormat.N_TRIPLES)
+        bulk = time.perf_counter() - t0
         t0 = time.perf_counter()
         with Agent(world, "late", opts, join_timeout=60) as late:
             late.wait_for(lambda r: r.vv() == target.vv, timeout=300)
             took = time.perf_counter() - t0
             assert late.digest().hashes == target.hashes
     return {"triples": triples, "deltas": target.vv["writer"], "snapshot_bytes": len(snap),
-            "late_joiner_s": took, "raw_get_same_bytes_s": raw, "local_decode_load_s": decode_load}
+            "late_joiner_s": took, "raw_get_same_bytes_s": raw, "local_decode_load_s": decode_load,
+            "oxigraph_bulk_load_s": bulk}
 
 
 def main() -> None:
@@ -209,12 +215,14 @@ def report(lat: dict, rts: dict, catch: list[dict], ns: argparse.Namespace) -> N
         a, b = _pct(xs, 0.5), _pct(xs, 0.99)
         print(f"{name:<43} {us(a):8.1f} {us(b):8.1f}   {a / r50:.2f}x / {b / r99:.2f}x")
     print("\nlate joiner     deltas  snapshot MB  catch-up s | raw get of as many bytes s  ratio"
-          " | decode+load in-process s  ratio")
+          " | decode+load in-process s  ratio | pyoxigraph bulk_load s  catch-up ratio  in-process ratio")
     for c in catch:
         print(f"{c['triples']:>7} triples {c['deltas']:>6}  {c['snapshot_bytes'] / 1e6:11.2f}  "
               f"{c['late_joiner_s']:10.2f} | {c['raw_get_same_bytes_s']:26.3f}  "
               f"{c['late_joiner_s'] / c['raw_get_same_bytes_s']:4.0f}x | {c['local_decode_load_s']:24.2f}  "
-              f"{c['late_joiner_s'] / c['local_decode_load_s']:.2f}x")
+              f"{c['late_joiner_s'] / c['local_decode_load_s']:.2f}x | {c['oxigraph_bulk_load_s']:21.3f}  "
+              f"{c['late_joiner_s'] / c['oxigraph_bulk_load_s']:13.1f}x  "
+              f"{c['local_decode_load_s'] / c['oxigraph_bulk_load_s']:15.1f}x")
 
 
 if __name__ == "__main__":
