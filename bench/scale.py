@@ -246,10 +246,11 @@ def memory_child(kind: str, n: int) -> None:
     terms and triples (they are its own); a store's does not (the input, made first, is still
     alive when RSS is read again)."""
     import gc
-    if kind == "replica":  # its terms and triples are the replica's own: counted
+    if kind in ("replica", "replica-nolog"):  # its terms and triples are the replica's own: counted
         from pmk_net.knowledge.ontology import functional_properties, load_ontology
         from pmk_net.knowledge.replica import Replica
-        keep = Replica(W, "m", functional=functional_properties(load_ontology()))
+        keep = Replica(W, "m", functional=functional_properties(load_ontology()),
+                       max_log=1 if kind == "replica-nolog" else 1_000_000)
         gc.collect()
         before = _rss()
         for i in range(0, n, 1000):  # made a delta at a time: the terms alive after are the replica's
@@ -277,15 +278,19 @@ def memory_child(kind: str, n: int) -> None:
     del keep
 
 
-def memory(sizes: list[int]) -> None:
+MEMORY_KINDS = ("replica", "replica-nolog", "oxigraph", RdflibStore.name, IdGraph.name, InternedStore.name)
+
+
+def memory(sizes: list[int], kinds: tuple[str, ...] = MEMORY_KINDS) -> None:
     print("\n## memory — bytes per triple (RSS growth of a fresh process while it builds the store; the "
           "input triples, made before and alive after, are not counted)")
     for n in sizes:
-        for kind in ("replica", "oxigraph", RdflibStore.name, IdGraph.name, InternedStore.name):
+        for kind in kinds:
             out = subprocess.run([sys.executable, __file__, "--memory-child", kind, str(n)], capture_output=True,
                                  text=True, timeout=1800)
             got = json.loads(out.stdout.strip().splitlines()[-1]) if out.returncode == 0 else None
-            label = {"replica": "Replica (writer graph + merged view + history)",
+            label = {"replica": "Replica (writer graph + merged view + history + log)",
+                     "replica-nolog": "Replica without its log (max_log 1)",
                      "oxigraph": "query process copy (pyoxigraph FactStore)"}.get(kind, kind)
             print(f"{n:>8} {label:52} " + (f"{got['bytes'] / n:8.0f} B" if got else f"failed: {out.stderr[-200:]}"))
 
@@ -618,6 +623,7 @@ def main() -> None:
     ap.add_argument("--objects", type=int, default=1000)
     ap.add_argument("--switch-interval", type=float, help="sys.setswitchinterval for this process (s)")
     ap.add_argument("--memory-child", nargs=2)
+    ap.add_argument("--memory-kinds", default=",".join(MEMORY_KINDS), help="which of the memory section's rows")
     ns = ap.parse_args()
     if ns.memory_child:
         memory_child(ns.memory_child[0], int(ns.memory_child[1]))
@@ -633,7 +639,7 @@ def main() -> None:
         for n in sizes:
             stores(n)
     if "memory" in only:
-        memory([int(x) for x in ns.memory.split(",") if x])
+        memory([int(x) for x in ns.memory.split(",") if x], tuple(ns.memory_kinds.split(",")))
     if "late" in only:
         late_joiner(max(sizes))
     if "rebuild" in only:
