@@ -102,7 +102,12 @@ class MergedView:
                 self.terms.release_triple(k)
 
     def add(self, writer: str, triple: Triple, time_ns: int, flush: bool = True) -> None:
-        self._add(writer, self.terms.acquire_triple(triple), time_ns)
+        k = self.terms.acquire_triple(triple)
+        if (k >> BITS) & MASK in self.functional_ids:
+            c = self._candidates.get(k >> BITS)
+            if c is not None and ((writer, k & MASK) in c if type(c) is dict else c[:2] == (writer, k & MASK)):
+                self.terms.release_triple(k)  # a candidate already: its time moves on, held once
+        self._add(writer, k, time_ns)
         if flush:
             self.flush(time_ns)
 
