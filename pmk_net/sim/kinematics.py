@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Sequence
 
+import math
+
 import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
@@ -66,6 +68,9 @@ class Kinematics:
                 self.movable.append(j)
                 lo, hi = float(info[8]), float(info[9])
                 self.limits[j] = (lo, hi) if lo < hi else (-np.pi, np.pi)
+        # the client's functions, bound once: BulletClient wraps each attribute on every access
+        self._reset, self._link_state, self._jacobian = (c.resetJointState, c.getLinkState,
+                                                         c.calculateJacobian)
 
     def close(self) -> None:
         self.client.disconnect()
@@ -81,17 +86,17 @@ class Kinematics:
         """
         qs = [q[j] for j in self.movable]
         zero = [0.0] * len(qs)
-        lin, ang = self.client.calculateJacobian(self.body, link, [0, 0, 0], qs, zero, zero)
+        lin, ang = self._jacobian(self.body, link, [0, 0, 0], qs, zero, zero)
         return self._base_R @ np.asarray(lin), self._base_R @ np.asarray(ang)
 
     def set_joints(self, q: dict[int, float]) -> None:
         for j, v in q.items():
-            self.client.resetJointState(self.body, j, float(v))
+            self._reset(self.body, j, float(v))
 
     def link_pose(self, link: int) -> tuple[np.ndarray, np.ndarray]:
         """World position and rotation matrix of ``link`` at the twin's current joints."""
-        s = self.client.getLinkState(self.body, link, computeForwardKinematics=True)
-        return np.array(s[4]), quat_to_matrix(s[5])
+        s = self._link_state(self.body, link, computeForwardKinematics=True)
+        return np.array(s[4]), _quat_matrix(s[5])
 
     def solve(self, link: int, joints: Sequence[int], position: Sequence[float],
               rotation: np.ndarray | None, q0: dict[int, float], *, tol_pos: float = 1e-3,
@@ -136,11 +141,18 @@ class Kinematics:
         q = {j: float(np.clip(q0.get(j, 0.0), *self.limits[j])) for j in self.movable}
         cols = [self.movable.index(j) for j in joints]
         ep = er = np.inf
+        # only ``joints`` move during the solve: the twin's other joints are set once (resetting
+        # every movable joint each iteration was half of the solver's pybullet calls)
+        self.set_joints(q)
+        reset, body = self._reset, self.body
+        bounds = [self.limits[j] for j in joints]
         for it in range(1, iters + 1):
             # first half: damped, with the elbow bias; then little damping to converge precisely
             late = it > iters // 2
             lam2 = (0.01 if late else 0.05) ** 2
-            self.set_joints(q)
+            if it > 1:
+                for j in joints:
+                    reset(body, j, q[j])
             pos, R = self.link_pose(link)
             e_pos = target - pos
             e_rot = rotation_error(rotation, R) if rotation is not None else np.zeros(3)
@@ -161,8 +173,22 @@ class Kinematics:
                 step += 0.05 * (np.eye(len(cols)) - JJ @ J) @ up
             scale = min(1.0, 0.4 / max(1e-9, float(np.max(np.abs(step)))))
             for k, j in enumerate(joints):
-                q[j] = float(np.clip(q[j] + scale * step[k], *self.limits[j]))
+                lo, hi = bounds[k]
+                q[j] = min(max(q[j] + scale * float(step[k]), lo), hi)  # np.clip's value, without its cost
         return IKResult(tuple(q[j] for j in joints), False, ep, er, iters)
+
+
+def _quat_matrix(q: Sequence[float]) -> np.ndarray:
+    """:func:`pmk_net.geometry.quat_to_matrix` without its argument checks, for pybullet's own
+    unit quaternions (the same arithmetic, so the same bits; the checks were a fifth of a solve)."""
+    x, y, z, w = q
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
 
 
 def _rpy(r: float, p: float, y: float) -> np.ndarray:
