@@ -13,7 +13,9 @@ True
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import base64
+import math
+from typing import Any, NamedTuple
 
 import msgpack
 
@@ -23,7 +25,7 @@ from pmk_net.vocab import NAME_RE, PROTOCOL_VERSION
 
 __all__ = [
     "PROFILE", "PROTOCOL", "MESSAGE_ENCODING", "Entry", "channel_metadata", "liveliness_record",
-    "pack_liveliness", "unpack_liveliness", "LIVELINESS",
+    "pack_liveliness", "unpack_liveliness", "LIVELINESS", "as_json",
 ]
 
 PROFILE = "pmk"
@@ -77,3 +79,29 @@ def unpack_liveliness(payload: bytes) -> dict[str, object]:
             or not isinstance(rec.get("alive"), bool) or not isinstance(rec.get("time_ns"), int):
         raise ProtocolError("liveliness record needs agent (name), alive (bool), time_ns (int)")
     return rec
+
+
+def as_json(value: Any, *, binary: str = "base64") -> Any:
+    """A msgpack value as JSON can carry it: map keys as strings, tuples as lists, non-finite
+    floats as their ``repr``, IRIs as plain strings, bytes as ``binary`` ("base64" or "hex").
+
+    >>> as_json({1: (b"\\x01", float("nan"))}, binary="hex")
+    {'1': ['01', 'nan']}
+    """
+    if binary not in ("base64", "hex"):
+        raise ValueError(f'binary must be "base64" or "hex", not {binary!r}')
+    return _as_json(value, binary == "hex")
+
+
+def _as_json(value: Any, hex_: bool) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _as_json(v, hex_) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_as_json(v, hex_) for v in value]
+    if isinstance(value, (bytes, bytearray)):
+        return bytes(value).hex() if hex_ else base64.b64encode(bytes(value)).decode()
+    if isinstance(value, float) and not math.isfinite(value):
+        return repr(value)
+    if isinstance(value, str):
+        return str(value)  # an rdflib term (a str subclass) as the plain string
+    return value

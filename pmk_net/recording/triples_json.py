@@ -6,16 +6,14 @@ its reason. The scene, images and plots are ``pmk inspect --foxglove`` (recordin
 
 from __future__ import annotations
 
-import base64
 import json
-import math
 from pathlib import Path
 from typing import Any
 
 from mcap.writer import CompressionType, Writer
 
 from pmk_net.errors import PmkError
-from pmk_net.recording.format import LIVELINESS, Entry, channel_metadata, unpack_liveliness
+from pmk_net.recording.format import LIVELINESS, Entry, as_json, channel_metadata, unpack_liveliness
 from pmk_net.recording.load import Recording
 from pmk_net.recording.wiredelta import WireDecoder
 from pmk_net.transport import keys
@@ -58,19 +56,6 @@ SCHEMAS: dict[str, dict[str, Any]] = {
 }
 
 
-def _plain(value: Any) -> Any:
-    """A msgpack value as JSON can carry it (bytes as base64, non-finite floats as strings)."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, (bytes, bytearray)):
-        return base64.b64encode(bytes(value)).decode()
-    if isinstance(value, float) and not math.isfinite(value):
-        return repr(value)
-    return value
-
-
 def _triples(ts) -> list[dict[str, str]]:
     return [{"s": canonical_term(s), "p": canonical_term(p), "o": canonical_term(o)} for s, p, o in ts]
 
@@ -90,12 +75,12 @@ def to_json(e: Entry, decoder: WireDecoder) -> tuple[str, dict[str, Any]]:
                           "vv": g.vv, "hashes": g.hashes}
     if e.kind == "answers":
         a = AnswerRecord.from_msgpack(e.payload)
-        msg = {"agent": a.agent, "predicate": a.predicate, "args": _plain(a.args),
+        msg = {"agent": a.agent, "predicate": a.predicate, "args": as_json(a.args),
                "time_ns": a.time_ns, "duration_ns": a.duration_ns}
         for name in ("reply", "error"):
             value = getattr(a, name)
             if isinstance(value, dict):
-                msg[name] = _plain(value)
+                msg[name] = as_json(value)
         return "answers", msg
     if e.kind == LIVELINESS:
         r = unpack_liveliness(e.payload)

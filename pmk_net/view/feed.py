@@ -16,7 +16,6 @@ agent's own replica held (``/beliefs/<agent>``). Call :meth:`Feed.take` for each
 from __future__ import annotations
 
 import logging
-import math
 import re
 from collections import Counter
 from dataclasses import dataclass, field
@@ -29,7 +28,7 @@ from pmk_net.errors import PmkError
 from pmk_net.geometry import invert, quat_to_matrix, rotation_z, transform
 from pmk_net.knowledge.ontology import functional_properties
 from pmk_net.knowledge.replica import Replica
-from pmk_net.recording.format import LIVELINESS, Entry, unpack_liveliness
+from pmk_net.recording.format import LIVELINESS, Entry, as_json, unpack_liveliness
 from pmk_net.transport import keys
 from pmk_net.view.channels import WORLD, Views
 from pmk_net.view.model import EYE_PROPS, TOOL_PROPS, Beliefs, beliefs
@@ -237,15 +236,15 @@ class Feed:
 
     def _answer(self, a: AnswerRecord, t: int) -> None:
         reply, error = a.reply or {}, a.error
-        msg: dict[str, Any] = {"agent": a.agent, "predicate": a.predicate, "args": _plain(a.args),
-                               "duration_ms": a.duration_ns / 1e6}
+        msg: dict[str, Any] = {"agent": a.agent, "predicate": a.predicate,
+                               "args": as_json(a.args, binary="hex"), "duration_ms": a.duration_ns / 1e6}
         if isinstance(error, dict):
-            msg["error"] = _plain(error)
+            msg["error"] = as_json(error, binary="hex")
             self.views.log(t, a.agent, f"asked {a.predicate}({_args(a.args)}): {error.get('error')}: "
                                        f"{error.get('message')}", "warning")
         else:
             answers = reply.get("answers") if isinstance(reply, dict) else None
-            msg["answers"] = _plain(answers or [])
+            msg["answers"] = as_json(answers or [], binary="hex")
             msg["explanation"] = [str(x) for x in (reply.get("explanation") or [])] if isinstance(reply, dict) else []
             # the robots poll with SPARQL all the time: those lines are debug, the predicates info
             why = "".join(f"\n  {x}" for x in msg["explanation"][:12])  # the reasons, one a line
@@ -331,17 +330,3 @@ def _args(args: dict[str, Any]) -> str:
     text = ", ".join(out)
     return text if len(text) <= 160 else text[:157] + "..."
 
-
-def _plain(value: Any) -> Any:
-    """A msgpack value as JSON can carry it (bytes as hex, non-finite floats as strings)."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, (bytes, bytearray)):
-        return bytes(value).hex()
-    if isinstance(value, float) and not math.isfinite(value):
-        return repr(value)
-    if isinstance(value, URIRef):
-        return str(value)
-    return value
