@@ -38,6 +38,9 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "integration"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from harness import Child, emit, paced, pct  # noqa: E402  (bench/harness.py)
 
 WORLD = "fleetbench"
 RAW_KEY = "bench/fleet/raw/"
@@ -46,15 +49,6 @@ OBJECTS = 4
 #: seconds the parent waits, once every raw client has declared, for the routers to route them all
 RAW_SETTLE = 3.0
 TICK = os.sysconf("SC_CLK_TCK")
-
-
-def _emit(**fields) -> None:
-    print(json.dumps(fields, default=str), flush=True)
-
-
-def _pct(xs: list[float], q: float) -> float:
-    xs = sorted(xs)
-    return xs[min(len(xs) - 1, int(q * len(xs)))] if xs else float("nan")
 
 
 def _cpu_s(pid: int = 0) -> float:
@@ -84,16 +78,6 @@ def _tree_cpu_s(root: int) -> float:
     return sum(c for c in map(_cpu_s, tree) if c == c)
 
 
-def _paced(rate: float, seconds: float, step) -> int:
-    t0, n = time.monotonic(), int(rate * seconds)
-    for i in range(n):
-        wait = t0 + i / rate - time.monotonic()
-        if wait > 0:
-            time.sleep(wait)  # pacing the offered load is the point of the benchmark
-        step(i)
-    return n
-
-
 def _pose(name: str, i: int):
     from rdflib import Literal, URIRef
 
@@ -120,7 +104,7 @@ def child_agent(ns: argparse.Namespace) -> None:
     with Agent(WORLD, ns.name, opts, join_timeout=30.0) as agent:
         agent.observe(observe)
         agent.wait_members(lambda m: names <= set(m.alive()), 300)
-        _emit(ready=True, pid=os.getpid())
+        emit(ready=True, pid=os.getpid())
         sys.stdin.readline()  # "go": every agent starts at once
         last: dict[int, list] = {}
 
@@ -132,9 +116,9 @@ def child_agent(ns: argparse.Namespace) -> None:
 
         me = os.getpid()
         c0, q0, t0 = _cpu_s(), _tree_cpu_s(me), time.monotonic()
-        n = _paced(ns.rate, ns.seconds, step)
+        n = paced(ns.rate, ns.seconds, step)
         # cpu_s: the agent's process and its query process (fed every change); own_cpu_s: the first
-        _emit(wrote=n, seconds=time.monotonic() - t0, cpu_s=_tree_cpu_s(me) - q0, own_cpu_s=_cpu_s() - c0)
+        emit(wrote=n, seconds=time.monotonic() - t0, cpu_s=_tree_cpu_s(me) - q0, own_cpu_s=_cpu_s() - c0)
         want = json.loads(sys.stdin.readline())  # every writer's last seq, once all are done
         t1 = time.monotonic()
         try:
@@ -144,7 +128,7 @@ def child_agent(ns: argparse.Namespace) -> None:
         settle_s = time.monotonic() - t1
         d = agent.digest()
         st = agent.statistics()["counters"]
-        _emit(done=True, vv=d.vv, hashes=d.hashes, settle_s=settle_s, lat=lat[::max(1, len(lat) // 2000)],
+        emit(done=True, vv=d.vv, hashes=d.hashes, settle_s=settle_s, lat=lat[::max(1, len(lat) // 2000)],
               digest_bytes=len(d.to_msgpack()), cpu_total_s=_cpu_s() - c0,
               counters={k: v for k, v in st.items() if k.startswith(("sync.", "recovery.", "link.", "deltas."))})
         sys.stdin.readline()  # stay until every agent is done
@@ -180,18 +164,18 @@ def child_raw(ns: argparse.Namespace) -> None:
         sub = z.declare_subscriber(RAW_KEY + "*", on_sample, allowed_origin=zenoh.Locality.REMOTE)
         pub = z.declare_publisher(RAW_KEY + ns.name, congestion_control=zenoh.CongestionControl.BLOCK,
                                   reliability=zenoh.Reliability.RELIABLE)
-        _emit(ready=True, pid=os.getpid())  # the parent lets the routes settle before "go"
+        emit(ready=True, pid=os.getpid())  # the parent lets the routes settle before "go"
         sys.stdin.readline()
         pad = b"\0" * max(0, size - 8)
         c0, t0 = _cpu_s(), time.monotonic()
-        _paced(ns.rate, ns.seconds, lambda i: pub.put(time.time_ns().to_bytes(8, "big") + pad))
-        _emit(wrote=n, seconds=time.monotonic() - t0, cpu_s=_cpu_s() - c0)
+        paced(ns.rate, ns.seconds, lambda i: pub.put(time.time_ns().to_bytes(8, "big") + pad))
+        emit(wrote=n, seconds=time.monotonic() - t0, cpu_s=_cpu_s() - c0)
         sys.stdin.readline()
         t1 = time.monotonic()
         done.wait(ns.settle)
         with lock:
             vv = {**got, ns.name: n}
-        _emit(done=True, vv=vv, hashes={}, settle_s=time.monotonic() - t1, lat=lat[::max(1, len(lat) // 2000)],
+        emit(done=True, vv=vv, hashes={}, settle_s=time.monotonic() - t1, lat=lat[::max(1, len(lat) // 2000)],
               digest_bytes=0, cpu_total_s=_cpu_s() - c0, counters={}, size=size)
         sys.stdin.readline()
         for e in (sub, pub):
@@ -199,34 +183,6 @@ def child_raw(ns: argparse.Namespace) -> None:
 
 
 # --- parent -------------------------------------------------------------------------------------------
-class Child:
-    def __init__(self, argv: list[str]) -> None:
-        self.p = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
-
-    def read(self, timeout: float = 600) -> dict:
-        line = self.p.stdout.readline()
-        if not line:
-            raise RuntimeError(f"child exited with {self.p.wait()}")
-        return json.loads(line)
-
-    def say(self, text: str = "go") -> None:
-        self.p.stdin.write(text + "\n")
-        self.p.stdin.flush()
-
-    def end(self) -> None:
-        try:
-            self.say("bye")
-            self.p.wait(20)
-        except (OSError, subprocess.TimeoutExpired):
-            self.p.kill()
-            self.p.wait()
-        for s in (self.p.stdin, self.p.stdout):
-            try:
-                s.close()
-            except OSError:  # a child killed with our last line still unread
-                pass
-
-
 def _bytes(hosts, iface: str) -> int:
     total = 0
     for h in hosts.names:
@@ -273,7 +229,7 @@ def run_phase(kind: str, n: int, ns: argparse.Namespace, hosts, routers: list[in
             "digests_equal": all(d["hashes"] == done[0]["hashes"] for d in done),
             "equal_after_s": round(max(d["settle_s"] for d in done), 3),
             "write_s": round(write_s, 1), "equal_after_nominal_end_s": round(all_equal_s, 2),
-            "lat_p50_ms": round(_pct(lat, 0.5), 2), "lat_p99_ms": round(_pct(lat, 0.99), 2),
+            "lat_p50_ms": round(pct(lat, 0.5), 2), "lat_p99_ms": round(pct(lat, 0.99), 2),
             "cpu_per_agent_per_s": round(sum(w["cpu_s"] for w in wrote) / n / write_s, 3),
             "own_cpu_per_agent_per_s": round(sum(w.get("own_cpu_s", w["cpu_s"]) for w in wrote) / n / write_s, 3),
             "router_cpu_per_s": round(sum(b - a for a, b in zip(r0, r1)) / write_s, 3),

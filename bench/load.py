@@ -26,13 +26,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import threading
 import time
 from pathlib import Path
 
-from pmk_net.transport.config import DEFAULT_LEASE_MS, free_port as _free_port
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from harness import Child, emit, paced, pct  # noqa: E402  (bench/harness.py)
+from pmk_net.transport.config import DEFAULT_LEASE_MS, free_port as _free_port  # noqa: E402
 
 WORLD = "loadbench"
 RAW_KEY = "bench/load/raw/"
@@ -40,11 +42,6 @@ RAW_KEY = "bench/load/raw/"
 FLAT_SHARE = 0.10
 #: ... or at most this many MB a minute (a run whose caps are reached at once starts flat)
 FLAT_MB_PER_MIN = 0.5
-
-
-def _pct(xs: list[float], q: float) -> float:
-    xs = sorted(xs)
-    return xs[min(len(xs) - 1, int(q * len(xs)))] if xs else float("nan")
 
 
 def _rss_kb(pid: int) -> int:
@@ -58,21 +55,6 @@ def _rss_kb(pid: int) -> int:
 
 
 # --- child ----------------------------------------------------------------------------------
-def _emit(file=None, **fields) -> None:
-    print(json.dumps(fields, default=str), file=file or sys.stdout, flush=True)
-
-
-def _paced(rate: float, seconds: float, step) -> int:
-    """Call ``step(i)`` at ``rate`` per second for ``seconds``; catch up if late, never burst ahead."""
-    t0, n = time.monotonic(), int(rate * seconds)
-    for i in range(n):
-        wait = t0 + i / rate - time.monotonic()
-        if wait > 0:
-            time.sleep(wait)  # pacing the offered load is the point of the benchmark
-        step(i)
-    return n
-
-
 def _pose(world: str, name: str, i: int, objects: int = 4):
     from rdflib import Literal, URIRef
 
@@ -199,7 +181,7 @@ def child_agent(ns: argparse.Namespace) -> None:
                max_history=ns.max_history) as agent:
         agent.observe(observe)
         agent.wait_members(lambda m: set(names) <= set(m.alive()), 60)
-        _emit(ready=True, pid=os.getpid())
+        emit(ready=True, pid=os.getpid())
         sys.stdin.readline()  # "go": every process starts writing at once
         stop = threading.Event()
         if ns.holdings:
@@ -214,8 +196,8 @@ def child_agent(ns: argparse.Namespace) -> None:
             last[k] = new
 
         t0 = time.monotonic()
-        n = _paced(ns.rate, ns.seconds, step)
-        _emit(wrote=n, seconds=time.monotonic() - t0)
+        n = paced(ns.rate, ns.seconds, step)
+        emit(wrote=n, seconds=time.monotonic() - t0)
         # wait from the moment the slowest writer is done (the parent says when), not from our
         # own end: a starved writer may still be writing long after this one finished
         want = json.loads(sys.stdin.readline())
@@ -223,7 +205,7 @@ def child_agent(ns: argparse.Namespace) -> None:
         try:
             agent.wait_for(lambda r: all(r.seq(w) >= s for w, s in want.items()), ns.settle_timeout)
         except AgentTimeout:  # reported as loss, with what the replica still waits for
-            _emit(stuck=agent.call(lambda: {"agent": ns.name, "vv": agent.replica.vv(), "gaps": agent.replica.gaps(),
+            emit(stuck=agent.call(lambda: {"agent": ns.name, "vv": agent.replica.vv(), "gaps": agent.replica.gaps(),
                                              "zenoh_peers": len(list(agent.link.session.info.peers_zid())),
                                              "alive": agent.membership.alive(),
                                              "peer_digests": {p: (d.vv, d.time_ns) for p, d in agent.peers.items()},
@@ -236,8 +218,8 @@ def child_agent(ns: argparse.Namespace) -> None:
         st = agent.statistics()
         held = agent.call(lambda: _holdings(agent))
         held["frozen_garbage"] = agent.call(_frozen_garbage)
-        _emit(done=True, vv=d.vv, hashes=d.hashes, settle_s=settle_s, counters=st["counters"],
-              rejected=st["rejected"], lat_p50=_pct(lat.values(), 0.5), lat_p99=_pct(lat.values(), 0.99),
+        emit(done=True, vv=d.vv, hashes=d.hashes, settle_s=settle_s, counters=st["counters"],
+              rejected=st["rejected"], lat_p50=pct(lat.values(), 0.5), lat_p99=pct(lat.values(), 0.99),
               lat_n=lat.seen, holdings=held)
         sys.stdin.readline()  # stay in the world until every process is done
 
@@ -274,39 +256,23 @@ def child_raw(ns: argparse.Namespace) -> None:
                                   reliability=zenoh.Reliability.RELIABLE)
         while settle(z) < ns.agents:  # the seed and every other process
             time.sleep(0.05)
-        _emit(ready=True, pid=os.getpid())
+        emit(ready=True, pid=os.getpid())
         sys.stdin.readline()
         pad = b"\0" * max(0, size - 8)
         t0 = time.monotonic()
-        _paced(ns.rate, ns.seconds, lambda i: pub.put(time.time_ns().to_bytes(8, "big") + pad))
-        _emit(wrote=n, seconds=time.monotonic() - t0)
+        paced(ns.rate, ns.seconds, lambda i: pub.put(time.time_ns().to_bytes(8, "big") + pad))
+        emit(wrote=n, seconds=time.monotonic() - t0)
         sys.stdin.readline()  # every writer is done
         t1 = time.monotonic()
         done.wait(120)
-        _emit(done=True, vv={**got, ns.name: n}, hashes={}, settle_s=time.monotonic() - t1, counters={},
-              rejected={}, lat_p50=_pct(lat, 0.5), lat_p99=_pct(lat, 0.99), lat_n=len(lat), size=size)
+        emit(done=True, vv={**got, ns.name: n}, hashes={}, settle_s=time.monotonic() - t1, counters={},
+              rejected={}, lat_p50=pct(lat, 0.5), lat_p99=pct(lat, 0.99), lat_n=len(lat), size=size)
         sys.stdin.readline()
         sub.undeclare()
         pub.undeclare()
 
 
 # --- parent -------------------------------------------------------------------------------------
-class Proc:
-    def __init__(self, args: list[str]) -> None:
-        self.p = subprocess.Popen([sys.executable, __file__, *args], stdin=subprocess.PIPE,
-                                  stdout=subprocess.PIPE, text=True, bufsize=1)
-
-    def read(self) -> dict:
-        line = self.p.stdout.readline()
-        if not line:
-            raise RuntimeError(f"child exited with {self.p.wait()}")
-        return json.loads(line)
-
-    def say(self, text: str = "go") -> None:
-        self.p.stdin.write(text + "\n")
-        self.p.stdin.flush()
-
-
 def _child_args(kind: str, ns: argparse.Namespace, endpoint: str, seconds: float, name: str, tmp: Path) -> list[str]:
     args = ["child", kind, "--agents", str(ns.agents), "--rate", str(ns.rate), "--seconds", str(seconds),
             "--connect", endpoint, "--name", name, "--objects", str(ns.objects), "--sample", str(ns.sample),
@@ -325,7 +291,7 @@ def _print_progress(t: float, rss: list[list[tuple[float, int]]]) -> None:
 
 
 def run_phase(kind: str, ns: argparse.Namespace, endpoint: str, seconds: float, tmp: Path) -> dict:
-    procs = [Proc(_child_args(kind, ns, endpoint, seconds, f"a{i}", tmp)) for i in range(ns.agents)]
+    procs = [Child([sys.executable, __file__, *_child_args(kind, ns, endpoint, seconds, f"a{i}", tmp)]) for i in range(ns.agents)]
     pids = [pr.read()["pid"] for pr in procs]
     rss: list[list[tuple[float, int]]] = [[] for _ in procs]  # (seconds since go, kB)
     stop = threading.Event()
@@ -358,12 +324,8 @@ def run_phase(kind: str, ns: argparse.Namespace, endpoint: str, seconds: float, 
     for pr in procs:
         pr.say("quit")
     for pr in procs:
-        try:
-            pr.p.wait(60)
-        except subprocess.TimeoutExpired:  # a child stuck closing its session: its figures are in
+        if not pr.end(None, wait=60):  # a child stuck closing its session: its figures are in
             print(f"  child {pr.p.pid} did not exit 60 s after quit; killed", flush=True)
-            pr.p.kill()
-            pr.p.wait()
     holdings = [_read_jsonl(tmp / f"holdings-a{i}.jsonl") for i in range(ns.agents)] if kind == "agent" else []
     return {"wrote": wrote, "done": done, "rss": rss, "write_end": write_end, "holdings": holdings}
 
@@ -442,7 +404,7 @@ def report(kind: str, ns: argparse.Namespace, res: dict, seconds: float) -> dict
     fetches = sum(d["counters"].get("sync.log_fetches", 0) for d in done)
     out = {"kind": kind, "no_loss": no_loss, "digests_equal": equal, "offered_per_s": offered,
            "achieved_per_s": round(achieved, 1), "settle_s_max": round(max(d["settle_s"] for d in done), 3),
-           "lat_p50_ms": round(_pct([d["lat_p50"] for d in done], 0.5), 3),
+           "lat_p50_ms": round(pct([d["lat_p50"] for d in done], 0.5), 3),
            "lat_p99_ms": round(max(d["lat_p99"] for d in done), 3), "log_fetches": fetches,
            "rejected": sum(sum(d["rejected"].values()) for d in done)}
     kb = [[k for _, k in r] for r in rss if r]

@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
-from rdflib import URIRef
 
 from pmk_net.errors import PmkError
 from pmk_net.geometry import invert, quat_to_matrix, rotation_z, transform
