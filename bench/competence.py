@@ -9,8 +9,10 @@ every failure's reason, grouped.
 Heavy: it holds the machine's heavy-run lock (``flock`` on /tmp/pmk-heavy.lock) for one slice
 of runs at a time and lets go between slices, so that others' tests get the machine too.
 Results go to a JSON-lines file as they come; ``--resume`` skips the runs already in it.
+``--jobs 2`` runs two demos at a time: a demo's processes use about one core between them, so
+on two cores two demos take little longer than one (what the test suite's workers measured).
 
-    .venv/bin/python bench/competence.py --seeds 1-40 [--task both] [--slice 4] [--resume]
+    .venv/bin/python bench/competence.py --seeds 1-40 [--task both] [--slice 4] [--jobs 2] [--resume]
     .venv/bin/python bench/competence.py --seeds 1-40 --plan-only     (true poses, no processes)
 """
 
@@ -26,6 +28,7 @@ import subprocess
 import sys
 import time
 from collections import Counter
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -162,6 +165,7 @@ def main() -> None:
     ap.add_argument("--seeds", default="1-40")
     ap.add_argument("--task", choices=(*TASKS, "both"), default="both")
     ap.add_argument("--slice", type=int, default=4, help="Demo runs per hold of the heavy-run lock.")
+    ap.add_argument("--jobs", type=int, default=1, help="Demos run at once within a slice.")
     ap.add_argument("--lock", default="/tmp/pmk-heavy.lock", help="The heavy-run lock ('' for none).")
     ap.add_argument("--out", default=str(ROOT / "logs" / "competence"))
     ap.add_argument("--timeout", type=float, default=600.0, help="Each demo's own --timeout.")
@@ -187,15 +191,21 @@ def main() -> None:
     pending = [k for k in todo if k not in done]
     print(f"competence: {len(todo)} runs ({len(done)} already done), {platform.node()}, "
           f"{time.strftime('%Y-%m-%d %H:%M')}", flush=True)
-    for i in range(0, len(pending), max(1, args.slice)):
-        with heavy_lock(args.lock):
-            for seed, task in pending[i:i + args.slice]:
-                r = run_one(seed, task, out, args.timeout)
-                done[(seed, task)] = r
-                with results_file.open("a") as f:
-                    f.write(json.dumps(r) + "\n")
-                print(f"  seed {seed:3d} {task:12s} {'served' if r['served'] else 'FAILED'} "
-                      f"in {r['seconds']:.0f} s{'' if r['served'] else ': ' + r['reason']}", flush=True)
+    if args.jobs < 1:
+        ap.error("--jobs must be at least 1")
+    step = max(1, args.slice, args.jobs)
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        for i in range(0, len(pending), step):
+            with heavy_lock(args.lock):
+                runs = {pool.submit(run_one, seed, task, out, args.timeout): (seed, task)
+                        for seed, task in pending[i:i + step]}
+                for fut in as_completed(runs):
+                    seed, task = runs[fut]
+                    r = done[(seed, task)] = fut.result()
+                    with results_file.open("a") as f:
+                        f.write(json.dumps(r) + "\n")
+                    print(f"  seed {seed:3d} {task:12s} {'served' if r['served'] else 'FAILED'} "
+                          f"in {r['seconds']:.0f} s{'' if r['served'] else ': ' + r['reason']}", flush=True)
     runs = [done[k] for k in todo if k in done]
     served = sum(r["served"] for r in runs)
     print(f"\nserved {served}/{len(runs)} ({100 * served / max(1, len(runs)):.0f} %)")
