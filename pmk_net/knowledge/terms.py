@@ -35,6 +35,7 @@ __all__ = ["TermTable", "Copied", "key_of", "term_of", "text_of", "canonical_key
 _DOUBLE, _INTEGER, _BOOLEAN, _STRING = XSD.double, XSD.integer, XSD.boolean, XSD.string
 _KIND = {_DOUBLE: "\x02", _INTEGER: "\x03", _BOOLEAN: "\x04"}
 _DT_OF = {"\x02": _DOUBLE, "\x03": _INTEGER, "\x04": _BOOLEAN}
+_STRING_TEXT = str(_STRING)
 _DT_TEXT = {"\x02": f"^^<{_DOUBLE}>", "\x03": f"^^<{_INTEGER}>", "\x04": f"^^<{_BOOLEAN}>"}
 
 #: bits of each id in a packed triple: (s << 2·BITS) | (p << BITS) | o, 87 bits, a 36-byte int
@@ -124,7 +125,7 @@ def canonical_key(key: str) -> str:
         return f"{_quote(lex)}@{lang}"
     if kind == "\x06":
         dt, _, lex = key[1:].partition(" ")
-        return _quote(lex) if dt == _STRING else f"{_quote(lex)}^^<{dt}>"
+        return _quote(lex) if dt == _STRING_TEXT else f"{_quote(lex)}^^<{dt}>"
     return _quote(key[1:]) + _DT_TEXT[kind]
 
 

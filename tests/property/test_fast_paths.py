@@ -110,3 +110,23 @@ def test_the_merged_views_stores_answer_as_rdflibs_memory_store(store, steps, as
     assert len(fast) == 0 and not any(fast.store.index_sizes())
     if store is IdStore:  # every term released: none kept once no triple holds it
         assert len(fast.store.terms) == 0
+
+
+langs = st.sampled_from(["en", "en-GB", "de"])
+lexicals = st.one_of(numbers, st.text(max_size=12))
+
+
+@settings(max_examples=300, deadline=None)
+@given(lexicals, st.one_of(st.none(), datatypes), st.one_of(st.none(), langs))
+def test_a_terms_key_gives_back_an_equal_term_its_string_and_its_canonical_form(lex, dt, lang):
+    """The replica keeps a literal as its key only (knowledge/terms.py): the term made back from
+    the key is equal to it (rdflib's ==), with the same str() and the same §6 form."""
+    from pmk_net.knowledge.terms import canonical_key, key_of, term_of, text_of
+    from pmk_net.wire.codec import canonical_term
+    term = Literal(lex, lang=lang, normalize=False) if lang else Literal(lex, datatype=dt, normalize=False)
+    key = key_of(term)
+    back = term_of(key)
+    assert back == term and type(back) is type(term) and str(back) == str(term) == text_of(key)
+    assert canonical_key(key) == canonical_term(term)
+    iri = URIRef(f"http://x/{len(lex)}")
+    assert term_of(key_of(iri)) == iri and canonical_key(key_of(iri)) == canonical_term(iri)
