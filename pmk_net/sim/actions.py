@@ -23,7 +23,7 @@ import numpy as np
 from pmk_net.errors import BadArguments
 from pmk_net.geometry import look_at, rotation_z
 from pmk_net.sim import motion
-from pmk_net.sim.grasping import choose_grasp, grasp_frames, held_point, rim_points, shoulder, unit
+from pmk_net.sim.grasping import choose_grasp, claw_approach, grasp_frames, held_point, rim_points, shoulder, unit
 from pmk_net.sim.robots import FINGER_WALL, Arm, Robot
 from pmk_net.wire.actions import (
     Action, ActionResult, Drive, Grasp, Gripper, Handover, Home, Look, Move, Place, Push, action_from_dict,
@@ -185,16 +185,22 @@ def _grasp(world: "World", robot: Robot, a: Grasp) -> Result:
     # radially there (a closing across the rim at another point knocked the cup, seen)
     tries = rim_points(world, robot, arm, g, closing) if top else [(g, None)]
     plan = None
+    # TIAGo's claw: first only the ways in that keep the hand off the cup and the tables
+    passes = (True, False) if top and robot.model.hand == FINGER_WALL else (False,)
     for again in (False, True):
         if again:
             if robot.tracking_error(arm.joints, arm.home) <= 0.05:
                 break
             motion.go_home(world, robot, arm)  # the solutions found depend on where the arm starts
-        for rim, radial in tries:
-            ai = replace(a, closing=radial.tolist()) if radial is not None else a
-            plan = choose_grasp(world, robot, arm, grasp_frames(robot, arm, ai, rim), rim, top, lift, width)
+        for strict in passes:
+            for rim, radial in tries:
+                ai = replace(a, closing=radial.tolist()) if radial is not None else a
+                plan = choose_grasp(world, robot, arm, grasp_frames(robot, arm, ai, rim), rim, top, lift, width,
+                                    strict=strict)
+                if plan is not None:
+                    g, a = (rim if top else held_point(robot, plan[0], rim)), ai
+                    break
             if plan is not None:
-                g, a = (rim if top else held_point(robot, plan[0], rim)), ai
                 break
         if plan is not None:
             break
@@ -203,7 +209,10 @@ def _grasp(world: "World", robot: Robot, a: Grasp) -> Result:
                        a, robot, arm)
     R, pre, above, then = plan
     motion.set_fingers(world, robot, arm, _opening(arm, width + 0.02), steps=24)
-    ok, why = motion.approach(world, robot, arm, above, R, then)
+    if top and robot.model.hand == FINGER_WALL:
+        ok, why = claw_approach(world, robot, arm, above, R, then, g)
+    else:
+        ok, why = motion.approach(world, robot, arm, above, R, then)
     for p in ((pre, then[1]) if ok else ()):
         ok, why = motion.line(world, robot, arm, p, R)
         if not ok:

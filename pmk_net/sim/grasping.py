@@ -6,6 +6,7 @@ The world's own geometry is used here only to execute (the "how" of an action), 
 
 from __future__ import annotations
 
+import logging
 import math
 from typing import TYPE_CHECKING, Any
 
@@ -19,6 +20,8 @@ from pmk_net.wire.actions import Grasp
 
 if TYPE_CHECKING:
     from pmk_net.sim.world import World
+
+log = logging.getLogger(__name__)
 
 
 def unit(v: np.ndarray, what: str) -> np.ndarray:
@@ -100,14 +103,149 @@ CLAW_RIM_X, CLAW_GAP = 0.02, 0.015
 def _target(world: "World", g: np.ndarray) -> tuple[Any, np.ndarray] | None:
     """The movable object whose box holds ``g`` and its body's centre (the world's geometry, for
     "how")."""
+    found = _target_body(world, g)
+    return None if found is None else found[:2]
+
+
+def _target_body(world: "World", g: np.ndarray) -> tuple[Any, np.ndarray, int] | None:
     for oid, body in world.bodies.items():
         obj = world.scene.object(oid)
         if obj.static:
             continue
         lo, hi = (np.array(v) for v in world.client.getAABB(body, -1))
         if np.all(g >= lo - 1e-3) and np.all(g <= hi + 1e-3):
-            return obj, np.array(world.client.getBasePositionAndOrientation(body)[0])
+            return obj, np.array(world.client.getBasePositionAndOrientation(body)[0]), body
     return None
+
+
+#: how far the hand keeps from the object it takes, but where its finger wall presses (m)
+HAND_CLEAR = 0.004
+
+
+def hand_touches(robot: Robot, arm: Arm, q: tuple[float, ...], body: int, links: list[int],
+                 margin: float = HAND_CLEAR) -> list[int]:
+    """Which of ``links`` come within ``margin`` of ``body`` with the arm at joints ``q``: the
+    simulator's own collision shapes (the joints are set for the query and put back)."""
+    c = robot.client
+    saved = [c.getJointState(robot.body, j)[:2] for j in arm.joints]
+    for j, v in zip(arm.joints, q):
+        c.resetJointState(robot.body, j, v)
+    try:
+        near = {p[3] for p in c.getClosestPoints(robot.body, body, margin)}
+        return [k for k in links if k in near]
+    finally:
+        for j, (v, w) in zip(arm.joints, saved):
+            c.resetJointState(robot.body, j, v, w)
+
+
+def _sweep_touches(robot: Robot, arm: Arm, start: np.ndarray, goal: np.ndarray, bodies: list[int],
+                   samples: int = 48) -> bool:
+    """Whether the hand comes near any of ``bodies`` on the straight joint-space move start -> goal."""
+    hand = list(arm.finger_links)
+    return any(hand_touches(robot, arm, tuple(start + (goal - start) * k / samples), b, hand)
+               for k in range(1, samples + 1) for b in bodies)
+
+
+#: heights over where the hand starts, over the midpoint and over the approach's first point,
+#: through which a claw's way in may pass
+CLAW_LIFTS = (0.1, 0.2)
+
+
+def _furniture(world: "World", body: int) -> list[int]:
+    # the object, and the furniture: the arm's own check spares TIAGo's tables, and the palm
+    # came down on the servingTable's top on the way (then the arm swung into the cup, seen)
+    return [body] + [b for oid, b in world.bodies.items() if world.scene.object(oid).static]
+
+
+def _via(robot: Robot, arm: Arm, p: np.ndarray, near: tuple[float, ...]) -> tuple[float, ...] | None:
+    """Joints that put the tool at ``p``, the hand any way round (held as the grasp holds it,
+    none was in reach near the base), solved from ``near``."""
+    pos, orn = robot.base_pose()
+    robot.kin.set_base(pos, orn)
+    ik = robot.kin.solve(arm.tcp, arm.joints, p, None, {**robot.q(), **dict(zip(arm.joints, near))},
+                         restarts=0, elbow=arm.elbow)
+    return ik.q if ik.ok else None
+
+
+def claw_way(world: "World", robot: Robot, arm: Arm, q: tuple[float, ...], above: np.ndarray,
+             g: np.ndarray) -> list[tuple[float, ...]] | None:
+    """The joint configurations a claw grasp's approach goes through to ``q`` (the tool at
+    ``above``), each leg a straight joint-space move on which no hand link comes within
+    :data:`HAND_CLEAR` of the object or the furniture (the simulator's own shapes): straight,
+    or through a point lifted over where the hand starts, over the midpoint or over ``above``.
+    ``None``: none found. The straight joint move swung the hand in an arc down onto the
+    servingTable, and the arm, held back there, swung into the cup, whose handle the thumb hit
+    (seed 4 of the generated serve-coffee layouts: the cup thrown off the table)."""
+    found = _target_body(world, g)
+    if found is None:
+        return [q]
+    bodies = _furniture(world, found[2])
+    now = tuple(robot.q()[j] for j in arm.joints)
+    key = (robot.body, now, tuple(np.round(q, 4)), tuple(np.round(above, 4)), tuple(np.round(found[1], 4)))
+    if key in _WAYS:
+        return _WAYS[key]
+
+    def clear(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
+        return not _sweep_touches(robot, arm, np.array(a), np.array(b), bodies)
+
+    way = None
+    if clear(now, q):
+        way = [q]
+    else:
+        start = np.asarray(robot.tcp_pose(arm)[0], dtype=float)
+        ups = [np.array([0.0, 0.0, h]) for h in CLAW_LIFTS]
+        # the hand as it is, lifted; then as the grasp will turn it, near where it starts (the
+        # wrist turns high over the robot's side); then over the approach's first point
+        mids = [p for u in ups for p in (start + u, (start + above) / 2 + u)]
+        for p, near in ([(p, now) for p in mids] + [(p, q) for p in mids]
+                        + [(np.asarray(above) + u, q) for u in ups]):
+            v = _via(robot, arm, p, near)
+            if v is not None and clear(now, v) and clear(v, q):
+                way = [v, q]
+                break
+    if len(_WAYS) > 64:
+        _WAYS.clear()
+    _WAYS[key] = way
+    return way
+
+
+#: claw_way's answers, for the grasp that executes the frame it chose (the same joints)
+_WAYS: dict[tuple, list[tuple[float, ...]] | None] = {}
+
+
+def claw_approach(world: "World", robot: Robot, arm: Arm, above: np.ndarray, R: np.ndarray,
+                  then: list[np.ndarray], g: np.ndarray) -> tuple[bool, str]:
+    """Get TIAGo's hand to ``above`` for a claw grasp along :func:`claw_way` (when there is
+    none, as before: ``motion.move_clear``'s detour over the arm's boxes)."""
+    q = motion.approach_config(robot, arm, above, R, then, tries=3, world=world)
+    if q is None:
+        return False, f"no {arm.name}-arm pose above {np.round(above, 3).tolist()} leads straight on to the goal"
+    way = claw_way(world, robot, arm, q, above, g)
+    found = _target_body(world, g)
+    for cfg in way or [q]:
+        # the arm's own check (points along its links in boxes grown 8 cm) counts the object
+        # itself, and its detour over it came down beside the cup too: a clear leg goes straight
+        if way is not None and found is not None and \
+                set(motion.path_hits(world, robot, arm, cfg)) <= {found[0].id}:
+            err = motion.move_joints(world, robot, arm.joints, cfg)
+        else:
+            err = motion.move_clear(world, robot, arm, cfg)
+        if err > motion.TRACK_TOL:
+            return False, f"the {arm.name} arm was blocked on its way (tracking error {err:.3f})"
+    return True, ""
+
+
+def claw_clear(robot: Robot, arm: Arm, configs: list[tuple[float, ...]], body: int) -> bool:
+    """A claw grasp's way keeps the hand off the object but for its finger wall at the end: on
+    the way down beside the rim (the first three configurations: above, halfway, the pre-grasp)
+    no hand link comes near it, and pressed in, the thumb and palm stay clear (a cup's handle
+    stands out 2.4 cm from the wall; on the thumb's side the thumb came down on it)."""
+    hand = list(arm.finger_links)
+    wall = set(arm.extra.get("wall_links", hand))
+    if any(hand_touches(robot, arm, q, body, hand) for q in configs[:3]):
+        return False
+    off = [k for k in hand if k not in wall]
+    return not any(hand_touches(robot, arm, q, body, off) for q in configs[3:5])
 
 
 def _palm_point(world: "World", R: np.ndarray, g: np.ndarray, width: float) -> np.ndarray:
@@ -170,9 +308,11 @@ def _rot_z(v: np.ndarray, t: float) -> np.ndarray:
 
 
 def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray], g: np.ndarray, top: bool,
-                  lift: float, width: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]] | None:
+                  lift: float, width: float = 0.0, strict: bool = False
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]] | None:
     """The first grasp frame reachable through its whole approach (above, pre-grasp, grasp,
-    lift) whose arm sweeps through no other object's box."""
+    lift) whose arm sweeps through no other object's box. ``strict``: TIAGo's claw also needs a
+    way in that keeps its hand off the object and the furniture (:func:`claw_way`)."""
     wall = robot.model.hand == FINGER_WALL
     for R in frames:
         tcp, approach, back, rise = g, R[:, 0], 0.08, (0.0 if top else 0.18)
@@ -191,7 +331,12 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
         q = motion.approach_config(robot, arm, above, R, then, tries=3, world=world)
         if q is None:
             continue
-        if _approach_hits(world, robot, arm, _chain(robot, arm, q, R, above, then), g):
+        configs = _chain(robot, arm, q, R, above, then)
+        if _approach_hits(world, robot, arm, configs, g):
+            continue
+        if wall and top and (found := _target_body(world, g)) and not claw_clear(robot, arm, configs, found[2]):
+            continue
+        if wall and top and strict and claw_way(world, robot, arm, q, above, g) is None:
             continue
         return R, pre, above, then
     return None

@@ -269,6 +269,11 @@ def _tiago(client: Any, spec: SceneRobot, model: "RobotModel") -> Robot:
     # the links are thick meshes around their axes, the fingers reach past the grasping frame
     r.arms["arm"].extra.update(radius=0.08, tip=0.06, spare_furniture=bool(model.spare_furniture))
     r.arms["arm"].extra["head"] = [r.j("head_1_joint"), r.j("head_2_joint")]
+    # the links that form the finger wall (what a grasp presses on the object); the thumb and
+    # the palm stand off it, 7-13 cm to the side: they must keep clear of the object (a cup's
+    # handle on the thumb's side was hit and the cup thrown, seen: sim/grasping.hand_clear)
+    r.arms["arm"].extra["wall_links"] = [r.link[n] for n in r.link
+                                         if n.startswith(("hand_index", "hand_middle", "hand_ring", "hand_little"))]
     opt = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
     r.cameras["tiago-head-camera"] = CameraMount(id="tiago-head-camera", link="xtion_rgb_optical_frame",
                                                  camera2link=opt, width=640, height=480, fov=49.5,
