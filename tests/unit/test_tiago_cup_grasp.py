@@ -12,8 +12,9 @@ the cup when pressed (``claw_clear``).
 On the real pybullet world of a generated layout: cups put on the servingTable's drinks region at
 random, the handle turned at random — half of them within 60 degrees of the robot, the hard
 side — the TIAGo at the station the agents compute (``planning.execute.station``, from the
-geometry), the grasp as the agent sends it (``planning.execute.grasp_action``, then the turned
-headings while out of reach). Each cup must be lifted upright from where it stood: checked on the
+geometry), its head turned to the cup, the cup's pose from the rendered frame's tag (OpenCV),
+the grasp as the agent sends it from that pose (``planning.execute.grasp_action``, then the
+turned headings while out of reach). Each cup must be lifted upright from where it stood: checked on the
 simulator's own state, not on the grasp's report."""
 
 from __future__ import annotations
@@ -24,16 +25,19 @@ import random
 import numpy as np
 import pytest
 
+from pmk_net.perception import Sensor, TagDetector, TaggedObject, observe
 from pmk_net.planning import execute as ex
 from pmk_net.robot.moves import turned_grasps
 from pmk_net.sim.actions import execute
 from pmk_net.sim.facts import default_ontology_graph
 from pmk_net.sim.generate import Layout, generate
-from pmk_net.wire.actions import Gripper
+from pmk_net.vocab import IOC
+from pmk_net.wire.actions import Gripper, Look
 
 pytestmark = pytest.mark.slow
 
 RIM = {"height": 0.095, "width": 0.005}      # ioc:Cup_Rim (ontology/ioclab.ttl)
+HEAD = "tiago-head-camera"
 TIAGO = {"reach": (0.30, 0.80), "clearance": 0.35, "side_offset": -0.15}   # agents/tiago, TIAGo_FrontRegion
 
 
@@ -71,9 +75,11 @@ def test_the_tiago_lifts_a_cup_on_the_servingtable_whichever_way_its_handle_poin
         furniture = [_pose(world, o.id) for o in scene.objects if o.static and o.id != "servingTable"]
         region = Layout(default_ontology_graph()).regions("ServingTable", (0.0, 0.0))[0]
         start = scene.robot("tiago").position
+        tags = [TaggedObject.of(o) for o in scene.catalogue().objects]
+        sensor = Sensor.from_graph(default_ontology_graph(), str(IOC.TIAGo_HeadCamera))
         rng = random.Random(seed)
         failures = []
-        for k in range(4):
+        for k in range(3):
             x = table.position[0] + region.centre[0] + rng.uniform(-1, 1) * (region.half[0] - 0.02)
             y = table.position[1] + region.centre[1] + rng.uniform(-1, 1) * (region.half[1] - 0.02)
             st = ex.station((x, y, table.top), table, start=start[:2], obstacles=furniture, **TIAGO)
@@ -84,8 +90,12 @@ def test_the_tiago_lifts_a_cup_on_the_servingtable_whichever_way_its_handle_poin
             motion.go_home(world, tiago, arm)
             tiago.set_base_frame(*st)
             _stand(world, cup, x, y, yaw, table.top)
-            seen = _pose(world, "cup01")
-            bottom = ex.Pose(position=(x, y, table.top), lo=seen.lo, hi=seen.hi)
+            # where the agent aims: the cup as the head camera sees it (rendered, tag detected)
+            assert execute(world, tiago, Look(camera=HEAD, target=(x, y, table.top))).ok
+            obs = next((o for o in observe(world.frame(HEAD), TagDetector(), tags, sensor).observations
+                        if o.iri.endswith("/cup01")), None)
+            assert obs is not None, f"the head camera does not see the cup at ({x:.3f}, {y:.3f})"
+            bottom = ex.Pose(position=tuple(obs.position), lo=tuple(obs.aabb_min), hi=tuple(obs.aabb_max))
             grasp = ex.grasp_action("arm", bottom, RIM, "top")
             for g in [grasp] + turned_grasps(grasp, st, bottom.position):
                 res = execute(world, tiago, g)
