@@ -126,24 +126,35 @@ def hand_touches(robot: Robot, arm: Arm, q: tuple[float, ...], body: int, links:
                  margin: float = HAND_CLEAR) -> list[int]:
     """Which of ``links`` come within ``margin`` of ``body`` with the arm at joints ``q``: the
     simulator's own collision shapes (the joints are set for the query and put back)."""
+    hits = _touching(robot, arm, [q], [body], set(links), margin)
+    return [k for k in links if k in hits]
+
+
+def _touching(robot: Robot, arm: Arm, configs: list[tuple[float, ...]], bodies: list[int], links: set[int],
+              margin: float = HAND_CLEAR) -> set[int]:
+    """The links of ``links`` within ``margin`` of any of ``bodies`` at the first of ``configs``
+    where there are any (the joints put back after)."""
     c = robot.client
     saved = [c.getJointState(robot.body, j)[:2] for j in arm.joints]
-    for j, v in zip(arm.joints, q):
-        c.resetJointState(robot.body, j, v)
     try:
-        near = {p[3] for p in c.getClosestPoints(robot.body, body, margin)}
-        return [k for k in links if k in near]
+        for q in configs:
+            for j, v in zip(arm.joints, q):
+                c.resetJointState(robot.body, j, v)
+            for b in bodies:
+                near = {p[3] for p in c.getClosestPoints(robot.body, b, margin)} & links
+                if near:
+                    return near
+        return set()
     finally:
         for j, (v, w) in zip(arm.joints, saved):
             c.resetJointState(robot.body, j, v, w)
 
 
 def _sweep_touches(robot: Robot, arm: Arm, start: np.ndarray, goal: np.ndarray, bodies: list[int],
-                   samples: int = 48) -> bool:
+                   samples: int = 40) -> bool:
     """Whether the hand comes near any of ``bodies`` on the straight joint-space move start -> goal."""
-    hand = list(arm.finger_links)
-    return any(hand_touches(robot, arm, tuple(start + (goal - start) * k / samples), b, hand)
-               for k in range(1, samples + 1) for b in bodies)
+    configs = [tuple(start + (goal - start) * k / samples) for k in range(1, samples + 1)]
+    return bool(_touching(robot, arm, configs, bodies, set(arm.finger_links)))
 
 
 #: heights over where the hand starts, over the midpoint and over the approach's first point,
@@ -151,10 +162,12 @@ def _sweep_touches(robot: Robot, arm: Arm, start: np.ndarray, goal: np.ndarray, 
 CLAW_LIFTS = (0.1, 0.2)
 
 
-def _furniture(world: "World", body: int) -> list[int]:
-    # the object, and the furniture: the arm's own check spares TIAGo's tables, and the palm
-    # came down on the servingTable's top on the way (then the arm swung into the cup, seen)
-    return [body] + [b for oid, b in world.bodies.items() if world.scene.object(oid).static]
+def _furniture(world: "World", robot: Robot, body: int) -> list[int]:
+    # the object, the furniture and the other robots: the arm's own check spares TIAGo's
+    # tables, and the palm came down on the servingTable's top on the way (then the arm swung
+    # into the cup); from SV1's side by the YuMi the hand ran into the YuMi's left arm (seen)
+    return ([body] + [b for oid, b in world.bodies.items() if world.scene.object(oid).static]
+            + [r.body for r in world.robots.values() if r is not robot])
 
 
 def _via(robot: Robot, arm: Arm, p: np.ndarray, near: tuple[float, ...]) -> tuple[float, ...] | None:
@@ -171,7 +184,7 @@ def claw_way(world: "World", robot: Robot, arm: Arm, q: tuple[float, ...], above
              g: np.ndarray) -> list[tuple[float, ...]] | None:
     """The joint configurations a claw grasp's approach goes through to ``q`` (the tool at
     ``above``), each leg a straight joint-space move on which no hand link comes within
-    :data:`HAND_CLEAR` of the object or the furniture (the simulator's own shapes): straight,
+    :data:`HAND_CLEAR` of the object, the furniture or another robot (the simulator's own shapes): straight,
     or through a point lifted over where the hand starts, over the midpoint or over ``above``.
     ``None``: none found. The straight joint move swung the hand in an arc down onto the
     servingTable, and the arm, held back there, swung into the cup, whose handle the thumb hit
@@ -179,7 +192,7 @@ def claw_way(world: "World", robot: Robot, arm: Arm, q: tuple[float, ...], above
     found = _target_body(world, g)
     if found is None:
         return [q]
-    bodies = _furniture(world, found[2])
+    bodies = _furniture(world, robot, found[2])
     now = tuple(robot.q()[j] for j in arm.joints)
     key = (robot.body, now, tuple(np.round(q, 4)), tuple(np.round(above, 4)), tuple(np.round(found[1], 4)))
     if key in _WAYS:
