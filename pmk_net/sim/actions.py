@@ -185,23 +185,27 @@ def _grasp(world: "World", robot: Robot, a: Grasp) -> Result:
     # radially there (a closing across the rim at another point knocked the cup, seen)
     tries = rim_points(world, robot, arm, g, closing) if top else [(g, None)]
     plan = None
-    # TIAGo's claw: first only the ways in that keep the hand off the cup and the tables
-    passes = (True, False) if top and robot.model.hand == FINGER_WALL else (False,)
+    # TIAGo's claw: the frames whose way in keeps the hand off the cup, the tables and the other
+    # robots first; failing those, the first frame without such a way, as before
+    claw = top and robot.model.hand == FINGER_WALL
     for again in (False, True):
         if again:
             if robot.tracking_error(arm.joints, arm.home) <= 0.05:
                 break
             motion.go_home(world, robot, arm)  # the solutions found depend on where the arm starts
-        for strict in passes:
-            for rim, radial in tries:
-                ai = replace(a, closing=radial.tolist()) if radial is not None else a
-                plan = choose_grasp(world, robot, arm, grasp_frames(robot, arm, ai, rim), rim, top, lift, width,
-                                    strict=strict)
-                if plan is not None:
-                    g, a = (rim if top else held_point(robot, plan[0], rim)), ai
-                    break
+        fallback: list[tuple] = []
+        for rim, radial in tries:
+            ai = replace(a, closing=radial.tolist()) if radial is not None else a
+            unclear: list[tuple] = []
+            plan = choose_grasp(world, robot, arm, grasp_frames(robot, arm, ai, rim), rim, top, lift, width,
+                                unclear=unclear if claw else None)
+            if plan is None and unclear and not fallback:
+                fallback = [unclear[0], rim, ai]
             if plan is not None:
+                g, a = (rim if top else held_point(robot, plan[0], rim)), ai
                 break
+        if plan is None and fallback:
+            plan, g, a = fallback
         if plan is not None:
             break
     if plan is None:

@@ -321,11 +321,12 @@ def _rot_z(v: np.ndarray, t: float) -> np.ndarray:
 
 
 def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray], g: np.ndarray, top: bool,
-                  lift: float, width: float = 0.0, strict: bool = False
+                  lift: float, width: float = 0.0, unclear: list | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]] | None:
     """The first grasp frame reachable through its whole approach (above, pre-grasp, grasp,
-    lift) whose arm sweeps through no other object's box. ``strict``: TIAGo's claw also needs a
-    way in that keeps its hand off the object and the furniture (:func:`claw_way`)."""
+    lift) whose arm sweeps through no other object's box. With ``unclear`` given, TIAGo's claw
+    also needs a way in that keeps its hand off the object, the furniture and the other robots
+    (:func:`claw_way`); the plans of the frames that have none are added to ``unclear``."""
     wall = robot.model.hand == FINGER_WALL
     for R in frames:
         tcp, approach, back, rise = g, R[:, 0], 0.08, (0.0 if top else 0.18)
@@ -349,7 +350,8 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
             continue
         if wall and top and (found := _target_body(world, g)) and not claw_clear(robot, arm, configs, found[2]):
             continue
-        if wall and top and strict and claw_way(world, robot, arm, q, above, g) is None:
+        if wall and top and unclear is not None and claw_way(world, robot, arm, q, above, g) is None:
+            unclear.append((R, pre, above, then))
             continue
         return R, pre, above, then
     return None
