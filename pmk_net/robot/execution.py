@@ -1,29 +1,27 @@
-"""Carry out plan steps in the world and check each one by perception, never by the world's word.
+"""One robot's executor: its senses (the cameras, looking, proprioception of what the hands
+hold), its arms (rest, recover, the tool points it last saw) and its base (odometry), for the
+plan steps that :mod:`pmk_net.robot.steps` carries out and checks by perception.
 
-After every action the robot looks again and asserts what it saw; the step counts as done only
-when the new facts show the expected change (lifted, standing in the region, out of the
-region, at the customer). Otherwise it is a :class:`StepFailed`, which the robot's loop turns
-into a replan or a clear stop.
+:class:`StepFailed` lives there and is re-exported here.
 """
 
 from __future__ import annotations
 
-import itertools
 import logging
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from rdflib import Literal, URIRef
 
-from pmk_net.robot import grasping, looking, moves, stating
+from pmk_net.robot import looking, moves, stating, steps
 from pmk_net.robot.knowing import all_poses, pose_of
 from pmk_net.robot.perceiving import Eyes, WorldLink
+from pmk_net.robot.steps import StepFailed
 from pmk_net.errors import PmkError
 from pmk_net.perception import Observation
 from pmk_net.perception.track import carried
-from pmk_net.planning import execute as ex
 from pmk_net.planning.model import Step
 from pmk_net.planning.situation import Survey
 from pmk_net.vocab import PMK, individual, short
@@ -32,13 +30,6 @@ from pmk_net.wire import actions as act
 __all__ = ["StepFailed", "Executor", "Body"]
 
 log = logging.getLogger(__name__)
-
-
-class StepFailed(PmkError):
-    """A step that did not come true; ``unreached`` (kind, tool point) when the arm found no pose."""
-    def __init__(self, step: Step, why: str, unreached: tuple[str, tuple] | None = None) -> None:
-        self.step, self.why, self.unreached = step, why, unreached
-        super().__init__(f"{step.pddl}: {why}")
 
 
 @dataclass
@@ -205,7 +196,7 @@ class Executor:
             return
         if math.dist(pos[:2], self.body.base[:2]) > 0.01 or abs(float(yaw) - self.body.base[2]) > 0.01:
             self.body.base = [float(pos[0]), float(pos[1]), float(yaw)]
-            self._moved_base()
+            self.moved_base()
 
     def look_at(self, where) -> dict:
         return self.see(where)
@@ -237,203 +228,27 @@ class Executor:
         log.info("%s -> %s", action.to_dict(), {"ok": res.ok, "reason": res.reason})
         return res
 
-    def _arm(self, step: Step) -> str | None:
+    def arm_name(self, step: Step) -> str | None:
         return self.body.arm_names.get(step.arm or "")
 
+    # --- the steps (pmk_net.robot.steps), by the names stating.run calls ----------------------
     def _pick(self, step: Step, sv: Survey) -> str:
-        o = step.artifact or ""
-        before = pose_of(self.k, o)
-        part = ex.grasp_part(sv.constraints.get(o, {}), step.approach or "lateral")
-        action = ex.grasp_action(self._arm(step), before, part, step.approach or "lateral")
-        res, action = grasping.take(self, step, action, before, part, step.approach or "lateral")
-        seen = self.see()
-        obs = seen.get(o)
-        if not res.ok:  # the robot's own sense of touch already says no
-            raise StepFailed(step, f"the grasp failed: {res.reason}"
-                                   + (f"; perception sees {short(o)} at z {obs.position[2]:.3f} m" if obs else
-                                      f"; perception no longer sees {short(o)}"),
-                             unreached=(action.mode, action.position) if ex.NO_POSE[0] in res.reason else None)
-        if obs is not None and obs.position[2] < before.position[2] + 0.03:
-            raise StepFailed(step, f"perception still sees {short(o)} at z {obs.position[2]:.3f} m "
-                                   f"(before {before.position[2]:.3f} m): it was not lifted"
-                                   + (f" (the arm reported: {res.reason})" if res.reason else ""))
-        self.grasps[o] = (part, step.approach or "lateral")
-        self.held[step.arm or ""] = o
-        lifted = (before.position[0], before.position[1], before.position[2] + action.lift)
-        self.grip(step.arm or "", obs.position if obs is not None else lifted)
-        self._holds(step, o)
-        return (f"{short(o)} lifted by the {short(step.arm)}" if obs is not None else
-                f"{short(o)} no longer seen where it stood: held by the {short(step.arm)}")
-
-    def carry(self, step: Step, to: list) -> None:
-        """Lift the held object clear and travel high, the hand as it is, before the place
-        descends: the world's free moves avoid no obstacle."""
-        name = self._arm(step)
-        state = self.arm_state(name)
-        tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
-        if not tcp or not rot:
-            return
-        for up, over in moves.carries(name, tcp, to, rot):
-            if not self.world.act(self.body.robot, up).ok:
-                continue
-            res = self.world.act(self.body.robot, over)
-            if res.ok:
-                return
-            log.info("carry at %.2f m: %s", over.position[2], res.reason)
+        return steps.pick(self, step, sv)
 
     def _place(self, step: Step, sv: Survey) -> str:
-        o, loc = step.artifact or "", step.location or ""
-        if (centre := sv.centres.get(loc)) is None:
-            raise StepFailed(step, f"no centre known for {short(loc)}")
-        part, approach = self.grasps.get(o) or (ex.grasp_part(sv.constraints.get(o, {}), "lateral"), "lateral")
-        action = ex.place_action(self._arm(step), centre, centre[2], part, approach)
-        self.carry(step, list(action.position))
-        self.feel()  # where it goes down: what a restart looks at if this agent dies now
-        res = self.perform(step, action)
-        if not res.ok and ex.NO_POSE[1] in res.reason:  # still held: PMK said the arm reaches there
-            raise StepFailed(step, f"the place failed: {res.reason}",  # as PMK looks a place up (reach.place_way)
-                             unreached=("top" if approach == "top" else "place", action.position))
-        if not res.ok and "stuck" in res.reason:
-            # open wide and let go before the arm moves on, or it drags the object along
-            self.world.act(self.body.robot, act.Gripper(arm=self._arm(step), open=True))
-        self.held.pop(step.arm or "", None)
-        self._holds(step, None)
-        self.home(step, res.tcp_position)
-        obs = self.find(o, (centre[0], centre[1], centre[2] + looking.AIM_ABOVE), region=loc).get(o)
-        if obs is None:
-            raise StepFailed(step, f"after placing, no camera sees {short(o)} at {short(loc)}")
-        half = sv.halves.get(loc, 0.05)
-        dx, dy = obs.position[0] - centre[0], obs.position[1] - centre[1]
-        dz = obs.position[2] - centre[2]
-        if max(abs(dx), abs(dy)) > half + 0.01 or abs(dz) > 0.025:
-            raise StepFailed(step, f"{short(o)} was seen at ({obs.position[0]:.3f}, {obs.position[1]:.3f}, "
-                                   f"{obs.position[2]:.3f}), not standing in {short(loc)} at "
-                                   f"({centre[0]:.3f}, {centre[1]:.3f}, {centre[2]:.3f})")
-        return f"{short(o)} stands in {short(loc)} (off by {math.hypot(dx, dy) * 1000:.0f} mm)"
+        return steps.place(self, step, sv)
 
     def _push(self, step: Step, sv: Survey) -> str:
-        o, loc = step.artifact or "", step.location or ""
-        before = pose_of(self.k, o)
-        surface = pose_of(self.k, step.surface or "")
-        centre, half = sv.centres[loc], sv.halves.get(loc, 0.05)
-        regions = (sv.constraints.get(o, {}).get("manipulation_regions") or [{}])
-        height = regions[0].get("height") or (before.hi[2] - before.lo[2]) / 3
-        others = [pose_of(self.k, x) for x in sv.neighbours.get(o, [])]
-        pushes = ex.push_plans(before, surface, region_centre=centre, region_half=half,
-                               height=float(height), others=others, toward=self.body.base[:2])
-        # the planned arm first, then any other free arm PMK says reaches the obstacle; the
-        # world refuses an unreachable path before anything moves
-        arms = [step.arm] + [a for a in sv.grasp_arms.get(o, []) if a != step.arm and a not in self.held]
-        res: act.ActionResult | None = None
-        for arm in arms:
-            for push in pushes:
-                res = self.perform(step, ex.push_action(self.body.arm_names.get(arm or ""), push))
-                if res.ok or "reach" not in res.reason:
-                    break
-            if res is None or res.ok or "reach" not in res.reason:
-                step = replace(step, arm=arm)
-                break
-        self.home(step, res.tcp_position if res is not None else None)
-        obs = self.see(push.end(before) + (before.position[2],), want=o).get(o)
-        if obs is None:
-            raise StepFailed(step, f"after the push no camera sees {short(o)}")
-        after = ex.Pose(position=obs.position, lo=obs.aabb_min, hi=obs.aabb_max)
-        still = (abs(obs.position[0] - centre[0]) < half + before.radius - 0.002
-                 and abs(obs.position[1] - centre[1]) < half + before.radius - 0.002)
-        if still:
-            raise StepFailed(step, f"{short(o)} is still over {short(loc)} at "
-                                   f"({obs.position[0]:.3f}, {obs.position[1]:.3f})")
-        if after.position[2] < surface.top - 0.02:
-            raise StepFailed(step, f"{short(o)} fell off {short(step.surface)}")
-        moved = math.dist(before.position[:2], obs.position[:2])
-        return f"{short(o)} pushed {moved * 100:.1f} cm by the {short(step.arm)}, clear of {short(loc)}"
+        return steps.push(self, step, sv)
 
-    def _holds(self, step: Step, o: str | None) -> None:
-        if not (gripper := self.body.grippers.get(step.arm or "")):
-            return
-        g = URIRef(gripper)
-        rows = self.k.ask("sparql", {"query": "SELECT ?o WHERE { <%s> <%s> ?o }" % (g, PMK.holds)}).answers
-        self.k.assert_facts(add=[(g, PMK.holds, URIRef(o))] if o else [],
-                            remove=[(g, PMK.holds, URIRef(r["o"])) for r in rows if isinstance(r.get("o"), str)])
-
-    # --- the mobile base ----------------------------------------------------------------------
     def _navigate(self, step: Step, sv: Survey) -> str:
-        to = step.target or ""
-        pose = self.stations.get(to)
-        if pose is None:
-            raise StepFailed(step, f"no station known for {short(to)}")
-        self.tuck()
-        # round the furniture it knows of (a straight drive met tables: docs/benchmarks.md)
-        legs = ex.route(self.body.base[:2], pose[:2], self.body.clearance, self.furniture)
-        for (wx, wy), (nx, ny) in zip(legs, legs[1:]):
-            res = self.perform(step, act.Drive(pose=(wx, wy, math.atan2(ny - wy, nx - wx))))
-            if not res.ok:
-                raise StepFailed(step, f"the base did not get round to ({wx:.2f}, {wy:.2f}): {res.reason}")
-            self.body.base = list(res.base or (wx, wy, 0.0))
-        res = self.perform(step, act.Drive(pose=pose))
-        if not res.ok:
-            raise StepFailed(step, f"the base did not get there: {res.reason}")
-        self.body.base = list(res.base or pose)
-        self._moved_base()
-        return f"at {short(to)}: base ({self.body.base[0]:.2f}, {self.body.base[1]:.2f})"
-
-    def tuck(self) -> None:
-        """Draw a held object in, close above the base, before driving: turning with the arm
-        out over a table would sweep it."""
-        for arm, name in self.body.arm_names.items():
-            if arm not in self.held:
-                continue
-            state = self.arm_state(name)
-            tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
-            if not tcp or not rot:
-                continue
-            for move in moves.tucks(name, self.body.base, tcp, rot):
-                if self.world.act(self.body.robot, move).ok:
-                    break
+        return steps.navigate(self, step, sv)
 
     def _serve(self, step: Step, sv: Survey) -> str:
-        """Hold the drink out to the customer where the base now stands, and see it there."""
-        o = step.artifact or ""
-        name = self._arm(step)
-        state = self.arm_state(name)
-        tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
-        if not tcp or not state.get("holding"):
-            raise StepFailed(step, f"the gripper no longer holds {short(o)}")
-        obs = None
-        for where in itertools.chain([tuple(tcp)], self._presentations(name, rot)):
-            obs = self.see(where, want=o).get(o)
-            if obs is not None:
-                break
-        if obs is not None:
-            if obs.position[2] < 0.3:
-                raise StepFailed(step, f"{short(o)} is on the floor")
-            return (f"{short(o)} held out at ({obs.position[0]:.2f}, {obs.position[1]:.2f}, "
-                    f"{obs.position[2]:.2f}), seen by the head camera")
-        # The tag faces up and the head looks down at the hand from close by: a glass held out
-        # at the customer is often seen edge-on or tilted past the detector's plausibility
-        # check. The hand's own sense (fingers closed on the object, not on air) still tells.
-        now = self.arm_state(name)
-        if not now.get("holding"):
-            raise StepFailed(step, f"the gripper no longer holds {short(o)}")
-        at = now.get("tcp_position") or tcp
-        if at[2] < 0.3:
-            raise StepFailed(step, f"the hand holding {short(o)} is down at {at[2]:.2f} m")
-        return (f"{short(o)} held out at ({at[0]:.2f}, {at[1]:.2f}, {at[2]:.2f}) by the hand's "
-                f"contact sense (the head camera did not get a plausible view of its tag)")
+        return steps.serve(self, step, sv)
 
-    def _presentations(self, name: str | None, rot: list | None):
-        """Hold the drink out in front of the base, high enough for the head to see its tag
-        (a sagging arm carries it below the head's tilt range); yields where it now is."""
-        if not rot:
-            return
-        for move in moves.presentations(name, self.body.base, rot):
-            if self.world.act(self.body.robot, move).ok:
-                now = self.arm_state(name)
-                if not now.get("holding"):
-                    return
-                yield tuple(now.get("tcp_position") or move.position)
-
-    def _moved_base(self) -> None:
+    # --- the mobile base ----------------------------------------------------------------------
+    def moved_base(self) -> None:
         """Replace the robot's own pose facts by where its base now stands (odometry)."""
         old = [t for t in self.pose_facts if t[1] in (PMK.positionX, PMK.positionY, PMK.yaw)]
         s = URIRef(individual(self.world_name, self.body.robot))

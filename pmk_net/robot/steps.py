@@ -1,0 +1,242 @@
+"""Carry out plan steps in the world and check each one by perception, never by the world's word.
+
+After every action the robot looks again and asserts what it saw; the step counts as done only
+when the new facts show the expected change (lifted, standing in the region, out of the
+region, at the customer). Otherwise it is a :class:`StepFailed`, which the robot's loop turns
+into a replan or a clear stop.
+
+Each step is a function of the robot's :class:`~pmk_net.robot.execution.Executor` ``x`` (its
+senses, its arms, its base); ``Executor._<action>`` calls it.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+from dataclasses import replace
+from typing import Any
+
+from rdflib import URIRef
+
+from pmk_net.errors import PmkError
+from pmk_net.planning import execute as ex
+from pmk_net.planning.model import Step
+from pmk_net.planning.situation import Survey
+from pmk_net.robot import grasping, looking, moves
+from pmk_net.robot.knowing import pose_of
+from pmk_net.vocab import PMK, short
+from pmk_net.wire import actions as act
+
+__all__ = ["StepFailed", "pick", "carry", "place", "push", "holds", "navigate", "tuck", "serve",
+           "presentations"]
+
+log = logging.getLogger(__name__)
+
+
+class StepFailed(PmkError):
+    """A step that did not come true; ``unreached`` (kind, tool point) when the arm found no pose."""
+    def __init__(self, step: Step, why: str, unreached: tuple[str, tuple] | None = None) -> None:
+        self.step, self.why, self.unreached = step, why, unreached
+        super().__init__(f"{step.pddl}: {why}")
+
+
+def pick(x: Any, step: Step, sv: Survey) -> str:
+    o = step.artifact or ""
+    before = pose_of(x.k, o)
+    part = ex.grasp_part(sv.constraints.get(o, {}), step.approach or "lateral")
+    action = ex.grasp_action(x.arm_name(step), before, part, step.approach or "lateral")
+    res, action = grasping.take(x, step, action, before, part, step.approach or "lateral")
+    seen = x.see()
+    obs = seen.get(o)
+    if not res.ok:  # the robot's own sense of touch already says no
+        raise StepFailed(step, f"the grasp failed: {res.reason}"
+                               + (f"; perception sees {short(o)} at z {obs.position[2]:.3f} m" if obs else
+                                  f"; perception no longer sees {short(o)}"),
+                         unreached=(action.mode, action.position) if ex.NO_POSE[0] in res.reason else None)
+    if obs is not None and obs.position[2] < before.position[2] + 0.03:
+        raise StepFailed(step, f"perception still sees {short(o)} at z {obs.position[2]:.3f} m "
+                               f"(before {before.position[2]:.3f} m): it was not lifted"
+                               + (f" (the arm reported: {res.reason})" if res.reason else ""))
+    x.grasps[o] = (part, step.approach or "lateral")
+    x.held[step.arm or ""] = o
+    lifted = (before.position[0], before.position[1], before.position[2] + action.lift)
+    x.grip(step.arm or "", obs.position if obs is not None else lifted)
+    holds(x, step, o)
+    return (f"{short(o)} lifted by the {short(step.arm)}" if obs is not None else
+            f"{short(o)} no longer seen where it stood: held by the {short(step.arm)}")
+
+
+def carry(x: Any, step: Step, to: list) -> None:
+    """Lift the held object clear and travel high, the hand as it is, before the place
+    descends: the world's free moves avoid no obstacle."""
+    name = x.arm_name(step)
+    state = x.arm_state(name)
+    tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
+    if not tcp or not rot:
+        return
+    for up, over in moves.carries(name, tcp, to, rot):
+        if not x.world.act(x.body.robot, up).ok:
+            continue
+        res = x.world.act(x.body.robot, over)
+        if res.ok:
+            return
+        log.info("carry at %.2f m: %s", over.position[2], res.reason)
+
+
+def place(x: Any, step: Step, sv: Survey) -> str:
+    o, loc = step.artifact or "", step.location or ""
+    if (centre := sv.centres.get(loc)) is None:
+        raise StepFailed(step, f"no centre known for {short(loc)}")
+    part, approach = x.grasps.get(o) or (ex.grasp_part(sv.constraints.get(o, {}), "lateral"), "lateral")
+    action = ex.place_action(x.arm_name(step), centre, centre[2], part, approach)
+    carry(x, step, list(action.position))
+    x.feel()  # where it goes down: what a restart looks at if this agent dies now
+    res = x.perform(step, action)
+    if not res.ok and ex.NO_POSE[1] in res.reason:  # still held: PMK said the arm reaches there
+        raise StepFailed(step, f"the place failed: {res.reason}",  # as PMK looks a place up (reach.place_way)
+                         unreached=("top" if approach == "top" else "place", action.position))
+    if not res.ok and "stuck" in res.reason:
+        # open wide and let go before the arm moves on, or it drags the object along
+        x.world.act(x.body.robot, act.Gripper(arm=x.arm_name(step), open=True))
+    x.held.pop(step.arm or "", None)
+    holds(x, step, None)
+    x.home(step, res.tcp_position)
+    obs = x.find(o, (centre[0], centre[1], centre[2] + looking.AIM_ABOVE), region=loc).get(o)
+    if obs is None:
+        raise StepFailed(step, f"after placing, no camera sees {short(o)} at {short(loc)}")
+    half = sv.halves.get(loc, 0.05)
+    dx, dy = obs.position[0] - centre[0], obs.position[1] - centre[1]
+    dz = obs.position[2] - centre[2]
+    if max(abs(dx), abs(dy)) > half + 0.01 or abs(dz) > 0.025:
+        raise StepFailed(step, f"{short(o)} was seen at ({obs.position[0]:.3f}, {obs.position[1]:.3f}, "
+                               f"{obs.position[2]:.3f}), not standing in {short(loc)} at "
+                               f"({centre[0]:.3f}, {centre[1]:.3f}, {centre[2]:.3f})")
+    return f"{short(o)} stands in {short(loc)} (off by {math.hypot(dx, dy) * 1000:.0f} mm)"
+
+
+def push(x: Any, step: Step, sv: Survey) -> str:
+    o, loc = step.artifact or "", step.location or ""
+    before = pose_of(x.k, o)
+    surface = pose_of(x.k, step.surface or "")
+    centre, half = sv.centres[loc], sv.halves.get(loc, 0.05)
+    regions = (sv.constraints.get(o, {}).get("manipulation_regions") or [{}])
+    height = regions[0].get("height") or (before.hi[2] - before.lo[2]) / 3
+    others = [pose_of(x.k, x) for x in sv.neighbours.get(o, [])]
+    pushes = ex.push_plans(before, surface, region_centre=centre, region_half=half,
+                           height=float(height), others=others, toward=x.body.base[:2])
+    # the planned arm first, then any other free arm PMK says reaches the obstacle; the
+    # world refuses an unreachable path before anything moves
+    arms = [step.arm] + [a for a in sv.grasp_arms.get(o, []) if a != step.arm and a not in x.held]
+    res: act.ActionResult | None = None
+    for arm in arms:
+        for push in pushes:
+            res = x.perform(step, ex.push_action(x.body.arm_names.get(arm or ""), push))
+            if res.ok or "reach" not in res.reason:
+                break
+        if res is None or res.ok or "reach" not in res.reason:
+            step = replace(step, arm=arm)
+            break
+    x.home(step, res.tcp_position if res is not None else None)
+    obs = x.see(push.end(before) + (before.position[2],), want=o).get(o)
+    if obs is None:
+        raise StepFailed(step, f"after the push no camera sees {short(o)}")
+    after = ex.Pose(position=obs.position, lo=obs.aabb_min, hi=obs.aabb_max)
+    still = (abs(obs.position[0] - centre[0]) < half + before.radius - 0.002
+             and abs(obs.position[1] - centre[1]) < half + before.radius - 0.002)
+    if still:
+        raise StepFailed(step, f"{short(o)} is still over {short(loc)} at "
+                               f"({obs.position[0]:.3f}, {obs.position[1]:.3f})")
+    if after.position[2] < surface.top - 0.02:
+        raise StepFailed(step, f"{short(o)} fell off {short(step.surface)}")
+    moved = math.dist(before.position[:2], obs.position[:2])
+    return f"{short(o)} pushed {moved * 100:.1f} cm by the {short(step.arm)}, clear of {short(loc)}"
+
+
+def holds(x: Any, step: Step, o: str | None) -> None:
+    if not (gripper := x.body.grippers.get(step.arm or "")):
+        return
+    g = URIRef(gripper)
+    rows = x.k.ask("sparql", {"query": "SELECT ?o WHERE { <%s> <%s> ?o }" % (g, PMK.holds)}).answers
+    x.k.assert_facts(add=[(g, PMK.holds, URIRef(o))] if o else [],
+                        remove=[(g, PMK.holds, URIRef(r["o"])) for r in rows if isinstance(r.get("o"), str)])
+
+
+def navigate(x: Any, step: Step, sv: Survey) -> str:
+    to = step.target or ""
+    pose = x.stations.get(to)
+    if pose is None:
+        raise StepFailed(step, f"no station known for {short(to)}")
+    tuck(x)
+    # round the furniture it knows of (a straight drive met tables: docs/benchmarks.md)
+    legs = ex.route(x.body.base[:2], pose[:2], x.body.clearance, x.furniture)
+    for (wx, wy), (nx, ny) in zip(legs, legs[1:]):
+        res = x.perform(step, act.Drive(pose=(wx, wy, math.atan2(ny - wy, nx - wx))))
+        if not res.ok:
+            raise StepFailed(step, f"the base did not get round to ({wx:.2f}, {wy:.2f}): {res.reason}")
+        x.body.base = list(res.base or (wx, wy, 0.0))
+    res = x.perform(step, act.Drive(pose=pose))
+    if not res.ok:
+        raise StepFailed(step, f"the base did not get there: {res.reason}")
+    x.body.base = list(res.base or pose)
+    x.moved_base()
+    return f"at {short(to)}: base ({x.body.base[0]:.2f}, {x.body.base[1]:.2f})"
+
+
+def tuck(x: Any) -> None:
+    """Draw a held object in, close above the base, before driving: turning with the arm
+    out over a table would sweep it."""
+    for arm, name in x.body.arm_names.items():
+        if arm not in x.held:
+            continue
+        state = x.arm_state(name)
+        tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
+        if not tcp or not rot:
+            continue
+        for move in moves.tucks(name, x.body.base, tcp, rot):
+            if x.world.act(x.body.robot, move).ok:
+                break
+
+
+def serve(x: Any, step: Step, sv: Survey) -> str:
+    """Hold the drink out to the customer where the base now stands, and see it there."""
+    o = step.artifact or ""
+    name = x.arm_name(step)
+    state = x.arm_state(name)
+    tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
+    if not tcp or not state.get("holding"):
+        raise StepFailed(step, f"the gripper no longer holds {short(o)}")
+    obs = None
+    for where in itertools.chain([tuple(tcp)], presentations(x, name, rot)):
+        obs = x.see(where, want=o).get(o)
+        if obs is not None:
+            break
+    if obs is not None:
+        if obs.position[2] < 0.3:
+            raise StepFailed(step, f"{short(o)} is on the floor")
+        return (f"{short(o)} held out at ({obs.position[0]:.2f}, {obs.position[1]:.2f}, "
+                f"{obs.position[2]:.2f}), seen by the head camera")
+    # The tag faces up and the head looks down at the hand from close by: a glass held out
+    # at the customer is often seen edge-on or tilted past the detector's plausibility
+    # check. The hand's own sense (fingers closed on the object, not on air) still tells.
+    now = x.arm_state(name)
+    if not now.get("holding"):
+        raise StepFailed(step, f"the gripper no longer holds {short(o)}")
+    at = now.get("tcp_position") or tcp
+    if at[2] < 0.3:
+        raise StepFailed(step, f"the hand holding {short(o)} is down at {at[2]:.2f} m")
+    return (f"{short(o)} held out at ({at[0]:.2f}, {at[1]:.2f}, {at[2]:.2f}) by the hand's "
+            f"contact sense (the head camera did not get a plausible view of its tag)")
+
+
+def presentations(x: Any, name: str | None, rot: list | None):
+    """Hold the drink out in front of the base, high enough for the head to see its tag
+    (a sagging arm carries it below the head's tilt range); yields where it now is."""
+    if not rot:
+        return
+    for move in moves.presentations(name, x.body.base, rot):
+        if x.world.act(x.body.robot, move).ok:
+            now = x.arm_state(name)
+            if not now.get("holding"):
+                return
+            yield tuple(now.get("tcp_position") or move.position)
