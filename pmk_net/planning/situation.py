@@ -60,6 +60,7 @@ class Survey:
     centres: dict[str, list[float]] = field(default_factory=dict)   # region -> world centre
     halves: dict[str, float] = field(default_factory=dict)          # region -> half its side
     neighbours: dict[str, list[str]] = field(default_factory=dict)  # artifact -> others on its surface
+    points: dict[str, dict[str, list]] = field(default_factory=dict)  # arm -> region -> where it places
 
     def note_region(self, ans: dict) -> None:
         region = ans["region"]
@@ -206,6 +207,7 @@ def survey(inq: Inquiry, *, robot: str, target: str, mobile: bool = False,
         for a in sorted(arms):
             found = inq("robot-reachability-placement", arm=a, robot=robot, artifact=target)
             place_reach[a] = [x["region"] for x in found]
+            sv.points[a] = {x["region"]: [list(p) for p in x.get("points") or []] for x in found}
             for x in found:
                 sv.note_region(x)
     return _assemble(inq, sv, robot=robot, target=target, arms=arms, grasp_arms=grasp_arms,

@@ -40,7 +40,8 @@ from pmk_net.reasoning.spatial import rows_of
 from pmk_net.vocab import PMK, local_id, short
 
 __all__ = ["RobotArm", "robot_arms", "reaches", "SPEC_GRASP", "SPEC_PLACE", "run_grasping",
-           "run_placement", "find_arm", "grasp_points", "unreached", "place_way", "PLACE_HEIGHT", "NEAR"]
+           "run_placement", "find_arm", "grasp_points", "unreached", "place_way", "place_points",
+           "PLACE_HEIGHT", "NEAR", "SPREAD"]
 
 #: the tool's height above a surface when it sets a drink down there (a stem grasped 0.08
 #: above the glass's foot, released 6 mm up: planning.execute.place_action)
@@ -48,6 +49,10 @@ PLACE_HEIGHT = 0.086
 #: how near (m, horizontally; twice that vertically) a point must be to a recorded
 #: pmk:UnreachedPose to share its verdict
 NEAR = 0.02
+
+#: where in a region a place may go, as fractions of the region's half sides: its centre first,
+#: then half-way and most of the way out (the held object's footprint stays over the region)
+SPREAD = (0.0, 0.5, 0.8)
 
 SPEC_GRASP = {"artifact": Arg("individual", required=True), "robot": Arg("individual")}
 SPEC_PLACE = {"arm": Arg("individual", required=True, must_exist=False),
@@ -232,15 +237,57 @@ def place_way(kb: Kb, artifact) -> tuple[str, float]:
     return "place", PLACE_HEIGHT
 
 
+def place_points(pr, ra: RobotArm, radius: float, others) -> list[tuple[float, float, float]]:
+    """Points of the region ``pr`` (world frame, on its surface) where an object of footprint
+    ``radius`` may be set down clear of the boxes ``others`` (what stands near it and will stay:
+    not its occupants, which a plan moves first): the centre, then points further out
+    (:data:`SPREAD`), the nearer the centre first, then the nearer the arm's robot.
+
+    >>> import numpy as np
+    >>> from pmk_net.reasoning.regions import PlacedRegion
+    >>> pr = PlacedRegion(URIRef("urn:r"), URIRef("urn:t"), "R", (), (0.0, 0.5, 0.7),
+    ...                   np.array([-0.05, 0.45, 0.7, 0.05, 0.55, 0.7]))
+    >>> ra = RobotArm(URIRef("urn:robot"), URIRef("urn:arm"), "right", (0.0, 0.0, 0.0, 0.0))
+    >>> pts = place_points(pr, ra, 0.03, [np.array([0.04, 0.40, 0.7, 0.2, 0.6, 0.8])])
+    >>> [tuple(round(v, 3) for v in p[:2]) for p in pts[:3]]
+    [(0.0, 0.5), (0.0, 0.475), (-0.025, 0.5)]
+    >>> any(p[0] > 0.0 for p in pts)     # the box at x >= 0.04 leaves no room on that side
+    False
+    """
+    cx, cy, top = pr.centre
+    hx, hy = float(pr.box[3] - pr.box[0]) / 2, float(pr.box[4] - pr.box[1]) / 2
+    offs = sorted({(fx * sx, fy * sy) for fx in SPREAD for fy in SPREAD for sx in (1, -1) for sy in (1, -1)})
+    pts = [(float(cx + ox * hx), float(cy + oy * hy), float(top)) for ox, oy in offs]
+
+    def clear(p) -> bool:
+        return all(math.hypot(max(b[0] - p[0], 0.0, p[0] - b[3]), max(b[1] - p[1], 0.0, p[1] - b[4])) > radius
+                   for b in others)
+    return sorted((p for p in pts if clear(p)),
+                  key=lambda p: (round(math.hypot(p[0] - cx, p[1] - cy), 3), math.hypot(p[0] - ra.pose[0], p[1] - ra.pose[1])))
+
+
+def _stays(kb: Kb, loc, pr, occ, artifact) -> list:
+    """The boxes of what stands on ``pr``'s surface and is neither its occupants nor ``artifact``."""
+    idx = loc.index()
+    return [loc.boxes[i] for iri, i in idx.items()
+            if iri not in occ and iri != artifact and iri != pr.surface
+            and abs(float(loc.boxes[i][2]) - pr.centre[2]) <= 0.02]
+
+
 def run_placement(ctx, kb: Kb, args: dict) -> Answer:
     hits = find_arm(kb, args["arm"], args["robot"])
     loc = locate(kb)
     regions, lines = placed_regions(kb, loc)
     tol, answers = Tolerances(), []
     kind, height = place_way(kb, args.get("artifact"))
+    radius = 0.0
     if args.get("artifact") is not None:
         lines.append(f"{kb.name(args['artifact'])} set down held by a {'top' if kind == 'top' else 'lateral'} "
                      f"grasp: the tool {height:.3f} m above the surface")
+        i = loc.index().get(args["artifact"])
+        if i is not None:
+            b = loc.boxes[i]
+            radius = max(float(b[3] - b[0]), float(b[4] - b[1])) / 2
     for ra in hits:
         mapped = kb.text(ra.arm, PMK.reachabilityMap) is not None
         declared = set() if mapped else {r for ws in kb.values(ra.arm, PMK.hasWorkspaceRegion)
@@ -248,14 +295,25 @@ def run_placement(ctx, kb: Kb, args: dict) -> Answer:
         if not mapped and kb.number(ra.arm, PMK.reach) is None:
             raise MissingFact(kb.name(ra.arm), "pmk:reach (or pmk:reachabilityMap)")
         for pr in regions:
-            at = (pr.centre[0], pr.centre[1], pr.centre[2] + (height if mapped else 0.0))
-            ok, _, why = reaches(kb, ra, at, kind)
-            if not ok and pr.region not in declared:
-                continue
-            why = why if ok else "declared by pmk:containsRegion of its workspace"
             occ = occupants(pr, loc, tol)
+            # a mapped arm reaches the region where it reaches a point of it clear of what stays
+            # there (the centre may be out of reach with the hold, or refused by execution)
+            pts = place_points(pr, ra, radius, _stays(kb, loc, pr, occ, args.get("artifact"))) if mapped else [pr.centre]
+            good, why = [], ""
+            for p in pts:
+                ok, _, said = reaches(kb, ra, (p[0], p[1], p[2] + (height if mapped else 0.0)), kind)
+                if ok:
+                    good.append(p)
+                why = why or said
+            if not good and pr.region not in declared:
+                continue
+            if not good:
+                why, good = "declared by pmk:containsRegion of its workspace", [pr.centre]
+            elif good[0] != pts[0]:
+                why = (f"not at {_fmt(pts[0])} ({why}), but {len(good)} of {len(pts)} points of it clear of what "
+                       f"stays there, first ({good[0][0]:.3f}, {good[0][1]:.3f})")
             ans = pr.as_answer(kb, occ)
-            ans.update(robot=str(ra.robot), arm=str(ra.arm))
+            ans.update(robot=str(ra.robot), arm=str(ra.arm), points=[[round(v, 4) for v in p] for p in good])
             answers.append(ans)
             lines.append(f"{kb.name(ra.arm)} places at {kb.name(pr.region)} "
                          f"({pr.label or 'unlabelled'}) on {kb.name(pr.surface)}: {why}"

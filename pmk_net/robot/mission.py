@@ -274,10 +274,10 @@ class Mission:
         so the replan tries another arm or another way. True when it corrected something."""
         if exc.unreached is None or not exc.step.arm:
             return False
-        kind, p = exc.unreached
-        self.k.assert_facts(add=ex.unreached_facts(self.world, exc.step.arm, kind, p, exc.why))
-        self.say(f"  PMK corrected: {short(exc.step.arm)} does not reach ({p[0]:.3f}, {p[1]:.3f}, "
-                 f"{p[2]:.3f}) with a {kind} pose (pmk:UnreachedPose)")
+        for kind, p in [exc.unreached, *exc.more]:
+            self.k.assert_facts(add=ex.unreached_facts(self.world, exc.step.arm, kind, p, exc.why))
+            self.say(f"  PMK corrected: {short(exc.step.arm)} does not reach ({p[0]:.3f}, {p[1]:.3f}, "
+                     f"{p[2]:.3f}) with a {kind} pose (pmk:UnreachedPose)")
         if self.scope.mobile and self.place in self.x.stations:
             # a mobile base tries another way: another side of the surface
             self.avoid.append(self.x.stations.pop(self.place))

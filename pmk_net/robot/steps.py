@@ -28,16 +28,18 @@ from pmk_net.robot.knowing import pose_of
 from pmk_net.vocab import PMK, short
 from pmk_net.wire import actions as act
 
-__all__ = ["StepFailed", "pick", "carry", "place", "push", "holds", "navigate", "tuck", "serve",
+__all__ = ["StepFailed", "PLACE_TRIES", "pick", "carry", "place", "push", "holds", "navigate", "tuck", "serve",
            "presentations"]
 
 log = logging.getLogger(__name__)
 
 
 class StepFailed(PmkError):
-    """A step that did not come true; ``unreached`` (kind, tool point) when the arm found no pose."""
-    def __init__(self, step: Step, why: str, unreached: tuple[str, tuple] | None = None) -> None:
-        self.step, self.why, self.unreached = step, why, unreached
+    """A step that did not come true; ``unreached`` (kind, tool point) when the arm found no pose
+    (and ``more`` such, when it tried several points)."""
+    def __init__(self, step: Step, why: str, unreached: tuple[str, tuple] | None = None,
+                 more: list | tuple = ()) -> None:
+        self.step, self.why, self.unreached, self.more = step, why, unreached, list(more)
         super().__init__(f"{step.pddl}: {why}")
 
 
@@ -84,25 +86,43 @@ def carry(x: Any, step: Step, to: list) -> None:
         log.info("carry at %.2f m: %s", over.position[2], res.reason)
 
 
+#: at most this many points of a region are tried before the place fails (each refusal is the
+#: world's, before anything moves: about a second each)
+PLACE_TRIES = 8
+
+
 def place(x: Any, step: Step, sv: Survey) -> str:
+    """Set the held object down in the step's region: at the first of the points PMK found the
+    arm reaching there with this hold (``robot-reachability-placement``), the next while the
+    world finds no pose; every refused point is corrected knowledge when all are refused."""
     o, loc = step.artifact or "", step.location or ""
     if (centre := sv.centres.get(loc)) is None:
         raise StepFailed(step, f"no centre known for {short(loc)}")
     part, approach = x.grasps.get(o) or (ex.grasp_part(sv.constraints.get(o, {}), "lateral"), "lateral")
-    action = ex.place_action(x.arm_name(step), centre, centre[2], part, approach)
-    carry(x, step, list(action.position))
-    x.feel()  # where it goes down: what a restart looks at if this agent dies now
-    res = x.perform(step, action)
-    if not res.ok and ex.NO_POSE[1] in res.reason:  # still held: PMK said the arm reaches there
-        raise StepFailed(step, f"the place failed: {res.reason}",  # as PMK looks a place up (reach.place_way)
-                         unreached=("top" if approach == "top" else "place", action.position))
+    points = (sv.points.get(step.arm or "", {}).get(loc) or [centre])[:PLACE_TRIES]
+    kind, refused = ("top" if approach == "top" else "place"), []
+    for n, at in enumerate(points):
+        action = ex.place_action(x.arm_name(step), at, at[2], part, approach)
+        if n == 0:
+            carry(x, step, list(action.position))
+        x.feel()  # where it goes down: what a restart looks at if this agent dies now
+        res = x.perform(step, action)
+        if res.ok or ex.NO_POSE[1] not in res.reason:
+            break
+        refused.append((kind, action.position))  # still held: PMK said the arm reaches there
+        if n + 1 < len(points):
+            x.say(f"    no place pose at ({at[0]:.3f}, {at[1]:.3f}) in {short(loc)}; another point of it "
+                  f"({n + 2}/{len(points)})")
+    else:  # as PMK looks a place up (reach.place_way)
+        raise StepFailed(step, f"the place failed at {len(refused)} point(s) of {short(loc)}: {res.reason}",
+                         unreached=refused[0], more=refused[1:])
     if not res.ok and "stuck" in res.reason:
         # open wide and let go before the arm moves on, or it drags the object along
         x.world.act(x.body.robot, act.Gripper(arm=x.arm_name(step), open=True))
     x.held.pop(step.arm or "", None)
     holds(x, step, None)
     x.home(step, res.tcp_position)
-    obs = x.find(o, (centre[0], centre[1], centre[2] + looking.AIM_ABOVE), region=loc).get(o)
+    obs = x.find(o, (at[0], at[1], at[2] + looking.AIM_ABOVE), region=loc).get(o)
     if obs is None:
         raise StepFailed(step, f"after placing, no camera sees {short(o)} at {short(loc)}")
     half = sv.halves.get(loc, 0.05)
@@ -112,7 +132,8 @@ def place(x: Any, step: Step, sv: Survey) -> str:
         raise StepFailed(step, f"{short(o)} was seen at ({obs.position[0]:.3f}, {obs.position[1]:.3f}, "
                                f"{obs.position[2]:.3f}), not standing in {short(loc)} at "
                                f"({centre[0]:.3f}, {centre[1]:.3f}, {centre[2]:.3f})")
-    return f"{short(o)} stands in {short(loc)} (off by {math.hypot(dx, dy) * 1000:.0f} mm)"
+    return (f"{short(o)} stands in {short(loc)} ({math.hypot(dx, dy) * 1000:.0f} mm from its centre"
+            + (f"; {len(refused)} point(s) of it refused first" if refused else "") + ")")
 
 
 def push(x: Any, step: Step, sv: Survey) -> str:

@@ -14,6 +14,7 @@ from rdflib import Graph, Literal
 from pmk_net.errors import MissingFact
 from pmk_net.planning.execute import unreached_facts
 from pmk_net.reasoning import Context, answer
+from pmk_net.reasoning.reach import NEAR
 from pmk_net.sim.reachmap import Grid, write_map
 from pmk_net.vocab import IOC, PMK
 from test_reasoning_scene import CASE1, ONTO, WORLD, box_of, facts_of, w
@@ -102,18 +103,23 @@ def test_a_missing_map_file_is_a_clear_error(tmp_path):
 
 def test_a_place_the_world_refused_is_off_the_list_for_that_hold_only(tmp_path):
     """A cup held by its rim is set down with the top map at its rim height; the correction the
-    agent records for it (kind "top", the tool point it was refused) takes that region off the
-    arm's placements for a cup, and not for a glass held by its stem."""
+    agent records for it (kind "top", the tool point it was refused) takes that point off the
+    arm's points of the region for a cup — the region stays only by other points of it, none
+    within reach.NEAR of the refused one — and not for a glass held by its stem."""
     onto = ontology_with(made_map(tmp_path))
     robots = [("yumi", "YuMi", (0.0, 0.0, 0.765), math.pi / 2)]
     objects = CASE1 + [("cup01", "Cup", (0.20, 0.10, 0.765), 0.0)]
-    ask = lambda extra, art: {a["region"]: a["centre"] for a in answer(  # noqa: E731
+    ask = lambda extra, art: {a["region"]: (a["centre"], a["points"]) for a in answer(  # noqa: E731
         Context(WORLD, onto, facts_of(objects, robots, extra)), "robot-reachability-placement",
         {"arm": str(IOC.YuMi_LeftArm), "artifact": art}).answers}
     before = ask((), "cup01")
-    region, c = next(iter(sorted(before.items())))
+    region, (c, pts) = next((r, v) for r, v in sorted(before.items()) if v[1][0][:2] == v[0][:2])
     cup_h = float(ONTO.value(IOC.Cup_Rim, PMK.graspHeight))
     tool = (c[0] + 0.002, c[1] - 0.001, c[2] + cup_h - 0.02 + 0.006)   # where the world refused it
     fix = unreached_facts(WORLD, str(IOC.YuMi_LeftArm), "top", tool, "the place pose … is out of reach")
-    assert region not in ask(fix, "cup01") and set(ask(fix, "cup01")) == set(before) - {region}
-    assert region in ask(fix, "wineglass01")
+    after = ask(fix, "cup01")
+    assert set(after) <= set(before) and set(before) - {region} <= set(after)
+    left = after.get(region, (c, []))[1]
+    assert all(math.hypot(p[0] - tool[0], p[1] - tool[1]) > NEAR for p in left), left
+    assert len(left) == len(pts) - 1, (pts, left)   # only the centre went: the others are > NEAR from it
+    assert ask(fix, "wineglass01")[region][1][0][:2] == c[:2]

@@ -174,15 +174,28 @@ PLACE_HEIGHT = 0.086   # the tool above the surface when a stem grasped 0.08 up 
 
 @pytest.mark.parametrize("arm", [RIGHT, LEFT])
 def test_reachability_placement_follows_the_arms_map(arm):
+    """A region is the arm's to place in when the map says the arm reaches its centre or a
+    point further out in it (half-way or most of the way to its edges; nothing given to place,
+    no footprint to keep clear), and the points it answers, the centre first, are those."""
     ctx = context(CASE1)
-    got = {(a["region"], a["surface"]) for a in _placements(ctx, arm).answers}
-    expect = set()
+    answers = _placements(ctx, arm).answers
+    got = {(a["region"], a["surface"]) for a in answers}
+    expect, centres = set(), {}
     for ident, cls, pos, yaw in CASE1:
         for region in ONTO.objects(IOC[cls], PMK.hasPlacementRegion):
             c = region_centre(cls, pos, yaw, region)
-            if map_reaches(arm, robot_pose("yumi"), (c[0], c[1], c[2] + PLACE_HEIGHT), "place"):
+            hx, hy = (float(ONTO.value(region, q)) / 2 for q in (PMK.width, PMK.depth))
+            pts = [(c[0] + fx * hx, c[1] + fy * hy) for fx in (0, .5, -.5, .8, -.8) for fy in (0, .5, -.5, .8, -.8)]
+            if any(map_reaches(arm, robot_pose("yumi"), (x, y, c[2] + PLACE_HEIGHT), "place") for x, y in pts):
                 expect.add((str(region), str(w(ident))))
+            centres[str(region)] = (c, map_reaches(arm, robot_pose("yumi"), (c[0], c[1], c[2] + PLACE_HEIGHT), "place"))
     assert got == expect
+    assert any(centres[a["region"]][1] for a in answers), "no centre reached: the test shows little"
+    for a in answers:
+        c, at_centre = centres[a["region"]]
+        assert (a["points"][0][:2] == pytest.approx(list(c[:2]), abs=1e-4)) == at_centre, a
+        assert all(map_reaches(arm, robot_pose("yumi"), (p[0], p[1], p[2] + PLACE_HEIGHT), "place")
+                   for p in a["points"]), a
 
 
 def test_case1_left_arm_places_on_the_serving_table_right_on_the_small_table():
