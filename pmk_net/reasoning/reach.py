@@ -26,6 +26,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from rdflib import URIRef
 
 from pmk_net.errors import MissingFact, UnknownIndividual
@@ -41,7 +43,7 @@ from pmk_net.vocab import PMK, local_id, short
 
 __all__ = ["RobotArm", "robot_arms", "reaches", "SPEC_GRASP", "SPEC_PLACE", "run_grasping",
            "run_placement", "find_arm", "grasp_points", "unreached", "place_way", "place_points",
-           "PLACE_HEIGHT", "NEAR", "SPREAD"]
+           "PLACE_HEIGHT", "NEAR", "SPREAD", "container_of", "clear_of_walls", "HAND"]
 
 #: the tool's height above a surface when it sets a drink down there (a stem grasped 0.08
 #: above the glass's foot, released 6 mm up: planning.execute.place_action)
@@ -53,6 +55,17 @@ NEAR = 0.02
 #: where in a region a place may go, as fractions of the region's half sides: its centre first,
 #: then half-way and most of the way out (the held object's footprint stays over the region)
 SPREAD = (0.0, 0.5, 0.8)
+
+#: a two-finger hand's length from its tool point back to its wrist (m), and its half-width with
+#: the world's collision margin: what must stay out of a container's walls on a lateral grasp
+#: (the YuMi: its wrist 0.125 m behind the tool point; the world checks the arm's centre line
+#: against the walls grown by 1 cm, and 5 mm more here for the line's own sampling)
+HAND = (0.125, 0.015)
+#: the world's lateral approach (sim/grasping): tilts below level (rad), the steep one's tool
+#: point this much lower, the pre-grasp this far back along the approach; headings from the
+#: shoulder turned either way (rad) and the agent's retries around the line from the base (deg)
+PITCHES, STEEP_DROP, PRE = (0.0, 0.35, 1.0), 0.04, 0.08
+TURNS, RETRIES = (0.0, 0.5, -0.5), (0, 30, -30, 60, -60)
 
 SPEC_GRASP = {"artifact": Arg("individual", required=True), "robot": Arg("individual")}
 SPEC_PLACE = {"arm": Arg("individual", required=True, must_exist=False),
@@ -177,6 +190,63 @@ def grasp_points(kb: Kb, artifact, box) -> list[tuple[str, list[tuple[float, flo
     return out or [("lateral", [(cx, cy, bottom + height / 2)])]
 
 
+def container_of(kb: Kb, loc, artifact) -> tuple[URIRef, np.ndarray, float] | None:
+    """The open container ``artifact`` stands in (pmk:shape "openBox"): its IRI, perceived box
+    and wall thickness; None when it stands in none."""
+    i = loc.index().get(artifact)
+    if i is None:
+        return None
+    a = loc.boxes[i]
+    cx, cy = (a[0] + a[3]) / 2, (a[1] + a[4]) / 2
+    for iri, j in loc.index().items():
+        b = loc.boxes[j]
+        if iri == artifact or kb.text(iri, PMK.shape) != "openBox":
+            continue
+        if b[0] < cx < b[3] and b[1] < cy < b[4] and b[2] - 0.02 <= a[2] < b[5]:
+            return iri, b, kb.number(iri, PMK.wallThickness) or 0.01
+    return None
+
+
+def _hits_walls(q, box: np.ndarray, wall: float, r: float) -> bool:
+    """Whether a point of the hand, ``r`` around it, is in the walls of the open ``box``."""
+    if q[2] >= box[5] + r or not (box[0] - r < q[0] < box[3] + r and box[1] - r < q[1] < box[4] + r):
+        return False
+    inside = (box[0] + wall + r < q[0] < box[3] - wall - r and box[1] + wall + r < q[1] < box[4] - wall - r)
+    return not inside
+
+
+def clear_of_walls(ra: RobotArm, kb: Kb, point, box: np.ndarray, wall: float) -> tuple[float, float] | None:
+    """A lateral approach to ``point`` (heading, tilt in rad) whose hand (:data:`HAND`), at the
+    pre-grasp and at the grasp, stays out of the walls of the open ``box``; None when no heading
+    of the world's (and of the agent's retries) keeps it clear. The arm alone (its map) may
+    reach the point: this is the container's share of "reaches".
+
+    >>> import numpy as np
+    >>> ra = RobotArm(URIRef("urn:r"), URIRef("urn:a"), "left", (0.0, 0.0, 0.765, math.pi / 2))
+    >>> box = np.array([-0.45, 0.24, 0.765, -0.15, 0.54, 0.915])
+    >>> from rdflib import Graph
+    >>> kb = Kb(Graph(), Graph())
+    >>> clear_of_walls(ra, kb, (-0.30, 0.39, 0.855), box, 0.01) is not None   # the box's centre
+    True
+    >>> clear_of_walls(ra, kb, (-0.195, 0.285, 0.855), box, 0.01)             # its inner corner
+    """
+    length, r = HAND
+    mx, my = kb.number(ra.arm, PMK.mountX) or 0.0, kb.number(ra.arm, PMK.mountY) or 0.0
+    c, s_ = math.cos(ra.pose[3]), math.sin(ra.pose[3])
+    sx, sy = ra.pose[0] + c * mx - s_ * my, ra.pose[1] + s_ * mx + c * my
+    from_shoulder = math.atan2(point[1] - sy, point[0] - sx)
+    ahead = math.atan2(point[1] - ra.pose[1], point[0] - ra.pose[0])
+    headings = [from_shoulder + t for t in TURNS] + [ahead + math.radians(t) for t in RETRIES]
+    for pitch in PITCHES:
+        for h in headings:
+            d = (math.cos(h) * math.cos(pitch), math.sin(h) * math.cos(pitch), -math.sin(pitch))
+            tcp = (point[0], point[1], point[2] - (STEEP_DROP if pitch > 0.7 else 0.0))
+            if not any(_hits_walls([tcp[k] - d[k] * (back + length * f / 8) for k in range(3)], box, wall, r)
+                       for back in (0.0, PRE) for f in range(9)):
+                return h, pitch
+    return None
+
+
 def _fmt(p) -> str:
     return f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f})"
 
@@ -186,6 +256,7 @@ def run_grasping(ctx, kb: Kb, args: dict) -> Answer:
     loc = locate(kb)
     box = loc.boxes[rows_of(loc, kb, art, "artifact")[0]]
     ways = grasp_points(kb, art, box)
+    inside = container_of(kb, loc, art)
     lines = [f"{kind} grasp of {kb.name(art)} at " + (_fmt(pts[0]) if len(pts) == 1 else
              f"{len(pts)} rim points around ({(box[0] + box[3]) / 2:.3f}, {(box[1] + box[4]) / 2:.3f}, "
              f"{pts[0][2]:.3f})") + " in the world frame" for kind, pts in ways]
@@ -196,6 +267,12 @@ def run_grasping(ctx, kb: Kb, args: dict) -> Answer:
             for pt in pts:
                 ok, ws, why = reaches(kb, ra, pt, kind)
                 region = region or ws
+                if ok and kind == "lateral" and inside is not None:
+                    way = clear_of_walls(ra, kb, pt, inside[1], inside[2])
+                    ok = way is not None
+                    why += (f"; the hand clears {kb.name(inside[0])}'s walls heading {math.degrees(way[0]):.0f} deg, "
+                            f"tilted {math.degrees(way[1]):.0f} deg down" if ok else
+                            f"; but no approach keeps the hand clear of {kb.name(inside[0])}'s walls")
                 if ok:
                     took.append(kind)
                     break

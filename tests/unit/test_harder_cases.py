@@ -92,7 +92,11 @@ def test_of_two_drinks_of_the_target_class_the_reachable_one_is_chosen(ontology)
 
 def test_a_blocker_that_can_be_picked_is_picked_and_placed_not_pushed(ontology):
     """serve-wine with a cup on ST1 (within the gripper, light): pick it, put it down elsewhere."""
-    v = find_seed(lambda v: v.blocker is not None and v.blocker.startswith("cup"), "serve-wine")
+    def reached(v) -> bool:   # a glass at the box's inner corner has no plan at all (test_reach_in_box.py)
+        scene = parse_scene(v.toml(), "harder.toml")
+        ctx = Context(world=scene.world, ontology=ontology, facts=truth_facts(scene))
+        return bool(answer(ctx, "robot-reachability-grasping", {"artifact": v.target.id, "robot": "yumi"}).answers)
+    v = find_seed(lambda v: v.blocker is not None and v.blocker.startswith("cup") and reached(v), "serve-wine")
     scene = parse_scene(v.toml(), "harder.toml")
     s = plan(scene, ontology, "ServeWine")
     cup = individual(scene.world, v.blocker)

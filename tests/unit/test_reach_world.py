@@ -8,11 +8,12 @@ the YuMi) was "reached" by the left arm, whose grasp then found no pose (bench/c
 from __future__ import annotations
 
 import pytest
+from rdflib import URIRef
 
 from pmk_net.knowledge.ontology import load_ontology
 from pmk_net.reasoning import Context, answer
 from pmk_net.sim.generate import generate
-from pmk_net.vocab import IOC
+from pmk_net.vocab import IOC, individual
 from tests.reach_truth import world_reaches
 from tests.scene_facts import truth_facts
 
@@ -24,7 +25,10 @@ def test_pmk_says_an_arm_reaches_the_drink_exactly_when_the_world_finds_a_grasp(
     _, scene = generate(seed, "serve-wine", world=False)
     glass = next(o for o in scene.objects if o.cls == "WineGlass")
     stem = (glass.position[0], glass.position[1], glass.position[2] + 0.08)   # ioc:WineGlass_Stem
-    ctx = Context(world=scene.world, ontology=load_ontology(), facts=truth_facts(scene))
+    facts = truth_facts(scene)
+    for box in (o for o in scene.objects if o.cls == "Box"):   # the twin has nothing but the table: the
+        facts.remove((URIRef(individual(scene.world, box.id)), None, None))   # arm alone (walls: test_reach_in_box.py)
+    ctx = Context(world=scene.world, ontology=load_ontology(), facts=facts)
     said = {a["arm"] for a in answer(ctx, "robot-reachability-grasping",
                                      {"artifact": glass.id, "robot": "yumi"}).answers}
     world = {str(arm) for arm, side in ((IOC.YuMi_RightArm, "right"), (IOC.YuMi_LeftArm, "left"))
