@@ -43,7 +43,7 @@ from pmk_net.vocab import PMK, local_id, short
 
 __all__ = ["RobotArm", "robot_arms", "reaches", "SPEC_GRASP", "SPEC_PLACE", "run_grasping",
            "run_placement", "find_arm", "grasp_points", "unreached", "place_way", "place_points",
-           "PLACE_HEIGHT", "NEAR", "SPREAD", "container_of", "clear_of_walls", "HAND"]
+           "PLACE_HEIGHT", "NEAR", "SPREAD", "container_of", "clear_of_walls", "container_move", "HAND"]
 
 #: the tool's height above a surface when it sets a drink down there (a stem grasped 0.08
 #: above the glass's foot, released 6 mm up: planning.execute.place_action)
@@ -247,6 +247,32 @@ def clear_of_walls(ra: RobotArm, kb: Kb, point, box: np.ndarray, wall: float) ->
     return None
 
 
+def container_move(kb: Kb, arms: list[RobotArm], point, box: np.ndarray, wall: float,
+                   steps=(0.05, 0.10, 0.15)) -> tuple[str, RobotArm] | None:
+    """How the open ``box``, the drink at ``point`` in it, would have to move for an arm of
+    ``arms`` to take the drink by a lateral grasp clear of the walls (the map, then
+    :func:`clear_of_walls`): a slide of up to 15 cm in eight directions, the shortest first, or
+    a turn about its centre by a quarter or a half (a square box keeps its footprint; the drink
+    goes to another corner). None when neither does. Whether the box's new place is free, and
+    whether the drink stays standing, is not asked here."""
+    cx, cy = (box[0] + box[3]) / 2, (box[1] + box[4]) / 2
+    moves = [(f"slid by ({d * math.cos(k * math.pi / 4):+.2f}, {d * math.sin(k * math.pi / 4):+.2f}) m",
+              (point[0] + d * math.cos(k * math.pi / 4), point[1] + d * math.sin(k * math.pi / 4), point[2]),
+              box + d * np.array([math.cos(k * math.pi / 4), math.sin(k * math.pi / 4), 0.0] * 2))
+             for d in steps for k in range(8)]
+    if abs((box[3] - box[0]) - (box[4] - box[1])) < 0.01:
+        for t in (math.pi / 2, -math.pi / 2, math.pi):
+            c, s_ = math.cos(t), math.sin(t)
+            rx, ry = point[0] - cx, point[1] - cy
+            moves.append((f"turned {math.degrees(t):+.0f} deg about its centre",
+                          (cx + c * rx - s_ * ry, cy + s_ * rx + c * ry, point[2]), box))
+    for how, p, moved in moves:
+        for ra in arms:
+            if reaches(kb, ra, p, "lateral")[0] and clear_of_walls(ra, kb, p, moved, wall) is not None:
+                return how, ra
+    return None
+
+
 def _fmt(p) -> str:
     return f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f})"
 
@@ -282,6 +308,11 @@ def run_grasping(ctx, kb: Kb, args: dict) -> Answer:
             answers.append({"robot": str(ra.robot), "arm": str(ra.arm), "side": ra.side,
                             "workspace_region": None if region is None else str(region),
                             "approaches": took})
+    if not answers and inside is not None and ways[0][0] == "lateral":
+        move = container_move(kb, robot_arms(kb, args["robot"]), ways[0][1][0], inside[1], inside[2])
+        lines.append(f"no arm takes {kb.name(art)} clear of {kb.name(inside[0])}'s walls; " + (
+            f"with {kb.name(inside[0])} {move[0]} the {kb.name(move[1].arm)} would (moving the container "
+            "is not yet a plan step)" if move else "no slide of it up to 15 cm nor turn of it would help"))
     return Answer(answers, lines)
 
 
