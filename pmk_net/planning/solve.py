@@ -91,6 +91,9 @@ def _diagnose(s: Situation, goal: Goal) -> str:
         return f"{o} is not at any known location and no arm holds it"
     if o not in s.pickable and not goal.served and goal.surface != _surface_of(s, o):
         return f"{o} cannot be picked (PMK: pick infeasible)"
+    held = o in s.holding.values()
+    if not held and not any(loc == s.at.get(o) for (_, loc, _) in s.reach):
+        return f"no arm reaches {o} where it stands ({s.at.get(o)}; PMK: robot-reachability-grasping)"
     if goal.surface:
         spots = [loc for (x, loc) in s.placeable
                  if x == o and s.locations.get(loc) and s.locations[loc].surface == goal.surface]
