@@ -26,6 +26,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from rdflib import URIRef
 
 from pmk_net.errors import MissingFact, UnknownIndividual
@@ -40,7 +42,8 @@ from pmk_net.reasoning.spatial import rows_of
 from pmk_net.vocab import PMK, local_id, short
 
 __all__ = ["RobotArm", "robot_arms", "reaches", "SPEC_GRASP", "SPEC_PLACE", "run_grasping",
-           "run_placement", "find_arm", "grasp_points", "unreached", "place_way", "PLACE_HEIGHT", "NEAR"]
+           "run_placement", "find_arm", "grasp_points", "unreached", "place_way", "place_points",
+           "PLACE_HEIGHT", "NEAR", "SPREAD", "container_of", "clear_of_walls", "container_move", "HAND"]
 
 #: the tool's height above a surface when it sets a drink down there (a stem grasped 0.08
 #: above the glass's foot, released 6 mm up: planning.execute.place_action)
@@ -48,6 +51,21 @@ PLACE_HEIGHT = 0.086
 #: how near (m, horizontally; twice that vertically) a point must be to a recorded
 #: pmk:UnreachedPose to share its verdict
 NEAR = 0.02
+
+#: where in a region a place may go, as fractions of the region's half sides: its centre first,
+#: then half-way and most of the way out (the held object's footprint stays over the region)
+SPREAD = (0.0, 0.5, 0.8)
+
+#: a two-finger hand's length from its tool point back to its wrist (m), and its half-width with
+#: the world's collision margin: what must stay out of a container's walls on a lateral grasp
+#: (the YuMi: its wrist 0.125 m behind the tool point; the world checks the arm's centre line
+#: against the walls grown by 1 cm, and 5 mm more here for the line's own sampling)
+HAND = (0.125, 0.015)
+#: the world's lateral approach (sim/grasping): tilts below level (rad), the steep one's tool
+#: point this much lower, the pre-grasp this far back along the approach; headings from the
+#: shoulder turned either way (rad) and the agent's retries around the line from the base (deg)
+PITCHES, STEEP_DROP, PRE = (0.0, 0.35, 1.0), 0.04, 0.08
+TURNS, RETRIES = (0.0, 0.5, -0.5), (0, 30, -30, 60, -60)
 
 SPEC_GRASP = {"artifact": Arg("individual", required=True), "robot": Arg("individual")}
 SPEC_PLACE = {"arm": Arg("individual", required=True, must_exist=False),
@@ -172,6 +190,89 @@ def grasp_points(kb: Kb, artifact, box) -> list[tuple[str, list[tuple[float, flo
     return out or [("lateral", [(cx, cy, bottom + height / 2)])]
 
 
+def container_of(kb: Kb, loc, artifact) -> tuple[URIRef, np.ndarray, float] | None:
+    """The open container ``artifact`` stands in (pmk:shape "openBox"): its IRI, perceived box
+    and wall thickness; None when it stands in none."""
+    i = loc.index().get(artifact)
+    if i is None:
+        return None
+    a = loc.boxes[i]
+    cx, cy = (a[0] + a[3]) / 2, (a[1] + a[4]) / 2
+    for iri, j in loc.index().items():
+        b = loc.boxes[j]
+        if iri == artifact or kb.text(iri, PMK.shape) != "openBox":
+            continue
+        if b[0] < cx < b[3] and b[1] < cy < b[4] and b[2] - 0.02 <= a[2] < b[5]:
+            return iri, b, kb.number(iri, PMK.wallThickness) or 0.01
+    return None
+
+
+def _hits_walls(q, box: np.ndarray, wall: float, r: float) -> bool:
+    """Whether a point of the hand, ``r`` around it, is in the walls of the open ``box``."""
+    if q[2] >= box[5] + r or not (box[0] - r < q[0] < box[3] + r and box[1] - r < q[1] < box[4] + r):
+        return False
+    inside = (box[0] + wall + r < q[0] < box[3] - wall - r and box[1] + wall + r < q[1] < box[4] - wall - r)
+    return not inside
+
+
+def clear_of_walls(ra: RobotArm, kb: Kb, point, box: np.ndarray, wall: float) -> tuple[float, float] | None:
+    """A lateral approach to ``point`` (heading, tilt in rad) whose hand (:data:`HAND`), at the
+    pre-grasp and at the grasp, stays out of the walls of the open ``box``; None when no heading
+    of the world's (and of the agent's retries) keeps it clear. The arm alone (its map) may
+    reach the point: this is the container's share of "reaches".
+
+    >>> import numpy as np
+    >>> ra = RobotArm(URIRef("urn:r"), URIRef("urn:a"), "left", (0.0, 0.0, 0.765, math.pi / 2))
+    >>> box = np.array([-0.45, 0.24, 0.765, -0.15, 0.54, 0.915])
+    >>> from rdflib import Graph
+    >>> kb = Kb(Graph(), Graph())
+    >>> clear_of_walls(ra, kb, (-0.30, 0.39, 0.855), box, 0.01) is not None   # the box's centre
+    True
+    >>> clear_of_walls(ra, kb, (-0.195, 0.285, 0.855), box, 0.01)             # its inner corner
+    """
+    length, r = HAND
+    mx, my = kb.number(ra.arm, PMK.mountX) or 0.0, kb.number(ra.arm, PMK.mountY) or 0.0
+    c, s_ = math.cos(ra.pose[3]), math.sin(ra.pose[3])
+    sx, sy = ra.pose[0] + c * mx - s_ * my, ra.pose[1] + s_ * mx + c * my
+    from_shoulder = math.atan2(point[1] - sy, point[0] - sx)
+    ahead = math.atan2(point[1] - ra.pose[1], point[0] - ra.pose[0])
+    headings = [from_shoulder + t for t in TURNS] + [ahead + math.radians(t) for t in RETRIES]
+    for pitch in PITCHES:
+        for h in headings:
+            d = (math.cos(h) * math.cos(pitch), math.sin(h) * math.cos(pitch), -math.sin(pitch))
+            tcp = (point[0], point[1], point[2] - (STEEP_DROP if pitch > 0.7 else 0.0))
+            if not any(_hits_walls([tcp[k] - d[k] * (back + length * f / 8) for k in range(3)], box, wall, r)
+                       for back in (0.0, PRE) for f in range(9)):
+                return h, pitch
+    return None
+
+
+def container_move(kb: Kb, arms: list[RobotArm], point, box: np.ndarray, wall: float,
+                   steps=(0.05, 0.10, 0.15)) -> tuple[str, RobotArm] | None:
+    """How the open ``box``, the drink at ``point`` in it, would have to move for an arm of
+    ``arms`` to take the drink by a lateral grasp clear of the walls (the map, then
+    :func:`clear_of_walls`): a slide of up to 15 cm in eight directions, the shortest first, or
+    a turn about its centre by a quarter or a half (a square box keeps its footprint; the drink
+    goes to another corner). None when neither does. Whether the box's new place is free, and
+    whether the drink stays standing, is not asked here."""
+    cx, cy = (box[0] + box[3]) / 2, (box[1] + box[4]) / 2
+    moves = [(f"slid by ({d * math.cos(k * math.pi / 4):+.2f}, {d * math.sin(k * math.pi / 4):+.2f}) m",
+              (point[0] + d * math.cos(k * math.pi / 4), point[1] + d * math.sin(k * math.pi / 4), point[2]),
+              box + d * np.array([math.cos(k * math.pi / 4), math.sin(k * math.pi / 4), 0.0] * 2))
+             for d in steps for k in range(8)]
+    if abs((box[3] - box[0]) - (box[4] - box[1])) < 0.01:
+        for t in (math.pi / 2, -math.pi / 2, math.pi):
+            c, s_ = math.cos(t), math.sin(t)
+            rx, ry = point[0] - cx, point[1] - cy
+            moves.append((f"turned {math.degrees(t):+.0f} deg about its centre",
+                          (cx + c * rx - s_ * ry, cy + s_ * rx + c * ry, point[2]), box))
+    for how, p, moved in moves:
+        for ra in arms:
+            if reaches(kb, ra, p, "lateral")[0] and clear_of_walls(ra, kb, p, moved, wall) is not None:
+                return how, ra
+    return None
+
+
 def _fmt(p) -> str:
     return f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f})"
 
@@ -181,6 +282,7 @@ def run_grasping(ctx, kb: Kb, args: dict) -> Answer:
     loc = locate(kb)
     box = loc.boxes[rows_of(loc, kb, art, "artifact")[0]]
     ways = grasp_points(kb, art, box)
+    inside = container_of(kb, loc, art)
     lines = [f"{kind} grasp of {kb.name(art)} at " + (_fmt(pts[0]) if len(pts) == 1 else
              f"{len(pts)} rim points around ({(box[0] + box[3]) / 2:.3f}, {(box[1] + box[4]) / 2:.3f}, "
              f"{pts[0][2]:.3f})") + " in the world frame" for kind, pts in ways]
@@ -191,6 +293,12 @@ def run_grasping(ctx, kb: Kb, args: dict) -> Answer:
             for pt in pts:
                 ok, ws, why = reaches(kb, ra, pt, kind)
                 region = region or ws
+                if ok and kind == "lateral" and inside is not None:
+                    way = clear_of_walls(ra, kb, pt, inside[1], inside[2])
+                    ok = way is not None
+                    why += (f"; the hand clears {kb.name(inside[0])}'s walls heading {math.degrees(way[0]):.0f} deg, "
+                            f"tilted {math.degrees(way[1]):.0f} deg down" if ok else
+                            f"; but no approach keeps the hand clear of {kb.name(inside[0])}'s walls")
                 if ok:
                     took.append(kind)
                     break
@@ -200,6 +308,11 @@ def run_grasping(ctx, kb: Kb, args: dict) -> Answer:
             answers.append({"robot": str(ra.robot), "arm": str(ra.arm), "side": ra.side,
                             "workspace_region": None if region is None else str(region),
                             "approaches": took})
+    if not answers and inside is not None and ways[0][0] == "lateral":
+        move = container_move(kb, robot_arms(kb, args["robot"]), ways[0][1][0], inside[1], inside[2])
+        lines.append(f"no arm takes {kb.name(art)} clear of {kb.name(inside[0])}'s walls; " + (
+            f"with {kb.name(inside[0])} {move[0]} the {kb.name(move[1].arm)} would (moving the container "
+            "is not yet a plan step)" if move else "no slide of it up to 15 cm nor turn of it would help"))
     return Answer(answers, lines)
 
 
@@ -232,15 +345,57 @@ def place_way(kb: Kb, artifact) -> tuple[str, float]:
     return "place", PLACE_HEIGHT
 
 
+def place_points(pr, ra: RobotArm, radius: float, others) -> list[tuple[float, float, float]]:
+    """Points of the region ``pr`` (world frame, on its surface) where an object of footprint
+    ``radius`` may be set down clear of the boxes ``others`` (what stands near it and will stay:
+    not its occupants, which a plan moves first): the centre, then points further out
+    (:data:`SPREAD`), the nearer the centre first, then the nearer the arm's robot.
+
+    >>> import numpy as np
+    >>> from pmk_net.reasoning.regions import PlacedRegion
+    >>> pr = PlacedRegion(URIRef("urn:r"), URIRef("urn:t"), "R", (), (0.0, 0.5, 0.7),
+    ...                   np.array([-0.05, 0.45, 0.7, 0.05, 0.55, 0.7]))
+    >>> ra = RobotArm(URIRef("urn:robot"), URIRef("urn:arm"), "right", (0.0, 0.0, 0.0, 0.0))
+    >>> pts = place_points(pr, ra, 0.03, [np.array([0.04, 0.40, 0.7, 0.2, 0.6, 0.8])])
+    >>> [tuple(round(v, 3) for v in p[:2]) for p in pts[:3]]
+    [(0.0, 0.5), (0.0, 0.475), (-0.025, 0.5)]
+    >>> any(p[0] > 0.0 for p in pts)     # the box at x >= 0.04 leaves no room on that side
+    False
+    """
+    cx, cy, top = pr.centre
+    hx, hy = float(pr.box[3] - pr.box[0]) / 2, float(pr.box[4] - pr.box[1]) / 2
+    offs = sorted({(fx * sx, fy * sy) for fx in SPREAD for fy in SPREAD for sx in (1, -1) for sy in (1, -1)})
+    pts = [(float(cx + ox * hx), float(cy + oy * hy), float(top)) for ox, oy in offs]
+
+    def clear(p) -> bool:
+        return all(math.hypot(max(b[0] - p[0], 0.0, p[0] - b[3]), max(b[1] - p[1], 0.0, p[1] - b[4])) > radius
+                   for b in others)
+    return sorted((p for p in pts if clear(p)),
+                  key=lambda p: (round(math.hypot(p[0] - cx, p[1] - cy), 3), math.hypot(p[0] - ra.pose[0], p[1] - ra.pose[1])))
+
+
+def _stays(kb: Kb, loc, pr, occ, artifact) -> list:
+    """The boxes of what stands on ``pr``'s surface and is neither its occupants nor ``artifact``."""
+    idx = loc.index()
+    return [loc.boxes[i] for iri, i in idx.items()
+            if iri not in occ and iri != artifact and iri != pr.surface
+            and abs(float(loc.boxes[i][2]) - pr.centre[2]) <= 0.02]
+
+
 def run_placement(ctx, kb: Kb, args: dict) -> Answer:
     hits = find_arm(kb, args["arm"], args["robot"])
     loc = locate(kb)
     regions, lines = placed_regions(kb, loc)
     tol, answers = Tolerances(), []
     kind, height = place_way(kb, args.get("artifact"))
+    radius = 0.0
     if args.get("artifact") is not None:
         lines.append(f"{kb.name(args['artifact'])} set down held by a {'top' if kind == 'top' else 'lateral'} "
                      f"grasp: the tool {height:.3f} m above the surface")
+        i = loc.index().get(args["artifact"])
+        if i is not None:
+            b = loc.boxes[i]
+            radius = max(float(b[3] - b[0]), float(b[4] - b[1])) / 2
     for ra in hits:
         mapped = kb.text(ra.arm, PMK.reachabilityMap) is not None
         declared = set() if mapped else {r for ws in kb.values(ra.arm, PMK.hasWorkspaceRegion)
@@ -248,14 +403,25 @@ def run_placement(ctx, kb: Kb, args: dict) -> Answer:
         if not mapped and kb.number(ra.arm, PMK.reach) is None:
             raise MissingFact(kb.name(ra.arm), "pmk:reach (or pmk:reachabilityMap)")
         for pr in regions:
-            at = (pr.centre[0], pr.centre[1], pr.centre[2] + (height if mapped else 0.0))
-            ok, _, why = reaches(kb, ra, at, kind)
-            if not ok and pr.region not in declared:
-                continue
-            why = why if ok else "declared by pmk:containsRegion of its workspace"
             occ = occupants(pr, loc, tol)
+            # a mapped arm reaches the region where it reaches a point of it clear of what stays
+            # there (the centre may be out of reach with the hold, or refused by execution)
+            pts = place_points(pr, ra, radius, _stays(kb, loc, pr, occ, args.get("artifact"))) if mapped else [pr.centre]
+            good, why = [], ""
+            for p in pts:
+                ok, _, said = reaches(kb, ra, (p[0], p[1], p[2] + (height if mapped else 0.0)), kind)
+                if ok:
+                    good.append(p)
+                why = why or said
+            if not good and pr.region not in declared:
+                continue
+            if not good:
+                why, good = "declared by pmk:containsRegion of its workspace", [pr.centre]
+            elif good[0] != pts[0]:
+                why = (f"not at {_fmt(pts[0])} ({why}), but {len(good)} of {len(pts)} points of it clear of what "
+                       f"stays there, first ({good[0][0]:.3f}, {good[0][1]:.3f})")
             ans = pr.as_answer(kb, occ)
-            ans.update(robot=str(ra.robot), arm=str(ra.arm))
+            ans.update(robot=str(ra.robot), arm=str(ra.arm), points=[[round(v, 4) for v in p] for p in good])
             answers.append(ans)
             lines.append(f"{kb.name(ra.arm)} places at {kb.name(pr.region)} "
                          f"({pr.label or 'unlabelled'}) on {kb.name(pr.surface)}: {why}"
