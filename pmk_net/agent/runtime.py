@@ -328,6 +328,8 @@ class Agent:
     def _dispatch(self, ev: object) -> None:
         try:
             if isinstance(ev, Sample):
+                if ev.caught_as is not None:
+                    self.stats.count("samples.misrouted")
                 self.receiver.delta(ev) if ev.kind == "delta" else self.receiver.digest(ev)
             elif isinstance(ev, Request):
                 self.server.handle(ev)

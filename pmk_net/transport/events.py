@@ -16,11 +16,14 @@ __all__ = ["Sample", "Presence", "Request", "Fetched", "LinkChange", "Missed"]
 class Sample:
     """A put on ``delta/<agent>`` or ``digest/<agent>``; ``agent`` is the one named by the key."""
 
-    kind: str  # "delta" | "digest"
+    kind: str  # "delta" | "digest": what the key says
     agent: str | None
     key: str
     payload: bytes
     received_ns: int = 0
+    #: the subscription that caught it, when that is not the key's own kind (zenoh delivered a
+    #: digest to the delta subscriber or the other way round); None when they agree
+    caught_as: str | None = None
 
 
 @dataclass(frozen=True)

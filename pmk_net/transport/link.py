@@ -190,7 +190,14 @@ class Link:
     def _on_sample(self, kind: str) -> Callable[[zenoh.Sample], None]:
         def callback(sample: zenoh.Sample) -> None:
             key = str(sample.key_expr)
-            self._inbox(Sample(kind, _agent_of(key), key, sample.payload.to_bytes(), time.time_ns()))
+            # a sample means what its key says, whichever subscription caught it: under the
+            # overload of bench/fleet.py at N = 40, receivers were handed digests as deltas and
+            # deltas as digests (~130 payloads, refused as malformed); now they are read by
+            # their key, and counted (`samples.misrouted`) when the subscription was the other
+            info = keys.parse(key)
+            said = info.kind if info is not None and info.kind in ("delta", "digest") else kind
+            self._inbox(Sample(said, _agent_of(key), key, sample.payload.to_bytes(), time.time_ns(),
+                               caught_as=kind if said != kind else None))
         return callback
 
     def _on_presence(self, sample: zenoh.Sample) -> None:
