@@ -1,0 +1,72 @@
+"""How an arm turns an open box on its table by pushes (issue 12: "move the container").
+
+A push on the outside of a wall, near one of its ends, turns the box about its centre as it
+slides it away. Measured in one process (generated serve-wine seed 2, docs/planning.md "Turning
+the box"): nine such pushes of the YuMi's free arms turned the box 73 degrees, the glass standing
+in it all along, and slid it 0.42 m away from the robot. A push outward from the *inside* of a
+wall near its other end would undo the slide (a couple); offered with ``inside=True``, it
+knocked the glass over on that seed every time, so it is not the default. Only the walls facing
+the robot are pushed (the far ones lie beyond the arms); an inside push keeps :data:`CLEAR` of
+what stands in the box. Everything comes from the perceived box (its centre, yaw, half side,
+wall thickness) and the perceived drink; no layout constant.
+
+>>> import math
+>>> pushes = turn_pushes((0.0, 1.0), 0.0, 0.15, 0.01, math.pi / 2, (0.0, 0.0), avoid=[])
+>>> [(tuple(round(v, 3) for v in c), tuple(round(v, 3) + 0.0 for v in d)) for c, d in pushes]
+[((0.12, 0.845), (0.0, 1.0)), ((0.075, 0.845), (0.0, 1.0)), ((0.155, 1.12), (-1.0, 0.0)), ((0.155, 1.075), (-1.0, 0.0))]
+>>> both = turn_pushes((0.0, 1.0), 0.0, 0.15, 0.01, -0.3, (0.0, 0.0), avoid=[], inside=True)
+>>> [tuple(round(v, 3) for v in c) for c, _ in both]
+[(-0.12, 0.845), (-0.075, 0.845), (0.12, 0.875), (0.075, 0.875), (0.155, 0.88), (0.155, 0.925), (0.125, 1.12), (0.125, 1.075)]
+>>> all(_torque(c, d, (0.0, 1.0)) < 0 for c, d in both)       # every push turns it clockwise
+True
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["turn_pushes", "GAP", "INNER", "END", "CLEAR"]
+
+#: how far outside a wall an outside push's contact lies, and the fingers' clearance from the
+#: inner face on an inside push (m)
+GAP, INNER = 0.005, 0.015
+#: where along the wall a push meets it, as fractions of the half side from its middle (the
+#: nearer the end the more it turns; nearer the middle when the arm cannot get to the end)
+END = (0.8, 0.5)
+#: how near (m, horizontally) an inside push may come to what stands in the box
+CLEAR = 0.09
+
+
+def _torque(contact, direction, centre) -> float:
+    rx, ry = contact[0] - centre[0], contact[1] - centre[1]
+    return rx * direction[1] - ry * direction[0]
+
+
+def turn_pushes(centre, yaw: float, half: float, wall: float, angle: float, base, avoid,
+                inside: bool = False) -> list:
+    """Pushes (contact (x, y), direction (dx, dy)) that turn a square open box of half side
+    ``half`` centred at ``centre`` (turned ``yaw``) towards ``angle`` (rad, + anticlockwise),
+    the ones on the wall facing ``base`` most first; with ``inside``, also pushes outward from
+    the inside of a wall (an outside push then an inside one on each wall), none whose contact
+    comes within :data:`CLEAR` of a point of ``avoid``."""
+    if half <= wall + INNER:
+        raise ValueError(f"a box of half side {half} m and wall {wall} m leaves no room for the fingers")
+    sign = 1.0 if angle > 0 else -1.0
+    to = math.atan2(base[1] - centre[1], base[0] - centre[0])
+    walls = sorted(range(4), key=lambda k: -math.cos(yaw + k * math.pi / 2 - to))[:2]
+    out = []
+    for k in walls:
+        a = yaw + k * math.pi / 2
+        n, t = (math.cos(a), math.sin(a)), (-math.sin(a), math.cos(a))
+        pair = []
+        for inward, depth in ((True, half + GAP),) + (((False, half - wall - INNER),) if inside else ()):
+            d = (-n[0], -n[1]) if inward else n
+            for s in (f * e for e in END for f in (1.0, -1.0)):
+                c = (centre[0] + depth * n[0] + s * half * t[0], centre[1] + depth * n[1] + s * half * t[1])
+                if sign * _torque(c, d, centre) <= 0:
+                    continue
+                if not inward and any(math.hypot(c[0] - p[0], c[1] - p[1]) < CLEAR for p in avoid):
+                    continue
+                pair.append((c, d))
+        out += pair
+    return out
