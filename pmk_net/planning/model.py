@@ -61,7 +61,10 @@ class Situation:
     """The initial state: every fact is what PMK answered, not what a scene file says.
 
     ``reach`` holds ``(arm, location, place)``: the arm reaches the location while its robot
-    stands at the place. ``placeable`` holds ``(artifact, location)`` pairs.
+    stands at the place. ``pick_reach`` (default: ``reach``) holds the triples a pick may use:
+    where an object stands now, only the arms PMK's grasp reach names for it — an arm that
+    reaches a region to place there need not reach the object standing in it (its grasp
+    reach may have been corrected). ``placeable`` holds ``(artifact, location)`` pairs.
     """
 
     robots: dict[str, Robot]
@@ -74,6 +77,7 @@ class Situation:
     approach: dict[str, str] = field(default_factory=dict)
     placeable: frozenset[tuple[str, str]] = frozenset()
     reach: frozenset[tuple[str, str, str]] = frozenset()
+    pick_reach: frozenset[tuple[str, str, str]] | None = None
     customer_places: frozenset[str] = frozenset()
     places: frozenset[str] = frozenset()
 

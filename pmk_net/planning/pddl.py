@@ -27,9 +27,11 @@ _COMMON = ("(?r - robot ?a - arm ?o - artifact ?l - location ?s - artifact ?p - 
 
 
 def _pick(approach: str) -> str:
+    # a pick needs the arm to take the object where it stands (pick-reach), not only to reach
+    # the location as a place does
     return f"""(:action pick-{approach}
   :parameters {_COMMON[0]}
-  :precondition (and {_COMMON[1]} (at ?o ?l) (on-surface ?o ?s) (handempty ?a)
+  :precondition (and {_COMMON[1]} (pick-reach ?a ?l ?p) (at ?o ?l) (on-surface ?o ?s) (handempty ?a)
                      (pickable ?o) (grasp-{approach} ?o))
   :effect (and (holding ?a ?o) (free ?l)
                (not (at ?o ?l)) (not (on-surface ?o ?s)) (not (handempty ?a))))"""
@@ -68,8 +70,8 @@ FUNCTIONS: dict[str, tuple[str, ...]] = {
 }
 
 _PREDICATES = """(arm-of ?a - arm ?r - robot) (robot-at ?r - robot ?p - place) (mobile ?r - robot)
-    (reach ?a - arm ?l - location ?p - place) (location-of ?l - location ?s - artifact)
-    (at ?o - artifact ?l - location) (on-surface ?o - artifact ?s - artifact)
+    (reach ?a - arm ?l - location ?p - place) (pick-reach ?a - arm ?l - location ?p - place)
+    (location-of ?l - location ?s - artifact) (at ?o - artifact ?l - location) (on-surface ?o - artifact ?s - artifact)
     (free ?l - location) (handempty ?a - arm) (holding ?a - arm ?o - artifact)
     (pickable ?o - artifact) (pushable ?o - artifact) (grasp-lateral ?o - artifact)
     (grasp-top ?o - artifact) (placeable ?o - artifact ?l - location)
@@ -133,6 +135,8 @@ def _init_facts(s: Situation, n: Names) -> list[str]:
     facts += [f"(grasp-{ap} {n.of(o)})" for o, ap in s.approach.items()]
     facts += [f"(placeable {n.of(o)} {n.of(loc)})" for o, loc in sorted(s.placeable)]
     facts += [f"(reach {n.of(a)} {n.of(loc)} {n.of(p)})" for a, loc, p in sorted(s.reach)]
+    picks = s.reach if s.pick_reach is None else s.pick_reach
+    facts += [f"(pick-reach {n.of(a)} {n.of(loc)} {n.of(p)})" for a, loc, p in sorted(picks)]
     facts += [f"(customer-at {n.of(p)})" for p in sorted(s.customer_places)]
     return facts
 

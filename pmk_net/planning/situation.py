@@ -236,6 +236,7 @@ def _assemble(inq: Inquiry, sv: Survey, *, robot: str, target: str, arms: dict[s
                 at.setdefault(o, region)
     home = place or base_place(robot)
     reach = _reach(at, arms, grasp_arms, target, sv, place_reach, home, mobile, locations)
+    pick_reach = reach if mobile else _pick_reach(reach, at, grasp_arms, target, sv)
     pickable = {o for o in [target, *sv.obstacles] if sv.feasible[o].get("pick")}
     # pushing is for what cannot be picked: a pick-and-place keeps the obstacle under control
     pushable = {o for o in sv.obstacles if sv.feasible[o].get("push") and o not in pickable}
@@ -247,7 +248,23 @@ def _assemble(inq: Inquiry, sv: Survey, *, robot: str, target: str, arms: dict[s
         robots={robot: Robot(iri=robot, place=home, mobile=mobile)}, arms=arms,
         locations=locations, at=at, holding=dict(sv.holding), pickable=frozenset(pickable), pushable=frozenset(pushable),
         approach=approach, placeable=frozenset(placeable), reach=frozenset(reach),
+        pick_reach=frozenset(pick_reach),
         customer_places=frozenset({customer} if customer else set()), places=frozenset({home}))
+
+
+def _pick_reach(reach: set[tuple[str, str, str]], at: dict[str, str], grasp_arms: set[str], target: str,
+                sv: Survey) -> set[tuple[str, str, str]]:
+    """``reach`` less the picks PMK's grasp reach does not grant: where the target or an
+    obstacle stands now, only the arms it names for that object take it from there (a region
+    the arm places on may hold an object the arm was found not to reach: seed 10 serve-wine
+    planned the corrected left arm's pick three times, by its place reach of the region)."""
+    takers: dict[str, set[str]] = {}
+    if target in at:
+        takers.setdefault(at[target], set()).update(grasp_arms)
+    for o in sv.obstacles:
+        if o in at and o in sv.grasp_arms:
+            takers.setdefault(at[o], set()).update(sv.grasp_arms[o])
+    return {(a, loc, p) for a, loc, p in reach if loc not in takers or a in takers[loc]}
 
 
 def _reach(at: dict[str, str], arms: dict[str, Arm], grasp_arms: set[str], target: str,
