@@ -300,7 +300,7 @@ def late_joiner(n: int) -> None:
     import pyoxigraph as ox
     from pmk_net.knowledge.ontology import functional_properties, load_ontology
     from pmk_net.knowledge.replica import Replica
-    from pmk_net.wire import Snapshot
+    from pmk_net.wire import KeyedSnapshot, Snapshot
     func = functional_properties(load_ontology())
     writer = Replica(W, "writer", functional=func)
     triples = facts(n)
@@ -317,12 +317,25 @@ def late_joiner(n: int) -> None:
         Replica(W, "late", functional=func).load_snapshot(s)
 
     ld = best(load, 1)
+    kdec = best(lambda: KeyedSnapshot.from_msgpack(snap), 1)
+    ks = KeyedSnapshot.from_msgpack(snap)
+
+    def kload():
+        r = Replica(W, "late", functional=func)
+        r.load_snapshot(ks)
+        return r
+
+    kld = best(kload, 1)
+    assert kload().hashes() == writer.hashes()
     print(f"\n## late joiner in-process, {n} triples ({len(snap) / 1e6:.1f} MB snapshot)")
     print(f"pyoxigraph bulk_load of the same N-Triples (baseline) {base * 1000:8.0f} ms  1.00x")
     print(f"snapshot encode at the holder                           {enc * 1000:8.0f} ms  {enc / base:.2f}x")
     print(f"snapshot decode at the joiner                           {dec * 1000:8.0f} ms  {dec / base:.2f}x")
     print(f"Replica.load_snapshot                                   {ld * 1000:8.0f} ms  {ld / base:.2f}x")
-    print(f"decode + load                                           {(dec + ld) * 1000:8.0f} ms  {(dec + ld) / base:.2f}x")
+    print(f"decode + load (rdflib terms)                            {(dec + ld) * 1000:8.0f} ms  {(dec + ld) / base:.2f}x")
+    print(f"keyed decode at the joiner (KeyedSnapshot)              {kdec * 1000:8.0f} ms  {kdec / base:.2f}x")
+    print(f"Replica.load_snapshot of the keyed one                  {kld * 1000:8.0f} ms  {kld / base:.2f}x")
+    print(f"keyed decode + load (the agent's path)                  {(kdec + kld) * 1000:8.0f} ms  {(kdec + kld) / base:.2f}x")
 
 
 # --- rebuild of a long recording ---------------------------------------------------------------

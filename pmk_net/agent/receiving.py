@@ -17,7 +17,7 @@ from pmk_net.agent.sync import Sync
 from pmk_net.errors import PmkError, WrongWriter
 from pmk_net.knowledge.replica import Impersonation, Replica
 from pmk_net.transport.events import Fetched, Presence, Sample
-from pmk_net.wire import Delta, Digest, LogReply, Snapshot
+from pmk_net.wire import Delta, Digest, KeyedSnapshot, LogReply
 
 __all__ = ["Receiver"]
 
@@ -140,7 +140,7 @@ class Receiver:
         snaps = []
         for _key, raw in f.ok:
             try:
-                snaps.append(Snapshot.from_msgpack(raw))
+                snaps.append(KeyedSnapshot.from_msgpack(raw))  # decoded to term keys: the bulk load
             except PmkError as exc:
                 self.stats.reject("snapshot_reply", exc)
         snaps = [s for s in snaps if s.agent != self.name]

@@ -14,6 +14,7 @@ True
 
 from __future__ import annotations
 
+import hashlib
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Literal as Lit
@@ -23,12 +24,15 @@ from rdflib import Dataset, Graph, URIRef
 from pmk_net.errors import ProtocolError, WrongWriter
 from pmk_net.knowledge.history import FactHistory
 from pmk_net.knowledge.merged import MergedView
-from pmk_net.knowledge.terms import BITS, MASK, Copied
+from pmk_net.knowledge.terms import BITS, MASK, Copied, canonical_key
 from pmk_net.vocab import agent_of_graph, check_name, graph_iri
 from pmk_net.wire.codec import MOD, Triple, hex256, triple_hash
-from pmk_net.wire.messages import Delta, Digest, Snapshot, Source
+from pmk_net.wire.messages import Delta, Digest, KeyedSnapshot, Snapshot, Source
 
 __all__ = ["Replica", "Offer", "Impersonation", "WriterState", "MAX_AHEAD"]
+
+_sha256 = hashlib.sha256
+_TWO = 2 * BITS
 
 #: a delta this far beyond a writer's applied seq is rejected: no gap that large is fetched
 MAX_AHEAD = 1_000_000
@@ -237,9 +241,11 @@ class Replica:
 
         return build
 
-    def load_snapshot(self, snap: Snapshot) -> list[Delta]:
+    def load_snapshot(self, snap: Snapshot | KeyedSnapshot) -> list[Delta]:
         """Take every writer's graph that the snapshot has newer than this replica; return the
-        held deltas that could be applied after it. A snapshot never rolls a writer back."""
+        held deltas that could be applied after it. A snapshot never rolls a writer back.
+        A :class:`KeyedSnapshot` (decoded to term keys) loads in bulk, no rdflib term made."""
+        replace = self._replace_keys if isinstance(snap, KeyedSnapshot) else self._replace
         applied: list[Delta] = []
         for g, triples in snap.graphs.items():
             writer = agent_of_graph(self.world, g)
@@ -254,7 +260,7 @@ class Replica:
             g = graph_iri(self.world, writer)
             new_triples = snap.graphs.get(g, ())
             new_times = snap.times.get(g) or (0,) * len(new_triples)
-            self._replace(writer, ws, zip(new_triples, new_times))
+            replace(writer, ws, zip(new_triples, new_times))
             ws.seq = seq
             ws.log_from = seq + 1
             if writer == self.agent:
@@ -265,7 +271,7 @@ class Replica:
     def _replace(self, writer: str, ws: WriterState, target: Iterable[tuple[Triple, int]]) -> None:
         """``writer``'s graph becomes ``target`` (triple, time) — interned as it comes, no dict of
         rdflib triples built (their hashes run in Python); a triple given twice keeps its last time."""
-        acquire, release, functional = self.terms.acquire_triple, self.terms.release_triple, self.merged.functional_ids
+        acquire, release = self.terms.acquire_triple, self.terms.release_triple
         new: dict[int, int] = {}
         h = now = 0
         for t, ti in target:
@@ -277,6 +283,58 @@ class Replica:
             new[k] = ti
             if ti > now:
                 now = ti
+        self._install(writer, ws, new, h, now)
+
+    def _replace_keys(self, writer: str, ws: WriterState, target: Iterable[tuple[tuple[str, str, str], int]]) -> None:
+        """:meth:`_replace` from term keys: each key interned once per load (a dict hit for the
+        terms seen before), the §6 hash of a triple from its keys' §6 forms (bit-identical to
+        ``triple_hash`` of its terms), no rdflib term made."""
+        terms = self.terms
+        ids, acquire_key, refs = terms.ids, terms.acquire_key, terms.refs
+        form: dict[str, str] = {}  # key -> its §6 form, for the keys met more than once
+        sha, frm = _sha256, form.get
+        new: dict[int, int] = {}
+        h = now = 0
+        for (s, p, o), ti in target:
+            i = ids.get(s)
+            if i is None:
+                i = acquire_key(s)
+            else:
+                refs[i] += 1
+            j = ids.get(p)
+            if j is None:
+                j = acquire_key(p)
+            else:
+                refs[j] += 1
+            n = ids.get(o)
+            if n is None:
+                n = acquire_key(o)
+            else:
+                refs[n] += 1
+            k = (i << _TWO) | (j << BITS) | n
+            if k in new:
+                refs[i] -= 1; refs[j] -= 1; refs[n] -= 1  # held once already (never the last)
+            else:
+                cs = frm(s)
+                if cs is None:
+                    cs = form[s] = canonical_key(s)
+                cp = frm(p)
+                if cp is None:
+                    cp = form[p] = canonical_key(p)
+                co = frm(o) if o[:1] > "\x06" else None  # an IRI object repeats; a literal rarely
+                if co is None:
+                    co = canonical_key(o)
+                    if o[:1] > "\x06":
+                        form[o] = co
+                h += int.from_bytes(sha(f"{cs} {cp} {co} .".encode()).digest(), "big")
+            new[k] = ti
+            if ti > now:
+                now = ti
+        self._install(writer, ws, new, h, now)
+
+    def _install(self, writer: str, ws: WriterState, new: dict[int, int], h: int, now: int) -> None:
+        """``writer``'s graph becomes ``new`` (packed ids, each held once, -> time), hash ``h``."""
+        release, functional = self.terms.release_triple, self.merged.functional_ids
         old = ws.triples
         removed = [k for k in old if k not in new]
         added = [(k, ti) for k, ti in new.items()

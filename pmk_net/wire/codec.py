@@ -26,7 +26,7 @@ from pmk_net.vocab import PROTOCOL_VERSION
 __all__ = [
     "Term", "Triple", "encode_term", "decode_term", "encode_triple", "decode_triple",
     "canonical_term", "canonical_line", "triple_hash", "hex256", "MOD", "pack", "unpack",
-    "float_lexical", "MAX_PAYLOAD", "intern_iri", "number_literal",
+    "float_lexical", "MAX_PAYLOAD", "intern_iri", "number_literal", "decode_key", "decode_keyed_triples",
 ]
 
 Term = Union[URIRef, Literal]
@@ -130,6 +130,89 @@ def decode_term(value: Any, role: str = "object") -> Term:
                 raise BadTerm("bad language tag", value[2])
             return Literal(lex, lang=value[2], normalize=False)
     raise BadTerm(f"not an RDF term of PROTOCOL.md §3 in {role}", value)
+
+
+_VALID_IRIS: set[str] = set()
+
+
+def _check_iri(value: str, role: str) -> str:
+    """``value`` if an absolute IRI (as :func:`intern_iri` checks it, same errors), no URIRef made."""
+    if value in _VALID_IRIS:
+        return value
+    if value.startswith("_:"):
+        raise BadTerm(f"blank node in {role} (deltas carry no blank nodes; give the node an IRI)", value)
+    if not _IRI_RE.match(value):
+        raise BadTerm(f"{role} is not an absolute IRI", value)
+    if len(_VALID_IRIS) >= _IRI_CACHE_MAX:
+        _VALID_IRIS.clear()
+    _VALID_IRIS.add(value)
+    return value
+
+
+_STRING_IRI, _KIND_OF = str(_XSD_STRING), {str(_XSD_DOUBLE): "\x02", str(_XSD_INTEGER): "\x03",
+                                           str(_XSD_BOOLEAN): "\x04"}
+_LEXICAL_TEXT = {str(dt): check for dt, check in _LEXICAL_CHECKS.items()}
+
+
+def decode_key(value: Any, role: str = "object") -> str:
+    """A msgpack value of §3 → the term-table key (knowledge/terms.py) of the term
+    :func:`decode_term` makes of it, without making it; the same :class:`BadTerm` when it breaks
+    §3. tests/property/test_keyed_snapshot.py holds ``decode_key(v) == key_of(decode_term(v))``."""
+    if type(value) is str:
+        return _check_iri(value, role)
+    if type(value) is float:
+        return "\x02" + float_lexical(value)
+    if isinstance(value, bool):
+        return "\x04true" if value else "\x04false"
+    if isinstance(value, int):
+        return "\x03" + str(value)
+    if isinstance(value, float):
+        return "\x02" + float_lexical(value)
+    if isinstance(value, str):
+        return _check_iri(value, role)
+    if isinstance(value, (list, tuple)) and 1 <= len(value) <= 3 and isinstance(value[0], str):
+        lex = value[0]
+        if len(value) == 1:
+            return "\x01" + lex
+        if len(value) == 2 and isinstance(value[1], str):
+            dt = _check_iri(value[1], "datatype")
+            if dt == _STRING_IRI:
+                return "\x01" + lex
+            check = _LEXICAL_TEXT.get(dt)
+            if check is not None and not check.match(lex):
+                raise BadTerm(f"ill-typed literal for {dt}", lex)
+            kind = _KIND_OF.get(dt)
+            return kind + lex if kind is not None else f"\x06{dt} {lex}"
+        if len(value) == 3 and value[1] is None and isinstance(value[2], str):
+            if not _LANG_RE.match(value[2]):
+                raise BadTerm("bad language tag", value[2])
+            return f"\x05{value[2]}@{lex}"
+    raise BadTerm(f"not an RDF term of PROTOCOL.md §3 in {role}", value)
+
+
+def decode_keyed_triples(values: Any, field: str) -> list[tuple[str, str, str]]:
+    """:func:`decode_triples` to term-table keys: the same checks and errors, no rdflib term."""
+    if not isinstance(values, (list, tuple)):
+        raise BadTerm(f"'{field}' must be a list of triples", values)
+    out = []
+    append, valid, key = out.append, _VALID_IRIS, decode_key
+    for value in values:
+        if type(value) is not list or len(value) != 3:
+            if not isinstance(value, (list, tuple)) or len(value) != 3:
+                raise BadTerm("a triple must be a list [s, p, o]", value)
+        s, p, o = value
+        if type(s) is not str or s not in valid:
+            if not isinstance(s, str):
+                raise BadTerm("subject must be an IRI (a literal cannot be a subject)", s)
+            if not isinstance(p, str):
+                raise BadTerm("predicate must be an IRI", p)
+            _check_iri(s, "subject")
+        if type(p) is not str or p not in valid:
+            if not isinstance(p, str):
+                raise BadTerm("predicate must be an IRI", p)
+            _check_iri(p, "predicate")
+        append((s, p, key(o)))
+    return out
 
 
 def encode_term(term: Term) -> Any:

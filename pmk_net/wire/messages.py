@@ -15,12 +15,12 @@ from typing import Any, Mapping
 from pmk_net.errors import BadName, BadTerm, ProtocolError, UnsupportedVersion
 from pmk_net.vocab import NAME_RE, PROTOCOL_VERSION
 from pmk_net.wire.codec import (
-    MAX_PAYLOAD, Triple, decode_triples, encode_triples, pack, unpack, intern_iri,
+    MAX_PAYLOAD, Triple, decode_keyed_triples, decode_triples, encode_triples, pack, unpack, intern_iri,
 )
 
 __all__ = [
     "Source", "Delta", "Digest", "Snapshot", "LogReply", "QueryRequest", "QueryReply",
-    "QueryError", "AnswerRecord", "MAX_SNAPSHOT_PAYLOAD", "ERROR_CODES",
+    "QueryError", "AnswerRecord", "MAX_SNAPSHOT_PAYLOAD", "ERROR_CODES", "KeyedSnapshot",
 ]
 
 MAX_SNAPSHOT_PAYLOAD = 512 * 1024 * 1024
@@ -176,20 +176,40 @@ class Snapshot:
 
     @classmethod
     def from_msgpack(cls, payload: bytes) -> "Snapshot":
-        msg = unpack(payload, limit=MAX_SNAPSHOT_PAYLOAD)
-        graphs_in = _field(msg, "graphs", dict, "a map graph -> triples")
-        graphs = {}
-        for g, ts in graphs_in.items():
-            if not isinstance(g, str):
-                raise ProtocolError("graph names must be IRI strings")
-            intern_iri(g, "graph")
-            graphs[g] = decode_triples(ts, f"graphs[{g}]")
-        times: dict[str, tuple[int, ...]] = {}
-        for g, ts in (msg.get("times") or {}).items():
-            if g in graphs and isinstance(ts, list) and len(ts) == len(graphs[g]) \
-                    and all(isinstance(t, int) and not isinstance(t, bool) for t in ts):
-                times[g] = tuple(ts)
-        return cls(agent=_agent(msg), vv=_vv(msg.get("vv")), graphs=graphs, times=times)
+        return cls(**_snapshot_fields(payload, decode_triples))
+
+
+@dataclass(frozen=True, kw_only=True)
+class KeyedSnapshot:
+    """A :class:`Snapshot` decoded to term-table keys (knowledge/terms.py), no rdflib term made:
+    ``graphs`` maps a graph to its (s, p, o) keys. What a replica's bulk load reads; the same
+    checks and errors as :meth:`Snapshot.from_msgpack`."""
+
+    agent: str
+    vv: dict[str, int]
+    graphs: dict[str, list[tuple[str, str, str]]]
+    times: dict[str, tuple[int, ...]] = field(default_factory=dict)
+
+    @classmethod
+    def from_msgpack(cls, payload: bytes) -> "KeyedSnapshot":
+        return cls(**_snapshot_fields(payload, decode_keyed_triples))
+
+
+def _snapshot_fields(payload: bytes, decode: Any) -> dict[str, Any]:
+    msg = unpack(payload, limit=MAX_SNAPSHOT_PAYLOAD)
+    graphs_in = _field(msg, "graphs", dict, "a map graph -> triples")
+    graphs = {}
+    for g, ts in graphs_in.items():
+        if not isinstance(g, str):
+            raise ProtocolError("graph names must be IRI strings")
+        intern_iri(g, "graph")
+        graphs[g] = decode(ts, f"graphs[{g}]")
+    times: dict[str, tuple[int, ...]] = {}
+    for g, ts in (msg.get("times") or {}).items():
+        if g in graphs and isinstance(ts, list) and len(ts) == len(graphs[g]) \
+                and all(isinstance(t, int) and not isinstance(t, bool) for t in ts):
+            times[g] = tuple(ts)
+    return {"agent": _agent(msg), "vv": _vv(msg.get("vv")), "graphs": graphs, "times": times}
 
 
 @dataclass(frozen=True, kw_only=True)

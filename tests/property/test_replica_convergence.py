@@ -12,6 +12,7 @@ from rdflib.namespace import XSD
 from pmk_net.knowledge import FactHistory, Replica
 from pmk_net.vocab import PMK
 from pmk_net.wire.codec import encode_triple, hex256, triple_hash
+from pmk_net.wire.messages import KeyedSnapshot
 from tests import reference
 
 W = "prop"
@@ -117,6 +118,13 @@ class ReplicaMachine(RuleBasedStateMachine):
         assert late.hashes() == self.reader.hashes()
         assert set(late.merged.graph) == set(self.reader.merged.graph)
         assert_terms_counted(late)
+        # the agent's path: the snapshot's bytes decoded straight to term keys, loaded in bulk
+        keyed = Replica(W, "late", functional=FUNCTIONAL)
+        keyed.load_snapshot(KeyedSnapshot.from_msgpack(self.reader.snapshot().to_msgpack()))
+        assert keyed.hashes() == self.reader.hashes()
+        assert set(keyed.merged.graph) == set(self.reader.merged.graph)
+        assert len(keyed.terms) == len(late.terms)
+        assert_terms_counted(keyed)
 
     @invariant()
     def terms_are_counted(self):
