@@ -37,7 +37,7 @@ from pmk_net.transport.client import Client
 from pmk_net.transport.config import ZenohOptions, free_port as _free_port, zenoh_config
 from pmk_net.transport.link import settle
 from pmk_net.vocab import PMK, individual
-from pmk_net.wire import Snapshot
+from pmk_net.wire import KeyedSnapshot
 
 WORLD = "bench"
 RAW_KEY = "bench/raw/latency"
@@ -144,7 +144,7 @@ def catch_up(triples: int, opts: ZenohOptions, z: zenoh.Session) -> dict[str, fl
         q.undeclare()
         t0 = time.perf_counter()
         local = Replica(world, "local")
-        local.load_snapshot(Snapshot.from_msgpack(snap))
+        local.load_snapshot(KeyedSnapshot.from_msgpack(snap))  # the agent's path (issue 16)
         decode_load = time.perf_counter() - t0
         assert local.hashes() == target.hashes
         import pyoxigraph as ox  # the goal's baseline: a bulk load of the same triples' N-Triples
