@@ -134,12 +134,31 @@ class Mission:
 
     def search(self, cls: str) -> None:
         """Active perception: when no instance of ``cls`` (the task's target) is perceived, look
-        for one over the workspace before any plan says it is missing."""
-        if not cls or instances(Inquiry(self.k.ask), self.world, cls):
+        for one over the workspace before any plan says it is missing; then, for each one seen
+        on or in nothing perceived, look around it for what holds it."""
+        if not cls:
             return
-        self.say(f"  no {short(cls)} perceived: looking for one")
-        looking.find(self.x, lambda seen: bool(instances(Inquiry(self.k.ask), self.world, cls)),
-                     what=f"a {short(cls)}")
+        if not instances(Inquiry(self.k.ask), self.world, cls):
+            self.say(f"  no {short(cls)} perceived: looking for one")
+            looking.find(self.x, lambda seen: bool(instances(Inquiry(self.k.ask), self.world, cls)),
+                         what=f"a {short(cls)}")
+        for o in instances(Inquiry(self.k.ask), self.world, cls):
+            try:
+                if self.supported(o):
+                    continue
+                pose = pose_of(self.k, o)
+            except MissingFact:  # no pose yet: the plan says so
+                continue
+            # seen, but its box's tag or its table's is not (generated serve-coffee seed 10: the
+            # cup seen by the wrist camera, the box it stood in never, and "no spatial relation")
+            self.say(f"  {short(o)} seen on or in nothing perceived: looking around it")
+            looking.find(self.x, lambda seen: self.supported(o), near=tuple(pose.position),
+                         what=f"what {short(o)} stands on or in")
+
+    def supported(self, o: str) -> bool:
+        """PMK relates ``o`` to a surface or container it stands on or in."""
+        return any(r.get("relation") in ("on", "inside")
+                   for r in Inquiry(self.k.ask)("spatial", subject=o))
 
     def scan_targets(self) -> list[tuple[float, float, float]]:
         bx, by, yaw = self.x.body.base
