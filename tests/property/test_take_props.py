@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass
 from types import SimpleNamespace
 
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from pmk_net.planning import execute as ex
@@ -78,6 +78,22 @@ def _near_end(closing, base, cup) -> float:
     return math.atan2(sign * closing[1], sign * closing[0])
 
 
+def _candidate_sides(base, cup) -> list[list[float]]:
+    """The rim points each top grasp it can try after a look may take (the world's rule, as
+    above): for each heading the robot turns through (0, ±30, ±60 degrees about the line from
+    the base), the end of its closing's line nearer the base, or both ends when about as near;
+    and the point facing the base."""
+    ahead = math.atan2(cup[1] - base[1], cup[0] - base[0])
+    to = math.atan2(base[1] - cup[1], base[0] - cup[0])
+    out = [[to]]
+    for turn in (0, 30, -30, 60, -60):
+        h = ahead + math.radians(turn)
+        end = _near_end((-math.sin(h), math.cos(h), 0.0), base, cup)
+        both = abs(_between(end + math.pi, to) - _between(end, to)) <= math.radians(20)
+        out.append([end, end + math.pi] if both else [end])
+    return out
+
+
 def _between(a: float, b: float) -> float:
     return math.acos(max(-1.0, min(1.0, math.cos(a) * math.cos(b) + math.sin(a) * math.sin(b))))
 
@@ -89,12 +105,27 @@ nudges = st.lists(st.tuples(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05)), min
 
 @settings(max_examples=60, deadline=None)
 @given(bases, cups, st.floats(-math.pi, math.pi), nudges)
+# found by a fresh clone's suite: after the second miss no side it can take is 45 degrees away
+@example(base=(0.46875, 1.25, 0.0), cup=(0.0, 0.375, 0.76), first=1.875, moves=[(0.0, 0.0), (0.0, -0.03125)])
 def test_after_a_miss_it_looks_again_and_tries_sides_away_from_every_missed_one(base, cup, first, moves):
     if math.dist(base[:2], cup[:2]) < 0.3:
         return
     x, (res, used) = _start(base, cup, first, moves)
     missed = [first]
     tried = x.grasps[1:]
+    stopped = [line for line in x.lines if "no other side of it is" in line]
+    if stopped:
+        # it gave up early: then no side it could take is AWAY from every side that missed —
+        # checked here against the world's rim points of every heading it turns through
+        assert len(stopped) == 1 and len(tried) == len([l for l in x.lines if "rim point at" in l])
+        seen_x = cup[0] + sum(m[0] for m in moves[:len(tried) + 1])
+        seen_y = cup[1] + sum(m[1] for m in moves[:len(tried) + 1])
+        for g in tried:
+            missed.append(_near_end(g.closing, base, (g.position[0], g.position[1])))
+        for ends in _candidate_sides(base, (seen_x, seen_y)):   # a grasp may take any of its ends
+            assert any(_between(e, m) < AWAY + 1e-9 for e in ends for m in missed), (
+                [math.degrees(e) for e in ends], [math.degrees(m) for m in missed])
+        return
     assert len(tried) == LOOKS, "one grasp after each look (none out of reach here)"
     for k, g in enumerate(tried):
         # aimed where the cup is seen now, not where it was
