@@ -61,9 +61,12 @@ def _truth_loop(watch: Any, inbox: queue.SimpleQueue, stop: threading.Event, eve
 
 def serve(world: str, opts: ZenohOptions, *, port: int = DEFAULT_PORT, host: str = "127.0.0.1",
           stop: threading.Event, ready: Callable[[int], None] | None = None, truth_every: float = 2.0,
-          period: float = 0.5) -> None:
+          period: float = 0.5, keyframe: float = 2.0) -> None:
     """Serve the view of ``world`` on ``ws://host:port`` until ``stop`` is set; ``ready(port)``
-    once the server listens and the world is tapped."""
+    once the server listens and the world is tapped. Every ``keyframe`` seconds the current
+    scenes are drawn again even when nothing changed, so that a client whose subscription the
+    server took after its on-subscribe redraw still gets them (a live test saw no scene in 30 s
+    once, the agent's facts all in before the client subscribed)."""
     import foxglove
 
     from pmk_net.knowledge.ontology import load_ontology
@@ -90,6 +93,7 @@ def serve(world: str, opts: ZenohOptions, *, port: int = DEFAULT_PORT, host: str
                                  name="pmk-view-truth", daemon=True).start()
             if ready is not None:
                 ready(server.port)
+            next_key = time.monotonic() + keyframe
             while not stop.is_set():
                 try:
                     what, item = inbox.get(timeout=period / 2)
@@ -97,6 +101,10 @@ def serve(world: str, opts: ZenohOptions, *, port: int = DEFAULT_PORT, host: str
                     what, item = None, None
                 now = time.time_ns()
                 feed.advance(now)
+                if time.monotonic() >= next_key:  # a keyframe: every topic drawn again
+                    next_key = time.monotonic() + keyframe
+                    for topic in list(feed.topics):
+                        feed.draw(topic, now)
                 if what == "msg":
                     e = entry_of(*item)
                     if e is not None:
