@@ -66,8 +66,12 @@ def record(world: str, zenoh_opts, output: str, flush_every: int, flush_interval
         stats = rec.run(stop, ready=ready)
     except Exception as exc:  # zenoh's own errors (no listener, bad endpoint) are not PmkErrors
         raise click.ClickException(f"cannot record world {world}: {type(exc).__name__}: {exc}") from None
-    click.echo(f"recorded {stats.written} messages ({', '.join(f'{k} {v}' for k, v in sorted(stats.by_kind.items())) or 'none'}) "
-               f"to {output}", err=True)
+    kinds = ', '.join(f'{k} {v}' for k, v in sorted(stats.by_kind.items())) or 'none'
+    filled = f"; {stats.backfilled} deltas the tap missed taken from the writers' logs" if stats.backfilled else ""
+    click.echo(f"recorded {stats.written} messages ({kinds}) to {output}{filled}", err=True)
+    if stats.missing:
+        click.echo(f"the recording lacks deltas no log supplied: "
+                   f"{', '.join(f'{w} {n}' for w, n in sorted(stats.missing.items()))}", err=True)
 
 
 @click.command()

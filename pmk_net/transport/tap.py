@@ -68,6 +68,22 @@ class Tap:
     def _on_miss(self, n: int) -> None:
         self.missed += n  # an int's += under the GIL; read only for reporting
 
+    def fetch_log(self, writer: str, start: int, end: int, timeout: float, deliver: Deliver) -> None:
+        """Ask every holder of ``writer``'s graph for its deltas start..end, without waiting:
+        each reply is handed to ``deliver`` as ``(key, payload, receive_ns, "log")``, and the
+        end of the get as ``(key, b"", receive_ns, "log-done")``."""
+        key = keys.log(self.world, writer)
+
+        def on_reply(reply: zenoh.Reply) -> None:
+            if reply.ok is not None:
+                deliver(str(reply.ok.key_expr), reply.ok.payload.to_bytes(), time.time_ns(), "log")
+
+        def on_done() -> None:
+            deliver(key, b"", time.time_ns(), "log-done")
+
+        self.session.get(f"{key}?from={start};to={end}", zenoh.handlers.Callback(on_reply, on_done, indirect=False),
+                         consolidation=zenoh.ConsolidationMode.NONE, timeout=timeout)
+
     def close(self) -> None:
         undeclare_all([*self._subs, self._live])
         self._subs, self._live = (), None
