@@ -24,7 +24,8 @@ from pmk_net.errors import GeometryError
 
 __all__ = [
     "check_array", "check_transform", "transform", "invert", "apply", "rotation_z",
-    "yaw_of", "rotation_angle", "quat_to_matrix", "matrix_to_quat", "pose_to_transform",
+    "yaw_of", "rotation_angle", "quat_to_matrix", "quat_to_matrix_unchecked", "matrix_to_quat",
+    "pose_to_transform",
     "look_at", "Intrinsics", "Frame", "box_aabb", "cylinder_aabb", "tag_mount",
 ]
 
@@ -170,9 +171,17 @@ def quat_to_matrix(q: ArrayLike) -> np.ndarray:
     True
     """
     x, y, z, w = check_array("quaternion", q, (4,))
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    if n < 1e-12:
+    if math.sqrt(x * x + y * y + z * z + w * w) < 1e-12:
         raise GeometryError("quaternion: expected a non-zero (x, y, z, w), got zeros")
+    return quat_to_matrix_unchecked((x, y, z, w))
+
+
+def quat_to_matrix_unchecked(q: Sequence[float]) -> np.ndarray:
+    """:func:`quat_to_matrix` without its argument checks: for quaternions that a simulator or
+    a solver made, known to be four finite numbers, not zero (the checks were a fifth of an IK
+    solve). The same arithmetic, so the same bits."""
+    x, y, z, w = q
+    n = math.sqrt(x * x + y * y + z * z + w * w)
     x, y, z, w = x / n, y / n, z / n, w / n
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],

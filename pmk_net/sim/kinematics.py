@@ -10,14 +10,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Sequence
 
-import math
 
 import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
 from pmk_net.errors import SimulationError
-from pmk_net.geometry import quat_to_matrix
+from pmk_net.geometry import quat_to_matrix, quat_to_matrix_unchecked
 
 __all__ = ["IKResult", "Kinematics", "Chain", "rotation_error"]
 
@@ -96,7 +95,7 @@ class Kinematics:
     def link_pose(self, link: int) -> tuple[np.ndarray, np.ndarray]:
         """World position and rotation matrix of ``link`` at the twin's current joints."""
         s = self._link_state(self.body, link, computeForwardKinematics=True)
-        return np.array(s[4]), _quat_matrix(s[5])
+        return np.array(s[4]), quat_to_matrix_unchecked(s[5])
 
     def solve(self, link: int, joints: Sequence[int], position: Sequence[float],
               rotation: np.ndarray | None, q0: dict[int, float], *, tol_pos: float = 1e-3,
@@ -176,19 +175,6 @@ class Kinematics:
                 lo, hi = bounds[k]
                 q[j] = min(max(q[j] + scale * float(step[k]), lo), hi)  # np.clip's value, without its cost
         return IKResult(tuple(q[j] for j in joints), False, ep, er, iters)
-
-
-def _quat_matrix(q: Sequence[float]) -> np.ndarray:
-    """:func:`pmk_net.geometry.quat_to_matrix` without its argument checks, for pybullet's own
-    unit quaternions (the same arithmetic, so the same bits; the checks were a fifth of a solve)."""
-    x, y, z, w = q
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
 
 
 def _rpy(r: float, p: float, y: float) -> np.ndarray:
