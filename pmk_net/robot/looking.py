@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import logging
 import math
-from typing import TYPE_CHECKING, Callable, Iterable
+from typing import TYPE_CHECKING, Callable, Iterable, Sequence
 
 from pmk_net.errors import PmkError
 from pmk_net.robot.knowing import all_poses
@@ -133,10 +133,11 @@ def workspace_targets(x: "Executor", near: Point | None = None) -> list[Point]:
 
 
 def find(x: "Executor", want: Callable[[dict], bool], *, near: Point | None = None,
-         what: str = "it", region: str | None = None, height: float = 0.0) -> dict:
+         what: str = "it", region: str | None = None, height: float = 0.0,
+         around: Sequence[Point] = ()) -> dict:
     """Look until ``want(seen)`` holds: the fixed cameras; PMK's answer to which camera covers
-    ``region`` (or the place ``near``); the look camera at ``near``, then over the workspace.
-    Returns everything seen, fused (the closest view of each individual)."""
+    ``region`` (or the place ``near``); the look camera at ``near``, then at each of ``around``,
+    then over the workspace. Returns everything seen, fused (the closest view of each individual)."""
     seen = see(x)
     if want(seen):
         return seen
@@ -148,7 +149,7 @@ def find(x: "Executor", want: Callable[[dict], bool], *, near: Point | None = No
     elif fixed:
         _note(x, f"{', '.join(fixed)} did not see {what}")
     looked: list[Point] = []
-    for target in ([near] if near is not None else []) + workspace_targets(x, near):
+    for target in ([near] if near is not None else []) + list(around) + workspace_targets(x, near):
         if x.body.look_arm in x.held or not x.body.look_camera:
             break
         if any(math.dist(target, p) < SAME_VIEW for p in looked):

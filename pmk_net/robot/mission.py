@@ -28,6 +28,10 @@ __all__ = ["Mission", "Outcome", "MAX_CORRECTIONS"]
 
 #: replans after a corrected reach, on top of the failures' own (each adds a fact: no loop)
 MAX_CORRECTIONS = 4
+#: an object whose perceived box reaches this low (m) stands on the floor
+FLOOR_Z = 0.05
+#: how far beyond an object's sides to look for its support (m)
+SUPPORT_MARGIN = 0.10
 
 
 @dataclass
@@ -36,6 +40,15 @@ class Outcome:
     message: str
     replans: int = 0
     steps: int = 0
+
+
+def beside(pose: Any, margin: float = SUPPORT_MARGIN) -> list[tuple[float, float, float]]:
+    """Where to look for what holds an object besides its centre: the middle of each side of its
+    perceived box, ``margin`` beyond it, at its bottom. What it stands on reaches past it, and
+    its tag may be there (the mainTable's, behind a box that hid it from the fixed camera)."""
+    (x0, y0, z0), (x1, y1, _) = pose.lo, pose.hi
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    return [(cx, y1 + margin, z0), (x1 + margin, cy, z0), (cx, y0 - margin, z0), (x0 - margin, cy, z0)]
 
 
 class Mission:
@@ -143,22 +156,47 @@ class Mission:
             looking.find(self.x, lambda seen: bool(instances(Inquiry(self.k.ask), self.world, cls)),
                          what=f"a {short(cls)}")
         for o in instances(Inquiry(self.k.ask), self.world, cls):
+            self.ground(o)
+
+    def ground(self, o: str) -> None:
+        """Look around ``o`` while it stands on or in nothing perceived, then the same for what
+        holds it, up to the furniture on the floor: the plan needs each holder's own support
+        (its regions are where a blocker can go). Generated serve-coffee seed 10: the cup seen by
+        the wrist camera, the box it stood in never ("no spatial relation"); serve-wine seed 32:
+        the glass in its box, the box on no table (the mainTable's tag crowded out of the fixed
+        camera's view by the box's), and no free region for the blocker."""
+        done: set[str] = set()
+        while o and o not in done:
+            done.add(o)
             try:
-                if self.supported(o):
-                    continue
                 pose = pose_of(self.k, o)
             except MissingFact:  # no pose yet: the plan says so
-                continue
-            # seen, but its box's tag or its table's is not (generated serve-coffee seed 10: the
-            # cup seen by the wrist camera, the box it stood in never, and "no spatial relation")
-            self.say(f"  {short(o)} seen on or in nothing perceived: looking around it")
-            looking.find(self.x, lambda seen: self.supported(o), near=tuple(pose.position),
-                         what=f"what {short(o)} stands on or in")
+                return
+            if pose.lo[2] <= FLOOR_Z:
+                return  # furniture stands on the floor, which is no individual
+            if not self.supported(o):
+                self.say(f"  {short(o)} seen on or in nothing perceived: looking around it")
+                looking.find(self.x, lambda seen: self.supported(o), near=tuple(pose.position),
+                             around=beside(pose), what=f"what {short(o)} stands on or in")
+            o = self.holder(o)
+
+    def holders(self, o: str) -> list[str]:
+        """What PMK says ``o`` stands on or in (its spatial relations ``on`` and ``inside``)."""
+        return [r["object"] for r in Inquiry(self.k.ask)("spatial", subject=o)
+                if r.get("relation") in ("on", "inside") and r.get("object")]
 
     def supported(self, o: str) -> bool:
         """PMK relates ``o`` to a surface or container it stands on or in."""
-        return any(r.get("relation") in ("on", "inside")
-                   for r in Inquiry(self.k.ask)("spatial", subject=o))
+        return bool(self.holders(o))
+
+    def holder(self, o: str) -> str | None:
+        """The holder to ground next: ``o``'s container when it is inside one, else what it is on."""
+        rel = {(r.get("relation"), r.get("object")) for r in Inquiry(self.k.ask)("spatial", subject=o)}
+        for kind in ("inside", "on"):
+            for r, obj in sorted(rel, key=str):
+                if r == kind and obj:
+                    return obj
+        return None
 
     def scan_targets(self) -> list[tuple[float, float, float]]:
         bx, by, yaw = self.x.body.base
