@@ -22,7 +22,7 @@ import numpy as np
 
 from pmk_net.errors import BadArguments
 from pmk_net.geometry import look_at, rotation_z
-from pmk_net.sim import motion
+from pmk_net.sim import motion, sweep
 from pmk_net.sim.grasping import choose_grasp, claw_approach, grasp_frames, held_point, rim_points, shoulder, unit
 from pmk_net.sim.robots import FINGER_WALL, Arm, Robot
 from pmk_net.wire.actions import (
@@ -216,7 +216,9 @@ def _grasp(world: "World", robot: Robot, a: Grasp) -> Result:
     if top and robot.model.hand == FINGER_WALL:
         ok, why = claw_approach(world, robot, arm, above, R, then, g)
     else:
-        ok, why = motion.approach(world, robot, arm, above, R, then)
+        ok, why = sweep.approach_by(world, robot, arm, above, R,
+                                    lambda q: motion.move_joints(world, robot, arm.joints, q)) or \
+            motion.approach(world, robot, arm, above, R, then)
     for p in ((pre, then[1]) if ok else ()):
         ok, why = motion.line(world, robot, arm, p, R)
         if not ok:

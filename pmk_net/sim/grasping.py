@@ -14,7 +14,7 @@ import numpy as np
 
 from pmk_net.errors import BadArguments
 from pmk_net.geometry import quat_to_matrix
-from pmk_net.sim import motion
+from pmk_net.sim import motion, sweep
 from pmk_net.sim.robots import FINGER_WALL, Arm, Robot
 from pmk_net.wire.actions import Grasp
 
@@ -352,6 +352,10 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
             continue
         if wall and top and unclear is not None and claw_way(world, robot, arm, q, above, g) is None:
             unclear.append((R, pre, above, then))
+            continue
+        # a two-finger hand: the whole way checked densely with the real shapes (the waypoints'
+        # point check passed a forearm through the box's wall: seeds 11 and 21 of serve-wine)
+        if not wall and sweep.grasp_way(world, robot, arm, q, R, above, then[:2], sweep.held_by(world, g)) is None:
             continue
         return R, pre, above, then
     return None
