@@ -32,7 +32,7 @@ from pmk_net.wire.actions import (
 if TYPE_CHECKING:
     from pmk_net.sim.world import World
 
-__all__ = ["execute", "ACTIONS"]
+__all__ = ["execute", "ACTIONS", "push_time", "PUSH_HELD"]
 
 Result = ActionResult
 
@@ -321,6 +321,16 @@ def _handover(world: "World", robot: Robot, a: Handover) -> Result:
 
 
 # -- pushing -------------------------------------------------------------------------------------
+#: how far (m) the tool may fall behind the push's line before the push counts as held back
+PUSH_HELD = 0.015
+
+
+def push_time(distance: float) -> float:
+    """The most simulated time (s) a push along ``distance`` (m) may take: twice its pace (0.02 m
+    in at most 2 s of ``motion.line``) and a second."""
+    return 1.0 + 2 * 2.0 * max(2, math.ceil(distance / 0.02))
+
+
 def _push(world: "World", robot: Robot, a: Push) -> Result:
     arm = robot.arm(a.arm)
     contact = np.array(a.contact)
@@ -344,10 +354,18 @@ def _push(world: "World", robot: Robot, a: Push) -> Result:
     end = contact + d * dist
     pieces = max(2, int(dist / 0.02))
     p0 = robot.tcp_pose(arm)[0]
+    t0, limit = world.sim_time, push_time(float(np.linalg.norm(end - p0)))
     for k in range(1, pieces + 1):
-        ok, why = motion.line(world, robot, arm, p0 + (end - p0) * k / pieces, R, pieces=1, speed=0.4,
-                              tolerate_block=True)
+        goal = p0 + (end - p0) * k / pieces
+        ok, why = motion.line(world, robot, arm, goal, R, pieces=1, speed=0.4, tolerate_block=True)
         felt |= set(motion.finger_contacts(robot, arm))
+        lag = float(np.linalg.norm(goal - robot.tcp_pose(arm)[0]))
+        if ok and (lag > PUSH_HELD or world.sim_time - t0 > limit):
+            # what it pushes does not give way (or the push takes longer than it may): stop and
+            # say so, rather than press on and report a push done (or never end)
+            ok, why = False, (f"the push was held back {float((robot.tcp_pose(arm)[0] - p0) @ d):.3f} m "
+                              f"along its {float(np.linalg.norm(end - p0)):.3f} m (the tool {lag * 1000:.0f} mm "
+                              f"short after {world.sim_time - t0:.1f} s simulated, at most {limit:.1f} s)")
         if not ok:
             break
     # back off first (the fingers may rest on what they pushed), then up
