@@ -33,7 +33,8 @@ from pmk_net.sim.robots import Arm, Robot
 if TYPE_CHECKING:
     from pmk_net.sim.world import World
 
-__all__ = ["Hit", "STEP", "MARGIN", "samples", "chain_reach", "hits", "configs_hit", "way", "rrt_connect"]
+__all__ = ["Hit", "STEP", "MARGIN", "samples", "chain_reach", "moving_links", "hits", "configs_hit", "way", "rrt_connect",
+           "line_configs", "held_by", "grasp_way", "approach_by"]
 
 #: the most any point of the arm moves between two checked configurations (m): below a box's
 #: 1 cm wall, so that no sample sequence steps over one
@@ -55,7 +56,7 @@ class Hit:
         return f"{self.link} meets {self.what} {self.at:.0%} of the way ({self.distance * 1000:+.1f} mm)"
 
 
-def _moving_links(robot: Robot, arm: Arm) -> list[int]:
+def moving_links(robot: Robot, arm: Arm) -> list[int]:
     """The links the arm's joints move: every link below its first joint."""
     c = robot.client
     n = c.getNumJoints(robot.body)
@@ -98,7 +99,7 @@ def _others(world: "World", robot: Robot, arm: Arm) -> list[tuple[int, str, list
     out += [(r.body, r.id, None) for r in world.robots.values() if r is not robot]
     for other in robot.arms.values():
         if other is not arm and other.joints:
-            out.append((robot.body, f"{robot.id}'s {other.name} arm", _moving_links(robot, other)))
+            out.append((robot.body, f"{robot.id}'s {other.name} arm", moving_links(robot, other)))
     return out
 
 
@@ -111,7 +112,7 @@ class _Probe:
         self.fingers = [(j, self.c.getJointState(robot.body, j)[:2]) for j in arm.fingers] if fingers else []
         for j, v in zip(arm.fingers, fingers or ()):
             self.c.resetJointState(robot.body, j, float(v))
-        self.links = _moving_links(robot, arm)
+        self.links = moving_links(robot, arm)
         self.names = {j: self.c.getJointInfo(robot.body, j)[12].decode() for j in self.links}
         self.others = [o for o in _others(world, robot, arm) if o[0] not in spare]
         self.saved = [self.c.getJointState(robot.body, j)[:2] for j in arm.joints]
