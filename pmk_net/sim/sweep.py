@@ -138,7 +138,9 @@ class _Probe:
         mine = set(self.links)
         for body, name, links in self.others:
             for p in self.c.getClosestPoints(self.robot.body, body, MARGIN):
-                if p[3] in mine and (links is None or p[4] in links):
+                # the other arm only where the two would overlap: its shapes are the robot's own,
+                # with no perception error between them
+                if p[3] in mine and (links is None or (p[4] in links and p[8] < 0.0)):
                     key = (self.names[p[3]], name)
                     out[key] = min(out.get(key, 1.0), p[8])
             if self.held is not None and body != self.robot.body:
