@@ -202,7 +202,7 @@ def _grasp(world: "World", robot: Robot, a: Grasp) -> Result:
             if plan is None and unclear and not fallback:
                 fallback = [unclear[0], rim, ai]
             if plan is not None:
-                g, a = (rim if top else held_point(robot, plan[0], rim)), ai
+                g, a = (rim if top else plan[3][1] if robot.model.hand != FINGER_WALL else held_point(robot, plan[0], rim)), ai
                 break
         if plan is None and fallback:
             plan, g, a = fallback

@@ -114,7 +114,9 @@ class _Probe:
             self.c.resetJointState(robot.body, j, float(v))
         self.links = moving_links(robot, arm)
         self.names = {j: self.c.getJointInfo(robot.body, j)[12].decode() for j in self.links}
-        self.others = [o for o in _others(world, robot, arm) if o[0] not in spare]
+        self.others = _others(world, robot, arm)
+        # what is spared is spared its fingers only: the rest of the hand keeps off it too
+        self.spare, self.fingers_only = set(spare), set(arm.finger_links)
         self.saved = [self.c.getJointState(robot.body, j)[:2] for j in arm.joints]
         self.held = None
         if arm.held is not None:
@@ -140,10 +142,12 @@ class _Probe:
             for p in self.c.getClosestPoints(self.robot.body, body, MARGIN):
                 # the other arm only where the two would overlap: its shapes are the robot's own,
                 # with no perception error between them
+                if body in self.spare and p[3] in self.fingers_only:
+                    continue
                 if p[3] in mine and (links is None or (p[4] in links and p[8] < 0.0)):
                     key = (self.names[p[3]], name)
                     out[key] = min(out.get(key, 1.0), p[8])
-            if self.held is not None and body != self.robot.body:
+            if self.held is not None and body != self.robot.body and body not in self.spare:
                 for p in self.c.getClosestPoints(self.held[0], body, MARGIN):
                     key = ("held", name)
                     out[key] = min(out.get(key, 1.0), p[8])
@@ -187,7 +191,8 @@ def _path_hits(probe: _Probe, reach: list[float], path: Sequence[Sequence[float]
 def hits(world: "World", robot: Robot, arm: Arm, path: Sequence[Sequence[float]], *,
          spare: Sequence[int] = (), first: bool = True, fingers: Sequence[float] | None = None) -> list[Hit]:
     """What the arm (and what it holds) meets moving straight in joint space through the
-    configurations of ``path`` (the first is where it starts), ``spare`` bodies aside; nothing
+    configurations of ``path`` (the first is where it starts), ``spare`` bodies aside for the
+    fingers (what they close on); nothing
     moves (the joints are set for the queries and put back)."""
     probe = _Probe(world, robot, arm, spare, fingers)
     try:
@@ -366,7 +371,7 @@ def grasp_way(world: "World", robot: Robot, arm: Arm, q: Sequence[float], R: np.
               lines: Sequence[Sequence[float]], target: int | None) -> list[tuple[float, ...]] | None:
     """A clear way for a grasp: the joint-space approach to ``q`` (the tool at ``above``) by
     :func:`way`, and the straight tool lines on through ``lines`` checked as densely, the object
-    taken (``target``) spared on the lines only. ``None``: the lines meet something, or no
+    taken (``target``) spared the fingers on the lines only. ``None``: the lines meet something, or no
     approach is clear; the way is kept for :func:`approach_by`."""
     spare = [] if target is None else [target]
     # the fingers as wide as they open: the grasp opens them on the way

@@ -1,5 +1,5 @@
-"""Issue 12, "blocked on its way": a grasp's way in checked densely (``sim/sweep``), not at its
-waypoints only.
+"""Issue 12, "blocked on its way" and "the fingers closed on nothing, twice": a grasp's way in
+checked densely (``sim/sweep``), not at its waypoints only.
 
 On the real pybullet world of a generated serve-wine layout whose glass stands in the box on the
 YuMi's left (seed 21): the left arm's lateral grasp as the agent sends it. The frame the world
@@ -9,7 +9,13 @@ through box01's wall between two waypoints: the dense check finds it, the waypoi
 not. Executed, the grasp must lift the glass upright with no link of the arm but the fingers
 touching anything on the way (the simulator's own contact points, stepped), or refuse before
 anything moves. On main the grasp was "blocked (tracking error 0.036)": the forearm pressed on
-box01's wall."""
+box01's wall.
+
+Seed 22 (the box on the right, the right arm): aimed where the wrist camera saw the glass in the
+competence run (8.7 mm short in x, 16.5 mm too high: the hold by the bowl). On main the forearm
+met box01 and the fingers the bowl's underside; the glass slid off them ("closed on nothing"),
+and after a look again nothing saw it. Now the dense check spares the glass the fingers only (the
+hand keeps off its bowl), and the hold goes lower on the stem (``sim/grasping.LOWER``)."""
 
 from __future__ import annotations
 
@@ -20,7 +26,7 @@ import pytest
 
 from pmk_net.planning import execute as ex
 from pmk_net.robot.moves import turned_grasps
-from pmk_net.sim import motion, sweep
+from pmk_net.sim import grasping, motion, sweep
 from pmk_net.sim.actions import execute
 from pmk_net.sim.generate import generate
 from pmk_net.sim.grasping import choose_grasp, grasp_frames
@@ -35,8 +41,9 @@ def _up(world, body) -> float:
     return float(np.array(world.client.getMatrixFromQuaternion(q)).reshape(3, 3)[2, 2])
 
 
-@pytest.mark.parametrize("seed", [21])
-def test_a_grasp_in_the_box_goes_a_way_clear_of_the_walls_that_the_waypoint_check_did_not_see(seed, monkeypatch):
+@pytest.mark.parametrize("seed, arm_name, error", [(21, "left", (0.0, 0.0, 0.0)), (22, "right", (-0.0087, 0.0, 0.0165))])
+def test_a_grasp_in_the_box_goes_a_way_clear_of_the_walls_that_the_waypoint_check_did_not_see(
+        seed, arm_name, error, monkeypatch):
     from pmk_net.sim.world import World
 
     _, scene = generate(seed, "serve-wine", world=False)
@@ -44,16 +51,18 @@ def test_a_grasp_in_the_box_goes_a_way_clear_of_the_walls_that_the_waypoint_chec
     world = World(scene)
     try:
         c, robot = world.client, world.robot("yumi")
-        arm, body = robot.arm("left"), world.bodies[glass.id]
+        arm, body = robot.arm(arm_name), world.bodies[glass.id]
         lo, hi = c.getAABB(body, -1)
         start = np.array(c.getBasePositionAndOrientation(body)[0])
-        pose = ex.Pose(position=(start[0], start[1], lo[2]), lo=tuple(lo), hi=tuple(hi))
-        grasp = ex.grasp_action("left", pose, STEM, "lateral")
+        aim = np.array([start[0], start[1], lo[2]]) + np.array(error)
+        pose = ex.Pose(position=tuple(aim), lo=tuple(np.add(lo, error)), hi=tuple(np.add(hi, error)))
+        grasp = ex.grasp_action(arm_name, pose, STEM, "lateral")
         g = np.array(grasp.position)
 
-        # the frame a waypoint-only world takes: the dense check off
+        # the frame a waypoint-only world takes: the dense check off, the hold where aimed
         with monkeypatch.context() as m:
             m.setattr(sweep, "grasp_way", lambda world, robot, arm, q, *a: [q])
+            m.setattr(grasping, "LOWER", ())
             R, pre, above, then = choose_grasp(world, robot, arm, grasp_frames(robot, arm, grasp, g), g,
                                                False, 0.12, 0.008)
         q = motion.approach_config(robot, arm, above, R, then, tries=3, world=world)
@@ -61,8 +70,7 @@ def test_a_grasp_in_the_box_goes_a_way_clear_of_the_walls_that_the_waypoint_chec
         assert not any(motion.config_hits(world, robot, arm, cfg, margin=0.01, spare=g) for cfg in lines), \
             "the waypoint check itself refuses this frame: the layout no longer shows the case"
         swept = sweep.hits(world, robot, arm, lines, spare=[body], fingers=arm.finger_open)
-        assert swept, "the dense check passes the frame the waypoint check took"
-        assert any(h.what == "box01" for h in swept), swept
+        assert any(h.what == "box01" for h in swept), f"the dense check passes the frame the waypoint check took: {swept}"
 
         # executed as the agent sends it: every contact of the arm but its fingers, at every step
         touched: dict[tuple[str, str], float] = {}
