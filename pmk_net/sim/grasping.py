@@ -344,6 +344,7 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
         # height the hand would meet the object above it (seed 22: the glass seen 16 mm too high,
         # the hold by the bowl, the glass knocked over), never below the object's foot
         floor = world.client.getAABB(target, -1)[0][2] + 0.02 if target is not None and not top else math.inf
+        fallback = None
         for drop in [d for d in (0.0, *LOWER) if d == 0.0 or tcp[2] - d > floor]:
             hold = tcp - np.array([0.0, 0.0, drop])
             pre = hold - approach * back
@@ -360,11 +361,19 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
             if wall and top and unclear is not None and claw_way(world, robot, arm, q, above, g) is None:
                 unclear.append((R, pre, above, then))
                 continue
-            # a two-finger hand: the whole way checked densely with the real shapes (the waypoints'
-            # point check passed a forearm through the box's wall: seeds 11 and 21 of serve-wine)
-            if not wall and sweep.grasp_way(world, robot, arm, q, R, above, then[:2], target) is None:
+            # a two-finger hand: the lines in checked densely with the real shapes (the waypoints'
+            # point check passed a forearm through the box's wall: seeds 11 and 21 of serve-wine),
+            # best with only the fingers by the object; else as aimed, the hand by it
+            if not wall and not sweep.lines_clear(world, robot, arm, q, R, above, then[:2], target, strict=True):
+                if drop == 0.0 and not sweep.lines_clear(world, robot, arm, q, R, above, then[:2], target):
+                    break
+                fallback = fallback or (q, (R, pre, above, then))
+                continue
+            if not wall and sweep.grasp_way(world, robot, arm, q, R, above) is None:
                 continue
             return R, pre, above, then
+        if fallback is not None and sweep.grasp_way(world, robot, arm, fallback[0], R, fallback[1][2]) is not None:
+            return fallback[1]
     return None
 
 

@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from pmk_net.sim.world import World
 
 __all__ = ["Hit", "STEP", "MARGIN", "samples", "chain_reach", "moving_links", "hits", "configs_hit", "way", "rrt_connect",
-           "line_configs", "held_by", "grasp_way", "approach_by"]
+           "line_configs", "held_by", "lines_clear", "grasp_way", "approach_by"]
 
 #: the most any point of the arm moves between two checked configurations (m): below a box's
 #: 1 cm wall, so that no sample sequence steps over one
@@ -107,7 +107,7 @@ class _Probe:
     """Sets the live robot's arm to configurations for queries and puts everything back."""
 
     def __init__(self, world: "World", robot: Robot, arm: Arm, spare: Sequence[int] = (),
-                 fingers: Sequence[float] | None = None) -> None:
+                 fingers: Sequence[float] | None = None, strict: bool = False) -> None:
         self.c, self.robot, self.arm = robot.client, robot, arm
         self.fingers = [(j, self.c.getJointState(robot.body, j)[:2]) for j in arm.fingers] if fingers else []
         for j, v in zip(arm.fingers, fingers or ()):
@@ -116,7 +116,7 @@ class _Probe:
         self.names = {j: self.c.getJointInfo(robot.body, j)[12].decode() for j in self.links}
         self.others = _others(world, robot, arm)
         # what is spared is spared its fingers only: the rest of the hand keeps off it too
-        self.spare, self.fingers_only = set(spare), set(arm.finger_links)
+        self.spare, self.fingers_only = set(spare), set(arm.finger_links) if strict else None
         self.saved = [self.c.getJointState(robot.body, j)[:2] for j in arm.joints]
         self.held = None
         if arm.held is not None:
@@ -142,7 +142,8 @@ class _Probe:
             for p in self.c.getClosestPoints(self.robot.body, body, MARGIN):
                 # the other arm only where the two would overlap: its shapes are the robot's own,
                 # with no perception error between them
-                if body in self.spare and p[3] in self.fingers_only:
+                # what is taken: the hand closes on it (strict: its fingers only)
+                if body in self.spare and (self.fingers_only is None or p[3] in self.fingers_only):
                     continue
                 if p[3] in mine and (links is None or (p[4] in links and p[8] < 0.0)):
                     key = (self.names[p[3]], name)
@@ -189,12 +190,13 @@ def _path_hits(probe: _Probe, reach: list[float], path: Sequence[Sequence[float]
 
 
 def hits(world: "World", robot: Robot, arm: Arm, path: Sequence[Sequence[float]], *,
-         spare: Sequence[int] = (), first: bool = True, fingers: Sequence[float] | None = None) -> list[Hit]:
+         spare: Sequence[int] = (), first: bool = True, fingers: Sequence[float] | None = None,
+         strict: bool = False) -> list[Hit]:
     """What the arm (and what it holds) meets moving straight in joint space through the
     configurations of ``path`` (the first is where it starts), ``spare`` bodies aside for the
-    fingers (what they close on); nothing
+    hand (what it closes on; ``strict``: for the fingers only); nothing
     moves (the joints are set for the queries and put back)."""
-    probe = _Probe(world, robot, arm, spare, fingers)
+    probe = _Probe(world, robot, arm, spare, fingers, strict)
     try:
         return _path_hits(probe, chain_reach(robot, arm), path, first)
     finally:
@@ -367,16 +369,21 @@ def _key(robot: Robot, arm: Arm, above: Sequence[float], R: np.ndarray) -> tuple
     return (robot.body, arm.name, tuple(np.round(above, 4)), tuple(np.round(R, 3).ravel()))
 
 
-def grasp_way(world: "World", robot: Robot, arm: Arm, q: Sequence[float], R: np.ndarray, above: Sequence[float],
-              lines: Sequence[Sequence[float]], target: int | None) -> list[tuple[float, ...]] | None:
-    """A clear way for a grasp: the joint-space approach to ``q`` (the tool at ``above``) by
-    :func:`way`, and the straight tool lines on through ``lines`` checked as densely, the object
-    taken (``target``) spared the fingers on the lines only. ``None``: the lines meet something, or no
-    approach is clear; the way is kept for :func:`approach_by`."""
-    spare = [] if target is None else [target]
-    # the fingers as wide as they open: the grasp opens them on the way
-    if hits(world, robot, arm, line_configs(robot, arm, q, R, above, lines), spare=spare, fingers=arm.finger_open):
-        return None
+def lines_clear(world: "World", robot: Robot, arm: Arm, q: Sequence[float], R: np.ndarray,
+                above: Sequence[float], lines: Sequence[Sequence[float]], target: int | None,
+                strict: bool = False) -> bool:
+    """Whether a grasp's straight tool lines from ``above`` (the arm at ``q``) on through ``lines``
+    meet nothing, the fingers as wide as they open, the object taken (``target``) spared the hand
+    (``strict``: the fingers only)."""
+    cfgs = line_configs(robot, arm, q, R, above, lines)
+    return not hits(world, robot, arm, cfgs, spare=[] if target is None else [target], fingers=arm.finger_open,
+                    strict=strict)
+
+
+def grasp_way(world: "World", robot: Robot, arm: Arm, q: Sequence[float], R: np.ndarray,
+              above: Sequence[float]) -> list[tuple[float, ...]] | None:
+    """A clear joint-space approach to ``q`` (the tool at ``above``, the fingers open) by
+    :func:`way`, kept for :func:`approach_by`; ``None``: there is none."""
     found = way(world, robot, arm, q, fingers=arm.finger_open)
     if found is not None:
         if len(_PLANNED) > 64:

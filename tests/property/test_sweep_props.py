@@ -86,7 +86,7 @@ def _crosses(seg, lo, hi):
     t0, t1 = np.zeros(len(a)), np.ones(len(a))
     for k in range(2):
         flat = np.abs(d[:, k]) < 1e-12
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             u, v = (lo[k] - a[:, k]) / d[:, k], (hi[k] - a[:, k]) / d[:, k]
         t0 = np.where(flat, np.where((lo[k] <= a[:, k]) & (a[:, k] <= hi[k]), t0, 2.0), np.maximum(t0, np.minimum(u, v)))
         t1 = np.where(flat, t1, np.minimum(t1, np.maximum(u, v)))

@@ -61,6 +61,7 @@ def test_a_grasp_in_the_box_goes_a_way_clear_of_the_walls_that_the_waypoint_chec
 
         # the frame a waypoint-only world takes: the dense check off, the hold where aimed
         with monkeypatch.context() as m:
+            m.setattr(sweep, "lines_clear", lambda *a, **k: True)
             m.setattr(sweep, "grasp_way", lambda world, robot, arm, q, *a: [q])
             m.setattr(grasping, "LOWER", ())
             R, pre, above, then = choose_grasp(world, robot, arm, grasp_frames(robot, arm, grasp, g), g,
