@@ -62,6 +62,14 @@ class FactHistory:
         if len(self._open) != n and self._terms is None:
             self._by_sp.setdefault((fact[0], fact[1]), {})[fact] = None
 
+    def began_many(self, facts: list[Any], times: list[int]) -> None:
+        """:meth:`began` of facts none of which holds now, each at its time (a bulk load)."""
+        if self._terms is not None:
+            self._open.update(zip(facts, times))
+            return
+        for fact, t in zip(facts, times):
+            self.began(fact, t)
+
     def ended(self, fact: Any, time_ns: int) -> None:
         start = self._open.pop(fact, None)
         if start is None:

@@ -22,7 +22,7 @@ from typing import Any, Iterator
 
 from rdflib.store import Store
 
-from pmk_net.knowledge.terms import TermTable, key_of
+from pmk_net.knowledge.terms import BITS, MASK, TermTable, key_of
 
 __all__ = ["IdStore"]
 
@@ -94,6 +94,36 @@ class IdStore(Store):
         _put(self.pos, p, o, s)
         self._n += 1
         return True
+
+    def add_packed(self, ks: list[int]) -> None:
+        """Add packed triples (:func:`~pmk_net.knowledge.terms.pack`), none of them here yet,
+        each holding one reference of its terms: :meth:`add_ids` inlined, for a bulk load."""
+        spo, pos, two = self.spo, self.pos, 2 * BITS
+        for k in ks:
+            s, p, o = k >> two, (k >> BITS) & MASK, k & MASK
+            po = spo.get(s)
+            if po is None:
+                spo[s] = {p: o}
+            else:
+                have = po.get(p)
+                if have is None:
+                    po[p] = o
+                elif type(have) is set:
+                    have.add(o)
+                else:
+                    po[p] = {have, o}
+            os_ = pos.get(p)
+            if os_ is None:
+                pos[p] = {o: s}
+            else:
+                have = os_.get(o)
+                if have is None:
+                    os_[o] = s
+                elif type(have) is set:
+                    have.add(s)
+                else:
+                    os_[o] = {have, s}
+        self._n += len(ks)
 
     def remove_ids(self, s: int, p: int, o: int) -> bool:
         """Remove the triple of ids; its references are the caller's to release."""

@@ -73,6 +73,71 @@ class MergedView:
             add_one(writer, k, t)
         self.flush(time_ns)
 
+    def load(self, writer: str, new: dict[int, int], time_ns: int) -> None:
+        """:meth:`apply` of a writer that holds nothing in the view yet (a late joiner's
+        snapshot), in bulk: ``new`` is its whole graph (packed triple -> time, terms held by the
+        caller). The same view as adding them one by one — counts, candidates, store, history
+        and the notes for open views and the query process — without a call per triple."""
+        functional, count, candidates = self.functional_ids, self._count, self._candidates
+        fresh: list[int] = []  # enter the graph now, at their own time
+        times: list[int] = []
+        contested: set[int] = set()  # functional (s, p) that must be resolved one by one
+        won: list[int] = []  # functional (s, p) whose only candidate is this writer's
+        for k, t in new.items():
+            if (k >> BITS) & MASK in functional:
+                sp = k >> BITS
+                c = candidates.get(sp)
+                if c is None:
+                    candidates[sp] = (writer, k & MASK, t)
+                    won.append(sp)
+                else:
+                    if type(c) is tuple:
+                        candidates[sp] = {(c[0], c[1]): c[2], (writer, k & MASK): t}
+                    else:
+                        c[(writer, k & MASK)] = t
+                    contested.add(sp)
+                continue
+            n = count.get(k)
+            if n is None:
+                count[k] = 1
+                fresh.append(k)
+                times.append(t)
+            else:
+                count[k] = n + 1
+        spo = self.store.spo
+        for sp in won:
+            if sp in contested:
+                continue
+            po = spo.get(sp >> BITS)
+            if po is not None and sp & MASK in po:  # the store holds a value no candidate gave
+                contested.add(sp)
+                continue
+            fresh.append((sp << BITS) | candidates[sp][1])
+            times.append(time_ns)
+        self._show_many(fresh, times)
+        self._dirty |= contested
+        self.flush(time_ns)
+
+    def _show_many(self, ks: list[int], times: list[int]) -> None:
+        """:meth:`_show` of triples none of which is in the graph, each at its time."""
+        if not ks:
+            return
+        if self.views or self.changes is not None:
+            triples = [self.terms.triple(k) for k in ks]
+            if self.views:
+                with self.lock:
+                    for v in self.views:
+                        for t in triples:
+                            v.noted(t)
+                    self.store.add_packed(ks)
+            else:
+                self.store.add_packed(ks)
+            if self.changes is not None:
+                self.changes += [(1, t) for t in triples]
+        else:
+            self.store.add_packed(ks)
+        self.history.began_many(ks, times)
+
     def _add(self, writer: str, k: int, t: int) -> None:
         if (k >> BITS) & MASK in self.functional_ids:
             sp, o = k >> BITS, k & MASK

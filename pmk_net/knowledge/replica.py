@@ -33,6 +33,10 @@ __all__ = ["Replica", "Offer", "Impersonation", "WriterState", "MAX_AHEAD"]
 
 _sha256 = hashlib.sha256
 _TWO = 2 * BITS
+#: kind of a literal key -> what follows its lexical form in its §6 form: the decoder checks
+#: these lexical forms against xsd's (digits, signs, a point, an exponent, INF, NaN, true,
+#: false), so the form is the lexical quoted as it is (tests/property/test_keyed_snapshot.py)
+_TYPED_SUFFIX = {kind: canonical_key(kind)[1:] for kind in ("\x02", "\x03", "\x04")}
 
 #: a delta this far beyond a writer's applied seq is rejected: no gap that large is fetched
 MAX_AHEAD = 1_000_000
@@ -260,7 +264,7 @@ class Replica:
             g = graph_iri(self.world, writer)
             new_triples = snap.graphs.get(g, ())
             new_times = snap.times.get(g) or (0,) * len(new_triples)
-            replace(writer, ws, zip(new_triples, new_times))
+            replace(writer, ws, zip(new_triples, new_times), len(new_triples))
             ws.seq = seq
             ws.log_from = seq + 1
             if writer == self.agent:
@@ -268,7 +272,7 @@ class Replica:
             applied += self._drain(ws)
         return applied
 
-    def _replace(self, writer: str, ws: WriterState, target: Iterable[tuple[Triple, int]]) -> None:
+    def _replace(self, writer: str, ws: WriterState, target: Iterable[tuple[Triple, int]], size: int = 0) -> None:
         """``writer``'s graph becomes ``target`` (triple, time) — interned as it comes, no dict of
         rdflib triples built (their hashes run in Python); a triple given twice keeps its last time."""
         acquire, release = self.terms.acquire_triple, self.terms.release_triple
@@ -285,22 +289,33 @@ class Replica:
                 now = ti
         self._install(writer, ws, new, h, now)
 
-    def _replace_keys(self, writer: str, ws: WriterState, target: Iterable[tuple[tuple[str, str, str], int]]) -> None:
-        """:meth:`_replace` from term keys: each key interned once per load (a dict hit for the
-        terms seen before), the §6 hash of a triple from its keys' §6 forms (bit-identical to
-        ``triple_hash`` of its terms), no rdflib term made."""
+    def _replace_keys(self, writer: str, ws: WriterState, target: Iterable[tuple[tuple[str, str, str], int]],
+                      size: int = 0) -> None:
+        """:meth:`_replace` from term keys (``size`` of them, if known): each key interned once per
+        load (a dict hit for the terms seen before; a new one appended in place while the table
+        has no free ids and room for ``size`` more), the §6 hash of a triple from its keys' §6
+        forms (bit-identical to ``triple_hash`` of its terms), no rdflib term made."""
         terms = self.terms
-        ids, acquire_key, refs = terms.ids, terms.acquire_key, terms.refs
-        form: dict[str, str] = {}  # key -> its §6 form, for the keys met more than once
-        sha, frm = _sha256, form.get
+        ids, acquire_key, refs, keys = terms.ids, terms.acquire_key, terms.refs, terms.keys
+        append = terms.room(3 * size)  # new ids are len(keys), len(keys) + 1, ...
+        form: dict[str, str] = {}  # key -> its §6 form, for the IRIs (they repeat)
+        sha, frm, from_bytes, typed = _sha256, form.get, int.from_bytes, _TYPED_SUFFIX
         new: dict[int, int] = {}
         h = now = 0
+        last_s, i, cs = None, 0, ""
         for (s, p, o), ti in target:
-            i = ids.get(s)
-            if i is None:
-                i = acquire_key(s)
-            else:
+            if s == last_s:  # a snapshot lists a subject's triples together
                 refs[i] += 1
+            else:
+                i = ids.get(s)
+                if i is None:
+                    i = acquire_key(s)
+                else:
+                    refs[i] += 1
+                cs = frm(s)
+                if cs is None:
+                    cs = form[s] = canonical_key(s)
+                last_s = s
             j = ids.get(p)
             if j is None:
                 j = acquire_key(p)
@@ -308,25 +323,30 @@ class Replica:
                 refs[j] += 1
             n = ids.get(o)
             if n is None:
-                n = acquire_key(o)
+                if append:
+                    n = ids[o] = len(keys)
+                    keys.append(o)
+                    refs.append(1)
+                else:
+                    n = acquire_key(o)
             else:
                 refs[n] += 1
             k = (i << _TWO) | (j << BITS) | n
             if k in new:
                 refs[i] -= 1; refs[j] -= 1; refs[n] -= 1  # held once already (never the last)
             else:
-                cs = frm(s)
-                if cs is None:
-                    cs = form[s] = canonical_key(s)
                 cp = frm(p)
                 if cp is None:
                     cp = form[p] = canonical_key(p)
-                co = frm(o) if o[:1] > "\x06" else None  # an IRI object repeats; a literal rarely
-                if co is None:
-                    co = canonical_key(o)
-                    if o[:1] > "\x06":
-                        form[o] = co
-                h += int.from_bytes(sha(f"{cs} {cp} {co} .".encode()).digest(), "big")
+                kind = o[:1]
+                if kind > "\x06":  # an IRI object repeats; a literal rarely
+                    co = frm(o)
+                    if co is None:
+                        co = form[o] = canonical_key(o)
+                else:
+                    suffix = typed.get(kind)  # a number's or boolean's lexical form has nothing to escape
+                    co = '"' + o[1:] + suffix if suffix is not None else canonical_key(o)
+                h += from_bytes(sha(f"{cs} {cp} {co} .".encode()).digest(), "big")
             new[k] = ti
             if ti > now:
                 now = ti
@@ -336,6 +356,11 @@ class Replica:
         """``writer``'s graph becomes ``new`` (packed ids, each held once, -> time), hash ``h``."""
         release, functional = self.terms.release_triple, self.merged.functional_ids
         old = ws.triples
+        if not old:  # nothing of this writer's in the merged view: it takes the graph in bulk
+            ws.triples = new
+            ws.hash = h % MOD
+            self.merged.load(writer, new, now)
+            return
         removed = [k for k in old if k not in new]
         added = [(k, ti) for k, ti in new.items()
                  if k not in old or ((k >> BITS) & MASK in functional and old[k] != ti)]

@@ -175,6 +175,11 @@ class TermTable:
             self._keep(i, term)
         return i
 
+    def room(self, n: int) -> bool:
+        """True if ``n`` new terms would take the ids ``len(keys)`` on, in order (no freed id to
+        reuse, and under the cap): a bulk load may then append them itself."""
+        return not self._free and len(self.keys) + n <= _MASK + 1
+
     def release(self, i: int) -> None:
         """One holder fewer of id ``i``; at none the term is forgotten."""
         n = self.refs[i] - 1
