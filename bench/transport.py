@@ -37,12 +37,14 @@ from pmk_net.transport.client import Client
 from pmk_net.transport.config import ZenohOptions, free_port as _free_port, zenoh_config
 from pmk_net.transport.link import settle
 from pmk_net.vocab import PMK, individual
-from pmk_net.wire import KeyedSnapshot
+from pmk_net.transport import keys
+from pmk_net.wire import KeyedDelta, KeyedSnapshot
 
 WORLD = "bench"
 RAW_KEY = "bench/raw/latency"
 RAW_Q = "bench/raw/query"
 BENCH_T = URIRef("https://w3id.org/pmk-net/pmk#benchSentNs")
+BENCH_KEY = str(BENCH_T)
 
 
 
@@ -52,8 +54,10 @@ def _pct(xs: list[float], q: float) -> float:
 
 
 # --- the child: agent B, raw subscriber, raw queryable ------------------------------------
-def child(connect: str, n: int) -> None:
+def child(connect: str, n: int, split: bool = False) -> None:
     raw_lat, hop_lat, pmk_lat = [], [], []
+    arrived: list[tuple[int, bytes]] = []  # --split: each delta's sample at a raw subscriber of its key
+    applied: dict[int, int] = {}  # --split: seq -> when B's observer saw it applied
     done_raw, done_pmk = threading.Event(), threading.Event()
     hops: queue.SimpleQueue = queue.SimpleQueue()
 
@@ -80,17 +84,31 @@ def child(connect: str, n: int) -> None:
         z.declare_queryable(RAW_Q, zenoh.handlers.Callback(on_query, indirect=False))
 
         def on_delta(delta) -> None:
-            for s, p, o in delta.add:
-                if p == BENCH_T:
-                    pmk_lat.append(time.time_ns() - int(o))
+            now = time.time_ns()
+            # a received delta is a KeyedDelta (issue 16): its send time read from the key
+            # ("\x03" + the integer's digits) — the observer's own reading, no rdflib term made
+            for s, p, o in getattr(delta, "add_keys", ()):
+                if p == BENCH_KEY:
+                    pmk_lat.append(now - int(o[1:]))
+                    applied[delta.seq] = now
             if len(pmk_lat) >= n:
                 done_pmk.set()
 
         bee.observe(on_delta)
+        if split:
+            z.declare_subscriber(keys.delta(WORLD, "ant"), zenoh.handlers.Callback(
+                lambda sample: arrived.append((time.time_ns(), sample.payload.to_bytes())), indirect=False))
         print(json.dumps({"ready": True}), flush=True)
         done_raw.wait(120)
         done_pmk.wait(120)
-        print(json.dumps({"raw": raw_lat, "hop": hop_lat, "pmk": pmk_lat}), flush=True)
+        to_b, in_b = [], []
+        for t, payload in arrived:  # sent (the probe's value) -> at B's zenoh -> applied in B
+            d = KeyedDelta.from_msgpack(payload)
+            sent = [int(o[1:]) for _, p, o in d.add_keys if p == BENCH_KEY]
+            if sent and d.seq in applied:
+                to_b.append(t - sent[0])
+                in_b.append(applied[d.seq] - t)
+        print(json.dumps({"raw": raw_lat, "hop": hop_lat, "pmk": pmk_lat, "to_b": to_b, "in_b": in_b}), flush=True)
         sys.stdin.readline()  # stay up for the query round trips until the parent is done
 
 
@@ -169,14 +187,17 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=2000)
     ap.add_argument("--gap-ms", type=float, default=1.0)
     ap.add_argument("--catchup", default="10000,100000")
+    ap.add_argument("--split", action="store_true",
+                    help="also time each delta at a raw subscriber of its key in B: sender side / receiver side")
     ns = ap.parse_args()
     if ns.role == "child":
-        child(ns.connect, ns.n)
+        child(ns.connect, ns.n, ns.split)
         return
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
     opts = ZenohOptions(connect=(endpoint,))
     with zenoh.open(zenoh_config(ZenohOptions(listen=(endpoint,)))) as z:
-        proc = subprocess.Popen([sys.executable, __file__, "--role", "child", "--connect", endpoint, "--n", str(ns.n)],
+        proc = subprocess.Popen([sys.executable, __file__, "--role", "child", "--connect", endpoint, "--n", str(ns.n)]
+                                + (["--split"] if ns.split else []),
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         try:
             assert json.loads(proc.stdout.readline())["ready"]
@@ -209,6 +230,11 @@ def report(lat: dict, rts: dict, catch: list[dict], ns: argparse.Namespace) -> N
           f"{h50 / raw50:.2f}x / {h99 / raw99:.2f}x")
     print(f"assert_facts in A -> applied in B           {us(p50):8.1f} {us(p99):8.1f}   "
           f"{p50 / raw50:.2f}x / {p99 / raw99:.2f}x")
+    if lat.get("to_b"):
+        for label, xs in (("  of which A -> B's zenoh (raw sub on key)", lat["to_b"]),
+                          ("  of which B's zenoh -> applied in B    ", lat["in_b"])):
+            a, b = _pct(xs, 0.5), _pct(xs, 0.99)
+            print(f"{label}     {us(a):8.1f} {us(b):8.1f}   {a / raw50:.2f}x / {b / raw99:.2f}x")
     print(f"\nquery round trip, {len(rts['raw get'])} each, µs             p50      p99   ratio p50/p99")
     r50, r99 = _pct(rts["raw get"], 0.5), _pct(rts["raw get"], 0.99)
     for name, xs in rts.items():

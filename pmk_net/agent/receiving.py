@@ -17,7 +17,7 @@ from pmk_net.agent.sync import Sync
 from pmk_net.errors import PmkError, WrongWriter
 from pmk_net.knowledge.replica import Impersonation, Replica
 from pmk_net.transport.events import Fetched, Presence, Sample
-from pmk_net.wire import Delta, Digest, KeyedSnapshot, LogReply
+from pmk_net.wire import Delta, Digest, KeyedDelta, KeyedSnapshot, LogReply
 
 __all__ = ["Receiver"]
 
@@ -44,7 +44,7 @@ class Receiver:
         try:
             if s.agent is None:
                 raise WrongWriter(f"a delta on key {s.key}, which names no valid agent")
-            delta = Delta.from_msgpack(s.payload)
+            delta = KeyedDelta.from_msgpack(s.payload)  # to term keys: applied without rdflib terms
             if delta.agent != s.agent:
                 raise WrongWriter(f"a delta of {delta.agent} on the key of {s.agent}")
         except PmkError as exc:
@@ -52,7 +52,7 @@ class Receiver:
             return
         self.offer(delta, s.agent, s.payload)
 
-    def offer(self, delta: Delta, who: str | None, raw: bytes | None = None) -> None:
+    def offer(self, delta: Delta | KeyedDelta, who: str | None, raw: bytes | None = None) -> None:
         try:
             offer = self.replica.offer(delta, raw)
         except Impersonation as exc:

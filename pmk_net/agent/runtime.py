@@ -281,7 +281,9 @@ class Agent:
         self.call(lambda: self.answerer.builtins.__setitem__(predicate, fn))
 
     def observe(self, observer: Callable[[Delta], None]) -> None:
-        """Call ``observer(delta)`` on the loop thread for every delta applied (own ones too)."""
+        """Call ``observer(delta)`` on the loop thread for every delta applied (own ones too): a
+        :class:`Delta`, or for one received a :class:`~pmk_net.wire.KeyedDelta`, which reads the
+        same (its ``add`` and ``remove`` rdflib triples made when first read)."""
         self.call(lambda: self.replica.observers.append(observer))
 
     def vv(self) -> dict[str, int]:

@@ -29,6 +29,7 @@ from typing import Any, Callable
 from pmk_net.knowledge.budget import Budget, BudgetExceeded, QueryCancelled
 from pmk_net.knowledge.merged import MergedView
 from pmk_net.knowledge.oxstore import read_frame, write_frame
+from pmk_net.knowledge.terms import term_of
 from pmk_net.wire.codec import encode_triple
 
 __all__ = ["SparqlWorker", "Jobs", "LoopClock", "QUERY_PROCESS"]
@@ -138,7 +139,9 @@ class SparqlWorker:
                 if cmd[0] == "respawn":
                     self._respawn(cmd[1])
                 elif cmd[0] == "chg":
-                    self._send({"op": "chg", "ops": [[sign, *encode_triple(t)] for sign, t in cmd[1]]})
+                    # the merged view's changes come as term keys: their rdflib terms made here
+                    self._send({"op": "chg", "ops": [[sign, *encode_triple((term_of(s), term_of(p), term_of(o)))]
+                                                     for sign, (s, p, o) in cmd[1]]})
                 elif cmd[0] == "q":
                     self._send_query(cmd[1])
             except (OSError, ValueError):

@@ -44,8 +44,9 @@ class MergedView:
         self._dirty: set[int] = set()
         self._release: list[int] = []  # packed triples that :meth:`remove` let go, at the next flush
         #: when not None, every triple that enters (+1) or leaves (-1) the merged graph, in
-        #: order, for a copy of the view kept elsewhere (the agent's query process)
-        self.changes: list[tuple[int, Triple]] | None = None
+        #: order, as its terms' keys (:mod:`.terms`: no rdflib term made on the loop), for a
+        #: copy of the view kept elsewhere (the agent's query process)
+        self.changes: list[tuple[int, tuple[str, str, str]]] | None = None
         #: the views open on the graph as it was (:meth:`as_of`); while there is one, a change
         #: of the store is made under ``lock`` and noted in each
         self.views: list["AsOf"] = []
@@ -122,21 +123,19 @@ class MergedView:
         """:meth:`_show` of triples none of which is in the graph, each at its time."""
         if not ks:
             return
-        if self.views or self.changes is not None:
+        if self.views:
             triples = [self.terms.triple(k) for k in ks]
-            if self.views:
-                with self.lock:
-                    for v in self.views:
-                        for t in triples:
-                            v.noted(t)
-                    self.store.add_packed(ks)
-            else:
+            with self.lock:
+                for v in self.views:
+                    for t in triples:
+                        v.noted(t)
                 self.store.add_packed(ks)
-            if self.changes is not None:
-                self.changes += [(1, t) for t in triples]
         else:
             self.store.add_packed(ks)
         self.history.began_many(ks, times)
+        if self.changes is not None:
+            keys, two = self.terms.keys, 2 * BITS
+            self.changes += [(1, (keys[k >> two], keys[(k >> BITS) & MASK], keys[k & MASK])) for k in ks]
 
     def _add(self, writer: str, k: int, t: int) -> None:
         if (k >> BITS) & MASK in self.functional_ids:
@@ -219,8 +218,8 @@ class MergedView:
     def _show(self, k: int, time_ns: int) -> None:
         """A triple enters the merged graph: its history begins with it."""
         s, p, o = k >> (2 * BITS), (k >> BITS) & MASK, k & MASK
-        triple = self.terms.triple(k) if self.views or self.changes is not None else None
         if self.views:
+            triple = self.terms.triple(k)
             with self.lock:
                 for v in self.views:
                     v.noted(triple)
@@ -229,12 +228,13 @@ class MergedView:
             self.store.add_ids(s, p, o)
         self.history.began(k, time_ns)
         if self.changes is not None:
-            self.changes.append((1, triple))
+            keys = self.terms.keys
+            self.changes.append((1, (keys[s], keys[p], keys[o])))
 
     def _hide(self, k: int, time_ns: int) -> None:
         s, p, o = k >> (2 * BITS), (k >> BITS) & MASK, k & MASK
-        triple = self.terms.triple(k) if self.views or self.changes is not None else None
         if self.views:
+            triple = self.terms.triple(k)
             with self.lock:
                 for v in self.views:
                     v.noted(triple)
@@ -243,7 +243,8 @@ class MergedView:
             self.store.remove_ids(s, p, o)
         self.history.ended(k, time_ns)
         if self.changes is not None:
-            self.changes.append((-1, triple))
+            keys = self.terms.keys
+            self.changes.append((-1, (keys[s], keys[p], keys[o])))
 
     def _resolve(self, sp: int, time_ns: int) -> None:
         c = self._candidates.get(sp)

@@ -24,10 +24,10 @@ from rdflib import Dataset, Graph, URIRef
 from pmk_net.errors import ProtocolError, WrongWriter
 from pmk_net.knowledge.history import FactHistory
 from pmk_net.knowledge.merged import MergedView
-from pmk_net.knowledge.terms import BITS, MASK, Copied, canonical_key
+from pmk_net.knowledge.terms import BITS, MASK, Copied, canonical_key, key_hash
 from pmk_net.vocab import agent_of_graph, check_name, graph_iri
 from pmk_net.wire.codec import MOD, Triple, hex256, triple_hash
-from pmk_net.wire.messages import Delta, Digest, KeyedSnapshot, Snapshot, Source
+from pmk_net.wire.messages import Delta, Digest, KeyedDelta, KeyedSnapshot, Snapshot, Source
 
 __all__ = ["Replica", "Offer", "Impersonation", "WriterState", "MAX_AHEAD"]
 
@@ -142,13 +142,15 @@ class Replica:
         if delta.graph != expected:
             raise WrongWriter(f"delta of {delta.agent} writes graph {delta.graph} (expected {expected})")
 
-    def offer(self, delta: Delta, raw: bytes | None = None) -> Offer:
+    def offer(self, delta: Delta | KeyedDelta, raw: bytes | None = None) -> Offer:
         """Apply ``delta`` if it is the writer's next, hold it if early, drop it if seen;
-        ``raw``, the bytes it was decoded from, is what the log keeps."""
+        ``raw``, the bytes it was decoded from, is what the log keeps. A :class:`KeyedDelta`
+        (decoded to term keys: the agent's receive path) is applied from its keys."""
         self.check(delta)
         ws = self.state(delta.agent)
         if delta.agent == self.agent:
-            if delta.seq in ws.log and _as_delta(ws.log[delta.seq]) == delta:
+            mine = delta.to_delta() if type(delta) is KeyedDelta else delta
+            if delta.seq in ws.log and _as_delta(ws.log[delta.seq]) == mine:
                 return Offer("duplicate")
             raise Impersonation(f"a delta of {self.agent} (seq {delta.seq}) that {self.agent} did not write")
         if delta.seq <= ws.seq or delta.seq in ws.held:
@@ -184,25 +186,31 @@ class Replica:
         if seq in ws.log:
             ws.log[seq] = raw
 
-    def _apply(self, ws: WriterState, delta: Delta, raw: bytes | None = None) -> None:
-        removed, added = [], []
+    def _apply(self, ws: WriterState, delta: Delta | KeyedDelta, raw: bytes | None = None) -> None:
+        removed: list[int] = []
+        added: list[tuple[int, int]] = []
         triples, h, terms, now = ws.triples, ws.hash, self.terms, delta.time_ns
-        find, functional = terms.find_triple, self.merged.functional_ids
-        for t in delta.remove:
-            k = find(t)
-            if k is not None and triples.pop(k, None) is not None:
-                h -= triple_hash(t)
-                removed.append(k)
-        for t in delta.add:
-            k = find(t)
-            if k is None or k not in triples:
-                k = terms.acquire_triple(t)
-                h += triple_hash(t)
-                added.append((k, now))
-            elif (k >> BITS) & MASK in functional and triples[k] != now:
-                # re-asserted: its time moves on, which decides functional properties
-                added.append((k, now))
-            triples[k] = now
+        functional = self.merged.functional_ids
+        if type(delta) is KeyedDelta:  # the receive path: from term keys, no rdflib term
+            h = self._changes_of_keys(triples, delta, removed, added, h)
+            raw = raw if raw is not None else delta.payload or None
+        else:
+            find = terms.find_triple
+            for t in delta.remove:
+                k = find(t)
+                if k is not None and triples.pop(k, None) is not None:
+                    h -= triple_hash(t)
+                    removed.append(k)
+            for t in delta.add:
+                k = find(t)
+                if k is None or k not in triples:
+                    k = terms.acquire_triple(t)
+                    h += triple_hash(t)
+                    added.append((k, now))
+                elif (k >> BITS) & MASK in functional and triples[k] != now:
+                    # re-asserted: its time moves on, which decides functional properties
+                    added.append((k, now))
+                triples[k] = now
         ws.hash = h % MOD
         ws.seq = delta.seq
         ws.log[delta.seq] = delta if raw is None else raw
@@ -217,6 +225,30 @@ class Replica:
             terms.release_triple(k)
         for observer in self.observers:
             observer(delta)
+
+    def _changes_of_keys(self, triples: dict[int, int], delta: KeyedDelta, removed: list[int],
+                         added: list[tuple[int, int]], h: int) -> int:
+        """:meth:`_apply`'s changes of a writer graph from a keyed delta (the same rules), the §6
+        hash from the keys; returns the hash moved on."""
+        ids, acquire, now, functional = self.terms.ids, self.terms.acquire_key, delta.time_ns, self.merged.functional_ids
+        for s, p, o in delta.remove_keys:
+            i, j, n = ids.get(s), ids.get(p), ids.get(o)
+            if i is not None and j is not None and n is not None:
+                k = (i << _TWO) | (j << BITS) | n
+                if triples.pop(k, None) is not None:
+                    h -= key_hash(s, p, o)
+                    removed.append(k)
+        for s, p, o in delta.add_keys:
+            i, j, n = ids.get(s), ids.get(p), ids.get(o)
+            k = (i << _TWO) | (j << BITS) | n if i is not None and j is not None and n is not None else None
+            if k is None or k not in triples:
+                k = (acquire(s) << _TWO) | (acquire(p) << BITS) | acquire(o)
+                h += key_hash(s, p, o)
+                added.append((k, now))
+            elif j in functional and triples[k] != now:
+                added.append((k, now))  # re-asserted: its time moves on
+            triples[k] = now
+        return h
 
     # --- log and snapshot -----------------------------------------------------------------
     def log(self, writer: str, start: int = 1, end: int | None = None) -> list[Delta]:
@@ -388,5 +420,7 @@ class Replica:
         return g
 
 
-def _as_delta(entry: Delta | bytes) -> Delta:
-    return Delta.from_msgpack(entry) if isinstance(entry, bytes) else entry
+def _as_delta(entry: Delta | KeyedDelta | bytes) -> Delta:
+    if isinstance(entry, bytes):
+        return Delta.from_msgpack(entry)
+    return entry.to_delta() if type(entry) is KeyedDelta else entry

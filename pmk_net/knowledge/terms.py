@@ -21,6 +21,7 @@ tag), and :func:`canonical_key` gives the §6 form of a key without making the t
 
 from __future__ import annotations
 
+import hashlib
 from typing import Any
 
 from rdflib import Literal, URIRef
@@ -29,9 +30,10 @@ from rdflib.namespace import XSD
 from pmk_net.errors import BadTerm
 from pmk_net.wire.codec import float_lexical, intern_iri, number_literal
 
-__all__ = ["TermTable", "Copied", "key_of", "term_of", "text_of", "canonical_key", "BITS", "MASK", "pack",
+__all__ = ["TermTable", "Copied", "key_of", "term_of", "text_of", "canonical_key", "key_hash", "BITS", "MASK", "pack",
            "unpack"]
 
+_sha256 = hashlib.sha256
 _DOUBLE, _INTEGER, _BOOLEAN, _STRING = XSD.double, XSD.integer, XSD.boolean, XSD.string
 _KIND = {_DOUBLE: "\x02", _INTEGER: "\x03", _BOOLEAN: "\x04"}
 _DT_OF = {"\x02": _DOUBLE, "\x03": _INTEGER, "\x04": _BOOLEAN}
@@ -127,6 +129,19 @@ def canonical_key(key: str) -> str:
         dt, _, lex = key[1:].partition(" ")
         return _quote(lex) if dt == _STRING_TEXT else f"{_quote(lex)}^^<{dt}>"
     return _quote(key[1:]) + _DT_TEXT[kind]
+
+
+def key_hash(s: str, p: str, o: str) -> int:
+    """``wire.codec.triple_hash`` of the triple of three keys, without making its terms.
+
+    >>> from rdflib import Literal, URIRef
+    >>> from pmk_net.wire.codec import triple_hash
+    >>> t = (URIRef("http://x/s"), URIRef("http://x/p"), Literal('say "hi"', lang="en"))
+    >>> key_hash(*map(key_of, t)) == triple_hash(t)
+    True
+    """
+    line = f"{canonical_key(s)} {canonical_key(p)} {canonical_key(o)} ."
+    return int.from_bytes(_sha256(line.encode("utf-8")).digest(), "big")
 
 
 class TermTable:

@@ -5,11 +5,11 @@ from pmk_net.wire.codec import (
     hex256, pack, triple_hash, unpack,
 )
 from pmk_net.wire.messages import (
-    AnswerRecord, Delta, Digest, KeyedSnapshot, LogReply, QueryError, QueryReply, QueryRequest, Snapshot, Source,
+    AnswerRecord, Delta, Digest, KeyedDelta, KeyedSnapshot, LogReply, QueryError, QueryReply, QueryRequest, Snapshot, Source,
 )
 
 __all__ = [
-    "AnswerRecord", "Delta", "Digest", "KeyedSnapshot", "LogReply", "QueryError", "QueryReply", "QueryRequest",
+    "AnswerRecord", "Delta", "Digest", "KeyedDelta", "KeyedSnapshot", "LogReply", "QueryError", "QueryReply", "QueryRequest",
     "Snapshot", "Source", "Term", "Triple", "canonical_line", "decode_term", "decode_triple",
     "encode_term", "encode_triple", "hex256", "pack", "triple_hash", "unpack",
 ]

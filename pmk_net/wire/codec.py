@@ -211,7 +211,13 @@ def decode_keyed_triples(values: Any, field: str) -> list[tuple[str, str, str]]:
             if not isinstance(p, str):
                 raise BadTerm("predicate must be an IRI", p)
             _check_iri(p, "predicate")
-        append((s, p, key(o)))
+        # the common objects inline (a finite float: a pose; an IRI met before), as decode_key
+        if type(o) is float and o - o == 0.0:
+            append((s, p, "\x02" + repr(o)))
+        elif type(o) is str and o in valid:
+            append((s, p, o))
+        else:
+            append((s, p, key(o)))
     return out
 
 

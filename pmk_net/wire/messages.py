@@ -10,6 +10,7 @@ True
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, Mapping
 
 from pmk_net.errors import BadName, BadTerm, ProtocolError, UnsupportedVersion
@@ -20,10 +21,11 @@ from pmk_net.wire.codec import (
 
 __all__ = [
     "Source", "Delta", "Digest", "Snapshot", "LogReply", "QueryRequest", "QueryReply",
-    "QueryError", "AnswerRecord", "MAX_SNAPSHOT_PAYLOAD", "ERROR_CODES", "KeyedSnapshot",
+    "QueryError", "AnswerRecord", "MAX_SNAPSHOT_PAYLOAD", "ERROR_CODES", "KeyedSnapshot", "KeyedDelta",
 ]
 
 MAX_SNAPSHOT_PAYLOAD = 512 * 1024 * 1024
+_INT_ONLY = {int}
 ERROR_CODES = ("bad_request", "unknown_predicate", "unknown_individual", "timeout", "internal")
 
 
@@ -133,6 +135,61 @@ class Delta:
 
 
 @dataclass(frozen=True, kw_only=True)
+class KeyedDelta:
+    """A :class:`Delta` decoded to term-table keys (knowledge/terms.py) — what a replica applies
+    on the receive path, no rdflib term made: ``add_keys`` and ``remove_keys`` are (s, p, o)
+    keys; the same checks and errors as :meth:`Delta.from_msgpack`. It reads as a Delta (an
+    observer's ``add`` and ``remove`` are rdflib triples, decoded from the payload when first
+    read); ``payload`` is the bytes it came from, which the replica's log keeps.
+
+    >>> d = Delta(agent="yumi", seq=1, time_ns=5, graph="https://w3id.org/pmk-net/world/w/graph/yumi",
+    ...           add=decode_triples([["http://a/s", "http://a/p", 0.5]], "add"))
+    >>> k = KeyedDelta.from_msgpack(d.to_msgpack())
+    >>> k.add_keys, k.add == d.add, k.to_delta() == d
+    ((('http://a/s', 'http://a/p', '\\x020.5'),), True, True)
+    """
+
+    agent: str
+    seq: int
+    time_ns: int
+    graph: str
+    add_keys: tuple[tuple[str, str, str], ...] = ()
+    remove_keys: tuple[tuple[str, str, str], ...] = ()
+    source: Source | None = None
+    payload: bytes = field(default=b"", compare=False, repr=False)
+    wire: tuple[Any, Any] = field(default=((), ()), compare=False, repr=False)  # add, remove as sent
+
+    @classmethod
+    def from_msgpack(cls, payload: bytes, *, limit: int = MAX_PAYLOAD) -> "KeyedDelta":
+        msg = unpack(payload, limit=limit)
+        if type(msg.get("v")) is not int or msg.get("v") != PROTOCOL_VERSION:
+            raise UnsupportedVersion(msg.get("v"), PROTOCOL_VERSION)
+        graph = _field(msg, "graph", str, "the writer's graph IRI")
+        intern_iri(graph, "graph")
+        agent, seq = _agent(msg), _uint(msg, "seq", "a sequence number", 1)
+        time_ns = _uint(msg, "time_ns", "a time in ns")
+        add, remove = msg.get("add", []), msg.get("remove", [])
+        add_keys = tuple(decode_keyed_triples(add, "add"))
+        remove_keys = tuple(decode_keyed_triples(remove, "remove"))
+        source = msg.get("source")
+        return cls(agent=agent, seq=seq, time_ns=time_ns, graph=graph, add_keys=add_keys, remove_keys=remove_keys,
+                   source=None if source is None else Source.from_wire(source), payload=bytes(payload),
+                   wire=(add, remove))
+
+    @cached_property
+    def add(self) -> tuple[Triple, ...]:
+        return decode_triples(self.wire[0], "add")
+
+    @cached_property
+    def remove(self) -> tuple[Triple, ...]:
+        return decode_triples(self.wire[1], "remove")
+
+    def to_delta(self) -> Delta:
+        return Delta(agent=self.agent, seq=self.seq, time_ns=self.time_ns, graph=self.graph, add=self.add,
+                     remove=self.remove, source=self.source)
+
+
+@dataclass(frozen=True, kw_only=True)
 class Digest:
     agent: str
     time_ns: int
@@ -207,7 +264,7 @@ def _snapshot_fields(payload: bytes, decode: Any) -> dict[str, Any]:
     times: dict[str, tuple[int, ...]] = {}
     for g, ts in (msg.get("times") or {}).items():
         if g in graphs and isinstance(ts, list) and len(ts) == len(graphs[g]) \
-                and all(isinstance(t, int) and not isinstance(t, bool) for t in ts):
+                and set(map(type, ts)) <= _INT_ONLY:  # ints, no bool (a C-level pass)
             times[g] = tuple(ts)
     return {"agent": _agent(msg), "vv": _vv(msg.get("vv")), "graphs": graphs, "times": times}
 
