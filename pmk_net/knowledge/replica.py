@@ -147,12 +147,13 @@ class Replica:
         ``raw``, the bytes it was decoded from, is what the log keeps. A :class:`KeyedDelta`
         (decoded to term keys: the agent's receive path) is applied from its keys."""
         self.check(delta)
-        ws = self.state(delta.agent)
-        if delta.agent == self.agent:
+        if delta.agent == self.agent:  # (no state made for it: a refused delta changes nothing)
+            log = self.writers[self.agent].log if self.agent in self.writers else {}
             mine = delta.to_delta() if type(delta) is KeyedDelta else delta
-            if delta.seq in ws.log and _as_delta(ws.log[delta.seq]) == mine:
+            if delta.seq in log and _as_delta(log[delta.seq]) == mine:
                 return Offer("duplicate")
             raise Impersonation(f"a delta of {self.agent} (seq {delta.seq}) that {self.agent} did not write")
+        ws = self.state(delta.agent)
         if delta.seq <= ws.seq or delta.seq in ws.held:
             return Offer("duplicate", gap=self._gap(ws))
         if delta.seq > ws.seq + MAX_AHEAD:
