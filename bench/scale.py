@@ -317,7 +317,7 @@ def late_joiner(n: int) -> None:
         Replica(W, "late", functional=func).load_snapshot(s)
 
     ld = best(load, 1)
-    kdec = best(lambda: KeyedSnapshot.from_msgpack(snap), 1)
+    kdec = best(lambda: KeyedSnapshot.from_msgpack(snap))  # best of 3, as the baseline
     ks = KeyedSnapshot.from_msgpack(snap)
 
     def kload():
@@ -325,8 +325,15 @@ def late_joiner(n: int) -> None:
         r.load_snapshot(ks)
         return r
 
-    kld = best(kload, 1)
+    kld = best(kload)
     assert kload().hashes() == writer.hashes()
+    from pmk_net.knowledge.merged import MergedView
+    bulk = MergedView.load  # the same load with the merged view taking the triples one by one (before)
+    MergedView.load = lambda self, w, new, now: self.apply(w, [], list(new.items()), now)
+    try:
+        one = best(kload)
+    finally:
+        MergedView.load = bulk
     print(f"\n## late joiner in-process, {n} triples ({len(snap) / 1e6:.1f} MB snapshot)")
     print(f"pyoxigraph bulk_load of the same N-Triples (baseline) {base * 1000:8.0f} ms  1.00x")
     print(f"snapshot encode at the holder                           {enc * 1000:8.0f} ms  {enc / base:.2f}x")
@@ -336,6 +343,7 @@ def late_joiner(n: int) -> None:
     print(f"keyed decode at the joiner (KeyedSnapshot)              {kdec * 1000:8.0f} ms  {kdec / base:.2f}x")
     print(f"Replica.load_snapshot of the keyed one                  {kld * 1000:8.0f} ms  {kld / base:.2f}x")
     print(f"keyed decode + load (the agent's path)                  {(kdec + kld) * 1000:8.0f} ms  {(kdec + kld) / base:.2f}x")
+    print(f"  load with the merged view one triple at a time (before) {one * 1000:8.0f} ms  {one / base:.2f}x")
 
 
 # --- rebuild of a long recording ---------------------------------------------------------------
