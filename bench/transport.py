@@ -35,7 +35,7 @@ from pmk_net.agent.runtime import Agent
 from pmk_net.knowledge.replica import Replica
 from pmk_net.transport.client import Client
 from pmk_net.transport.config import ZenohOptions, free_port as _free_port, zenoh_config
-from pmk_net.transport.link import settle
+from pmk_net.transport.link import delta_publisher, delta_subscriber, settle, undeclare_all
 from pmk_net.vocab import PMK, individual
 from pmk_net.transport import keys
 from pmk_net.wire import KeyedDelta, KeyedSnapshot
@@ -43,6 +43,7 @@ from pmk_net.wire import KeyedDelta, KeyedSnapshot
 WORLD = "bench"
 RAW_KEY = "bench/raw/latency"
 RAW_Q = "bench/raw/query"
+ADV_KEY = "bench/raw/advanced"
 BENCH_T = URIRef("https://w3id.org/pmk-net/pmk#benchSentNs")
 BENCH_KEY = str(BENCH_T)
 
@@ -55,7 +56,7 @@ def _pct(xs: list[float], q: float) -> float:
 
 # --- the child: agent B, raw subscriber, raw queryable ------------------------------------
 def child(connect: str, n: int, split: bool = False) -> None:
-    raw_lat, hop_lat, pmk_lat = [], [], []
+    raw_lat, hop_lat, pmk_lat, adv_lat = [], [], [], []
     arrived: list[tuple[int, bytes]] = []  # --split: each delta's sample at a raw subscriber of its key
     applied: dict[int, int] = {}  # --split: seq -> when B's observer saw it applied
     done_raw, done_pmk = threading.Event(), threading.Event()
@@ -74,6 +75,9 @@ def child(connect: str, n: int, split: bool = False) -> None:
 
     threading.Thread(target=hop_loop, daemon=True).start()
 
+    def on_adv(sample: zenoh.Sample) -> None:  # zenoh's advanced pub/sub, as the deltas use it
+        adv_lat.append(time.time_ns() - int.from_bytes(sample.payload.to_bytes()[:8], "big"))
+
     def on_query(q: zenoh.Query) -> None:
         with q:
             q.reply(RAW_Q, b"x" * 200)
@@ -82,6 +86,7 @@ def child(connect: str, n: int, split: bool = False) -> None:
     with zenoh.open(zenoh_config(opts)) as z, Agent(WORLD, "bee", opts) as bee:
         z.declare_subscriber(RAW_KEY, zenoh.handlers.Callback(on_raw, indirect=False))
         z.declare_queryable(RAW_Q, zenoh.handlers.Callback(on_query, indirect=False))
+        adv = delta_subscriber(z, ADV_KEY, on_adv)
 
         def on_delta(delta) -> None:
             now = time.time_ns()
@@ -108,8 +113,9 @@ def child(connect: str, n: int, split: bool = False) -> None:
             if sent and d.seq in applied:
                 to_b.append(t - sent[0])
                 in_b.append(applied[d.seq] - t)
-        print(json.dumps({"raw": raw_lat, "hop": hop_lat, "pmk": pmk_lat, "to_b": to_b, "in_b": in_b}), flush=True)
+        print(json.dumps({"raw": raw_lat, "hop": hop_lat, "pmk": pmk_lat, "adv": adv_lat, "to_b": to_b, "in_b": in_b}), flush=True)
         sys.stdin.readline()  # stay up for the query round trips until the parent is done
+        undeclare_all(adv)
 
 
 # --- the parent ------------------------------------------------------------------------------
@@ -120,6 +126,12 @@ def latency(n: int, z: zenoh.Session, ant: Agent, gap_s: float) -> None:
     for _ in range(n):
         pub.put(time.time_ns().to_bytes(8, "big") + pad)
         time.sleep(gap_s)  # spacing: measure latency, not a queue
+    adv = delta_publisher(z, ADV_KEY)  # the deltas' publisher: advanced, with its cache and heartbeats
+    time.sleep(0.5)  # its subscriber's discovery
+    for _ in range(n):
+        adv.put(time.time_ns().to_bytes(8, "big") + pad)
+        time.sleep(gap_s)
+    adv.undeclare()
     subj = URIRef(individual(WORLD, "probe"))
     for _ in range(n):
         t0 = time.time_ns()
@@ -225,6 +237,9 @@ def report(lat: dict, rts: dict, catch: list[dict], ns: argparse.Namespace) -> N
     raw50, raw99 = _pct(lat["raw"], 0.5), _pct(lat["raw"], 0.99)
     p50, p99 = _pct(lat["pmk"], 0.5), _pct(lat["pmk"], 0.99)
     print(f"raw zenoh put -> callback                   {us(raw50):8.1f} {us(raw99):8.1f}")
+    a50, a99 = _pct(lat["adv"], 0.5), _pct(lat["adv"], 0.99)
+    print(f"advanced put -> callback (as deltas use it) {us(a50):8.1f} {us(a99):8.1f}   "
+          f"{a50 / raw50:.2f}x / {a99 / raw99:.2f}x  ({len(lat['adv'])} of {ns.n})")
     h50, h99 = _pct(lat["hop"], 0.5), _pct(lat["hop"], 0.99)
     print(f"raw put -> callback -> queue -> loop thread {us(h50):8.1f} {us(h99):8.1f}   "
           f"{h50 / raw50:.2f}x / {h99 / raw99:.2f}x")
