@@ -182,6 +182,9 @@ def catch_up(triples: int, opts: ZenohOptions, z: zenoh.Session) -> dict[str, fl
         t0 = time.perf_counter()
         ox.Store().bulk_load(text, ox.RdfFormat.N_TRIPLES)
         bulk = time.perf_counter() - t0
+        t0 = time.perf_counter()  # an agent's own start, in a world where no one answers (its fixed cost)
+        with Agent(f"{world}empty", "late", opts, join_timeout=60, join_wait=0.0):
+            start = time.perf_counter() - t0
         t0 = time.perf_counter()
         with Agent(world, "late", opts, join_timeout=60) as late:
             late.wait_for(lambda r: r.vv() == target.vv, timeout=300)
@@ -189,7 +192,7 @@ def catch_up(triples: int, opts: ZenohOptions, z: zenoh.Session) -> dict[str, fl
             assert late.digest().hashes == target.hashes
     return {"triples": triples, "deltas": target.vv["writer"], "snapshot_bytes": len(snap),
             "late_joiner_s": took, "raw_get_same_bytes_s": raw, "local_decode_load_s": decode_load,
-            "oxigraph_bulk_load_s": bulk}
+            "oxigraph_bulk_load_s": bulk, "start_empty_s": start}
 
 
 def main() -> None:
@@ -264,6 +267,7 @@ def report(lat: dict, rts: dict, catch: list[dict], ns: argparse.Namespace) -> N
               f"{c['late_joiner_s'] / c['local_decode_load_s']:.2f}x | {c['oxigraph_bulk_load_s']:21.3f}  "
               f"{c['late_joiner_s'] / c['oxigraph_bulk_load_s']:13.1f}x  "
               f"{c['local_decode_load_s'] / c['oxigraph_bulk_load_s']:15.1f}x")
+        print(f"{'':>15} an agent's start in an empty world (no snapshot to load): {c['start_empty_s']:.2f} s")
 
 
 if __name__ == "__main__":
