@@ -35,14 +35,17 @@ from pmk_net.agent.runtime import Agent
 from pmk_net.knowledge.replica import Replica
 from pmk_net.transport.client import Client
 from pmk_net.transport.config import ZenohOptions, free_port as _free_port, zenoh_config
-from pmk_net.transport.link import settle
+from pmk_net.transport.link import delta_publisher, delta_subscriber, settle, undeclare_all
 from pmk_net.vocab import PMK, individual
-from pmk_net.wire import KeyedSnapshot
+from pmk_net.transport import keys
+from pmk_net.wire import KeyedDelta, KeyedSnapshot
 
 WORLD = "bench"
 RAW_KEY = "bench/raw/latency"
 RAW_Q = "bench/raw/query"
+ADV_KEY = "bench/raw/advanced"
 BENCH_T = URIRef("https://w3id.org/pmk-net/pmk#benchSentNs")
+BENCH_KEY = str(BENCH_T)
 
 
 
@@ -52,8 +55,10 @@ def _pct(xs: list[float], q: float) -> float:
 
 
 # --- the child: agent B, raw subscriber, raw queryable ------------------------------------
-def child(connect: str, n: int) -> None:
-    raw_lat, hop_lat, pmk_lat = [], [], []
+def child(connect: str, n: int, split: bool = False) -> None:
+    raw_lat, hop_lat, pmk_lat, adv_lat = [], [], [], []
+    arrived: list[tuple[int, bytes]] = []  # --split: each delta's sample at a raw subscriber of its key
+    applied: dict[int, int] = {}  # --split: seq -> when B's observer saw it applied
     done_raw, done_pmk = threading.Event(), threading.Event()
     hops: queue.SimpleQueue = queue.SimpleQueue()
 
@@ -70,6 +75,9 @@ def child(connect: str, n: int) -> None:
 
     threading.Thread(target=hop_loop, daemon=True).start()
 
+    def on_adv(sample: zenoh.Sample) -> None:  # zenoh's advanced pub/sub, as the deltas use it
+        adv_lat.append(time.time_ns() - int.from_bytes(sample.payload.to_bytes()[:8], "big"))
+
     def on_query(q: zenoh.Query) -> None:
         with q:
             q.reply(RAW_Q, b"x" * 200)
@@ -78,20 +86,36 @@ def child(connect: str, n: int) -> None:
     with zenoh.open(zenoh_config(opts)) as z, Agent(WORLD, "bee", opts) as bee:
         z.declare_subscriber(RAW_KEY, zenoh.handlers.Callback(on_raw, indirect=False))
         z.declare_queryable(RAW_Q, zenoh.handlers.Callback(on_query, indirect=False))
+        adv = delta_subscriber(z, ADV_KEY, on_adv)
 
         def on_delta(delta) -> None:
-            for s, p, o in delta.add:
-                if p == BENCH_T:
-                    pmk_lat.append(time.time_ns() - int(o))
+            now = time.time_ns()
+            # a received delta is a KeyedDelta (issue 16): its send time read from the key
+            # ("\x03" + the integer's digits) — the observer's own reading, no rdflib term made
+            for s, p, o in getattr(delta, "add_keys", ()):
+                if p == BENCH_KEY:
+                    pmk_lat.append(now - int(o[1:]))
+                    applied[delta.seq] = now
             if len(pmk_lat) >= n:
                 done_pmk.set()
 
         bee.observe(on_delta)
+        if split:
+            z.declare_subscriber(keys.delta(WORLD, "ant"), zenoh.handlers.Callback(
+                lambda sample: arrived.append((time.time_ns(), sample.payload.to_bytes())), indirect=False))
         print(json.dumps({"ready": True}), flush=True)
         done_raw.wait(120)
         done_pmk.wait(120)
-        print(json.dumps({"raw": raw_lat, "hop": hop_lat, "pmk": pmk_lat}), flush=True)
+        to_b, in_b = [], []
+        for t, payload in arrived:  # sent (the probe's value) -> at B's zenoh -> applied in B
+            d = KeyedDelta.from_msgpack(payload)
+            sent = [int(o[1:]) for _, p, o in d.add_keys if p == BENCH_KEY]
+            if sent and d.seq in applied:
+                to_b.append(t - sent[0])
+                in_b.append(applied[d.seq] - t)
+        print(json.dumps({"raw": raw_lat, "hop": hop_lat, "pmk": pmk_lat, "adv": adv_lat, "to_b": to_b, "in_b": in_b}), flush=True)
         sys.stdin.readline()  # stay up for the query round trips until the parent is done
+        undeclare_all(adv)
 
 
 # --- the parent ------------------------------------------------------------------------------
@@ -102,6 +126,12 @@ def latency(n: int, z: zenoh.Session, ant: Agent, gap_s: float) -> None:
     for _ in range(n):
         pub.put(time.time_ns().to_bytes(8, "big") + pad)
         time.sleep(gap_s)  # spacing: measure latency, not a queue
+    adv = delta_publisher(z, ADV_KEY)  # the deltas' publisher: advanced, with its cache and heartbeats
+    time.sleep(0.5)  # its subscriber's discovery
+    for _ in range(n):
+        adv.put(time.time_ns().to_bytes(8, "big") + pad)
+        time.sleep(gap_s)
+    adv.undeclare()
     subj = URIRef(individual(WORLD, "probe"))
     for _ in range(n):
         t0 = time.time_ns()
@@ -152,6 +182,9 @@ def catch_up(triples: int, opts: ZenohOptions, z: zenoh.Session) -> dict[str, fl
         t0 = time.perf_counter()
         ox.Store().bulk_load(text, ox.RdfFormat.N_TRIPLES)
         bulk = time.perf_counter() - t0
+        t0 = time.perf_counter()  # an agent's own start, in a world where no one answers (its fixed cost)
+        with Agent(f"{world}empty", "late", opts, join_timeout=60, join_wait=0.0):
+            start = time.perf_counter() - t0
         t0 = time.perf_counter()
         with Agent(world, "late", opts, join_timeout=60) as late:
             late.wait_for(lambda r: r.vv() == target.vv, timeout=300)
@@ -159,7 +192,7 @@ def catch_up(triples: int, opts: ZenohOptions, z: zenoh.Session) -> dict[str, fl
             assert late.digest().hashes == target.hashes
     return {"triples": triples, "deltas": target.vv["writer"], "snapshot_bytes": len(snap),
             "late_joiner_s": took, "raw_get_same_bytes_s": raw, "local_decode_load_s": decode_load,
-            "oxigraph_bulk_load_s": bulk}
+            "oxigraph_bulk_load_s": bulk, "start_empty_s": start}
 
 
 def main() -> None:
@@ -169,14 +202,17 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=2000)
     ap.add_argument("--gap-ms", type=float, default=1.0)
     ap.add_argument("--catchup", default="10000,100000")
+    ap.add_argument("--split", action="store_true",
+                    help="also time each delta at a raw subscriber of its key in B: sender side / receiver side")
     ns = ap.parse_args()
     if ns.role == "child":
-        child(ns.connect, ns.n)
+        child(ns.connect, ns.n, ns.split)
         return
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
     opts = ZenohOptions(connect=(endpoint,))
     with zenoh.open(zenoh_config(ZenohOptions(listen=(endpoint,)))) as z:
-        proc = subprocess.Popen([sys.executable, __file__, "--role", "child", "--connect", endpoint, "--n", str(ns.n)],
+        proc = subprocess.Popen([sys.executable, __file__, "--role", "child", "--connect", endpoint, "--n", str(ns.n)]
+                                + (["--split"] if ns.split else []),
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         try:
             assert json.loads(proc.stdout.readline())["ready"]
@@ -204,11 +240,19 @@ def report(lat: dict, rts: dict, catch: list[dict], ns: argparse.Namespace) -> N
     raw50, raw99 = _pct(lat["raw"], 0.5), _pct(lat["raw"], 0.99)
     p50, p99 = _pct(lat["pmk"], 0.5), _pct(lat["pmk"], 0.99)
     print(f"raw zenoh put -> callback                   {us(raw50):8.1f} {us(raw99):8.1f}")
+    a50, a99 = _pct(lat["adv"], 0.5), _pct(lat["adv"], 0.99)
+    print(f"advanced put -> callback (as deltas use it) {us(a50):8.1f} {us(a99):8.1f}   "
+          f"{a50 / raw50:.2f}x / {a99 / raw99:.2f}x  ({len(lat['adv'])} of {ns.n})")
     h50, h99 = _pct(lat["hop"], 0.5), _pct(lat["hop"], 0.99)
     print(f"raw put -> callback -> queue -> loop thread {us(h50):8.1f} {us(h99):8.1f}   "
           f"{h50 / raw50:.2f}x / {h99 / raw99:.2f}x")
     print(f"assert_facts in A -> applied in B           {us(p50):8.1f} {us(p99):8.1f}   "
           f"{p50 / raw50:.2f}x / {p99 / raw99:.2f}x")
+    if lat.get("to_b"):
+        for label, xs in (("  of which A -> B's zenoh (raw sub on key)", lat["to_b"]),
+                          ("  of which B's zenoh -> applied in B    ", lat["in_b"])):
+            a, b = _pct(xs, 0.5), _pct(xs, 0.99)
+            print(f"{label}     {us(a):8.1f} {us(b):8.1f}   {a / raw50:.2f}x / {b / raw99:.2f}x")
     print(f"\nquery round trip, {len(rts['raw get'])} each, µs             p50      p99   ratio p50/p99")
     r50, r99 = _pct(rts["raw get"], 0.5), _pct(rts["raw get"], 0.99)
     for name, xs in rts.items():
@@ -223,6 +267,7 @@ def report(lat: dict, rts: dict, catch: list[dict], ns: argparse.Namespace) -> N
               f"{c['late_joiner_s'] / c['local_decode_load_s']:.2f}x | {c['oxigraph_bulk_load_s']:21.3f}  "
               f"{c['late_joiner_s'] / c['oxigraph_bulk_load_s']:13.1f}x  "
               f"{c['local_decode_load_s'] / c['oxigraph_bulk_load_s']:15.1f}x")
+        print(f"{'':>15} an agent's start in an empty world (no snapshot to load): {c['start_empty_s']:.2f} s")
 
 
 if __name__ == "__main__":

@@ -44,8 +44,9 @@ class MergedView:
         self._dirty: set[int] = set()
         self._release: list[int] = []  # packed triples that :meth:`remove` let go, at the next flush
         #: when not None, every triple that enters (+1) or leaves (-1) the merged graph, in
-        #: order, for a copy of the view kept elsewhere (the agent's query process)
-        self.changes: list[tuple[int, Triple]] | None = None
+        #: order, as its terms' keys (:mod:`.terms`: no rdflib term made on the loop), for a
+        #: copy of the view kept elsewhere (the agent's query process)
+        self.changes: list[tuple[int, tuple[str, str, str]]] | None = None
         #: the views open on the graph as it was (:meth:`as_of`); while there is one, a change
         #: of the store is made under ``lock`` and noted in each
         self.views: list["AsOf"] = []
@@ -72,6 +73,69 @@ class MergedView:
         for k, t in add:
             add_one(writer, k, t)
         self.flush(time_ns)
+
+    def load(self, writer: str, new: dict[int, int], time_ns: int) -> None:
+        """:meth:`apply` of a writer that holds nothing in the view yet (a late joiner's
+        snapshot), in bulk: ``new`` is its whole graph (packed triple -> time, terms held by the
+        caller). The same view as adding them one by one — counts, candidates, store, history
+        and the notes for open views and the query process — without a call per triple."""
+        functional, count, candidates = self.functional_ids, self._count, self._candidates
+        fresh: list[int] = []  # enter the graph now, at their own time
+        times: list[int] = []
+        contested: set[int] = set()  # functional (s, p) that must be resolved one by one
+        won: list[int] = []  # functional (s, p) whose only candidate is this writer's
+        for k, t in new.items():
+            if (k >> BITS) & MASK in functional:
+                sp = k >> BITS
+                c = candidates.get(sp)
+                if c is None:
+                    candidates[sp] = (writer, k & MASK, t)
+                    won.append(sp)
+                else:
+                    if type(c) is tuple:
+                        candidates[sp] = {(c[0], c[1]): c[2], (writer, k & MASK): t}
+                    else:
+                        c[(writer, k & MASK)] = t
+                    contested.add(sp)
+                continue
+            n = count.get(k)
+            if n is None:
+                count[k] = 1
+                fresh.append(k)
+                times.append(t)
+            else:
+                count[k] = n + 1
+        spo = self.store.spo
+        for sp in won:
+            if sp in contested:
+                continue
+            po = spo.get(sp >> BITS)
+            if po is not None and sp & MASK in po:  # the store holds a value no candidate gave
+                contested.add(sp)
+                continue
+            fresh.append((sp << BITS) | candidates[sp][1])
+            times.append(time_ns)
+        self._show_many(fresh, times)
+        self._dirty |= contested
+        self.flush(time_ns)
+
+    def _show_many(self, ks: list[int], times: list[int]) -> None:
+        """:meth:`_show` of triples none of which is in the graph, each at its time."""
+        if not ks:
+            return
+        if self.views:
+            triples = [self.terms.triple(k) for k in ks]
+            with self.lock:
+                for v in self.views:
+                    for t in triples:
+                        v.noted(t)
+                self.store.add_packed(ks)
+        else:
+            self.store.add_packed(ks)
+        self.history.began_many(ks, times)
+        if self.changes is not None:
+            keys, two = self.terms.keys, 2 * BITS
+            self.changes += [(1, (keys[k >> two], keys[(k >> BITS) & MASK], keys[k & MASK])) for k in ks]
 
     def _add(self, writer: str, k: int, t: int) -> None:
         if (k >> BITS) & MASK in self.functional_ids:
@@ -154,8 +218,8 @@ class MergedView:
     def _show(self, k: int, time_ns: int) -> None:
         """A triple enters the merged graph: its history begins with it."""
         s, p, o = k >> (2 * BITS), (k >> BITS) & MASK, k & MASK
-        triple = self.terms.triple(k) if self.views or self.changes is not None else None
         if self.views:
+            triple = self.terms.triple(k)
             with self.lock:
                 for v in self.views:
                     v.noted(triple)
@@ -164,12 +228,13 @@ class MergedView:
             self.store.add_ids(s, p, o)
         self.history.began(k, time_ns)
         if self.changes is not None:
-            self.changes.append((1, triple))
+            keys = self.terms.keys
+            self.changes.append((1, (keys[s], keys[p], keys[o])))
 
     def _hide(self, k: int, time_ns: int) -> None:
         s, p, o = k >> (2 * BITS), (k >> BITS) & MASK, k & MASK
-        triple = self.terms.triple(k) if self.views or self.changes is not None else None
         if self.views:
+            triple = self.terms.triple(k)
             with self.lock:
                 for v in self.views:
                     v.noted(triple)
@@ -178,7 +243,8 @@ class MergedView:
             self.store.remove_ids(s, p, o)
         self.history.ended(k, time_ns)
         if self.changes is not None:
-            self.changes.append((-1, triple))
+            keys = self.terms.keys
+            self.changes.append((-1, (keys[s], keys[p], keys[o])))
 
     def _resolve(self, sp: int, time_ns: int) -> None:
         c = self._candidates.get(sp)

@@ -24,15 +24,19 @@ from rdflib import Dataset, Graph, URIRef
 from pmk_net.errors import ProtocolError, WrongWriter
 from pmk_net.knowledge.history import FactHistory
 from pmk_net.knowledge.merged import MergedView
-from pmk_net.knowledge.terms import BITS, MASK, Copied, canonical_key
+from pmk_net.knowledge.terms import BITS, MASK, Copied, canonical_key, key_hash
 from pmk_net.vocab import agent_of_graph, check_name, graph_iri
 from pmk_net.wire.codec import MOD, Triple, hex256, triple_hash
-from pmk_net.wire.messages import Delta, Digest, KeyedSnapshot, Snapshot, Source
+from pmk_net.wire.messages import Delta, Digest, KeyedDelta, KeyedSnapshot, Snapshot, Source
 
 __all__ = ["Replica", "Offer", "Impersonation", "WriterState", "MAX_AHEAD"]
 
 _sha256 = hashlib.sha256
 _TWO = 2 * BITS
+#: kind of a literal key -> what follows its lexical form in its §6 form: the decoder checks
+#: these lexical forms against xsd's (digits, signs, a point, an exponent, INF, NaN, true,
+#: false), so the form is the lexical quoted as it is (tests/property/test_keyed_snapshot.py)
+_TYPED_SUFFIX = {kind: canonical_key(kind)[1:] for kind in ("\x02", "\x03", "\x04")}
 
 #: a delta this far beyond a writer's applied seq is rejected: no gap that large is fetched
 MAX_AHEAD = 1_000_000
@@ -138,15 +142,18 @@ class Replica:
         if delta.graph != expected:
             raise WrongWriter(f"delta of {delta.agent} writes graph {delta.graph} (expected {expected})")
 
-    def offer(self, delta: Delta, raw: bytes | None = None) -> Offer:
+    def offer(self, delta: Delta | KeyedDelta, raw: bytes | None = None) -> Offer:
         """Apply ``delta`` if it is the writer's next, hold it if early, drop it if seen;
-        ``raw``, the bytes it was decoded from, is what the log keeps."""
+        ``raw``, the bytes it was decoded from, is what the log keeps. A :class:`KeyedDelta`
+        (decoded to term keys: the agent's receive path) is applied from its keys."""
         self.check(delta)
-        ws = self.state(delta.agent)
-        if delta.agent == self.agent:
-            if delta.seq in ws.log and _as_delta(ws.log[delta.seq]) == delta:
+        if delta.agent == self.agent:  # (no state made for it: a refused delta changes nothing)
+            log = self.writers[self.agent].log if self.agent in self.writers else {}
+            mine = delta.to_delta() if type(delta) is KeyedDelta else delta
+            if delta.seq in log and _as_delta(log[delta.seq]) == mine:
                 return Offer("duplicate")
             raise Impersonation(f"a delta of {self.agent} (seq {delta.seq}) that {self.agent} did not write")
+        ws = self.state(delta.agent)
         if delta.seq <= ws.seq or delta.seq in ws.held:
             return Offer("duplicate", gap=self._gap(ws))
         if delta.seq > ws.seq + MAX_AHEAD:
@@ -180,25 +187,31 @@ class Replica:
         if seq in ws.log:
             ws.log[seq] = raw
 
-    def _apply(self, ws: WriterState, delta: Delta, raw: bytes | None = None) -> None:
-        removed, added = [], []
+    def _apply(self, ws: WriterState, delta: Delta | KeyedDelta, raw: bytes | None = None) -> None:
+        removed: list[int] = []
+        added: list[tuple[int, int]] = []
         triples, h, terms, now = ws.triples, ws.hash, self.terms, delta.time_ns
-        find, functional = terms.find_triple, self.merged.functional_ids
-        for t in delta.remove:
-            k = find(t)
-            if k is not None and triples.pop(k, None) is not None:
-                h -= triple_hash(t)
-                removed.append(k)
-        for t in delta.add:
-            k = find(t)
-            if k is None or k not in triples:
-                k = terms.acquire_triple(t)
-                h += triple_hash(t)
-                added.append((k, now))
-            elif (k >> BITS) & MASK in functional and triples[k] != now:
-                # re-asserted: its time moves on, which decides functional properties
-                added.append((k, now))
-            triples[k] = now
+        functional = self.merged.functional_ids
+        if type(delta) is KeyedDelta:  # the receive path: from term keys, no rdflib term
+            h = self._changes_of_keys(triples, delta, removed, added, h)
+            raw = raw if raw is not None else delta.payload or None
+        else:
+            find = terms.find_triple
+            for t in delta.remove:
+                k = find(t)
+                if k is not None and triples.pop(k, None) is not None:
+                    h -= triple_hash(t)
+                    removed.append(k)
+            for t in delta.add:
+                k = find(t)
+                if k is None or k not in triples:
+                    k = terms.acquire_triple(t)
+                    h += triple_hash(t)
+                    added.append((k, now))
+                elif (k >> BITS) & MASK in functional and triples[k] != now:
+                    # re-asserted: its time moves on, which decides functional properties
+                    added.append((k, now))
+                triples[k] = now
         ws.hash = h % MOD
         ws.seq = delta.seq
         ws.log[delta.seq] = delta if raw is None else raw
@@ -213,6 +226,30 @@ class Replica:
             terms.release_triple(k)
         for observer in self.observers:
             observer(delta)
+
+    def _changes_of_keys(self, triples: dict[int, int], delta: KeyedDelta, removed: list[int],
+                         added: list[tuple[int, int]], h: int) -> int:
+        """:meth:`_apply`'s changes of a writer graph from a keyed delta (the same rules), the §6
+        hash from the keys; returns the hash moved on."""
+        ids, acquire, now, functional = self.terms.ids, self.terms.acquire_key, delta.time_ns, self.merged.functional_ids
+        for s, p, o in delta.remove_keys:
+            i, j, n = ids.get(s), ids.get(p), ids.get(o)
+            if i is not None and j is not None and n is not None:
+                k = (i << _TWO) | (j << BITS) | n
+                if triples.pop(k, None) is not None:
+                    h -= key_hash(s, p, o)
+                    removed.append(k)
+        for s, p, o in delta.add_keys:
+            i, j, n = ids.get(s), ids.get(p), ids.get(o)
+            k = (i << _TWO) | (j << BITS) | n if i is not None and j is not None and n is not None else None
+            if k is None or k not in triples:
+                k = (acquire(s) << _TWO) | (acquire(p) << BITS) | acquire(o)
+                h += key_hash(s, p, o)
+                added.append((k, now))
+            elif j in functional and triples[k] != now:
+                added.append((k, now))  # re-asserted: its time moves on
+            triples[k] = now
+        return h
 
     # --- log and snapshot -----------------------------------------------------------------
     def log(self, writer: str, start: int = 1, end: int | None = None) -> list[Delta]:
@@ -260,7 +297,7 @@ class Replica:
             g = graph_iri(self.world, writer)
             new_triples = snap.graphs.get(g, ())
             new_times = snap.times.get(g) or (0,) * len(new_triples)
-            replace(writer, ws, zip(new_triples, new_times))
+            replace(writer, ws, zip(new_triples, new_times), len(new_triples))
             ws.seq = seq
             ws.log_from = seq + 1
             if writer == self.agent:
@@ -268,7 +305,7 @@ class Replica:
             applied += self._drain(ws)
         return applied
 
-    def _replace(self, writer: str, ws: WriterState, target: Iterable[tuple[Triple, int]]) -> None:
+    def _replace(self, writer: str, ws: WriterState, target: Iterable[tuple[Triple, int]], size: int = 0) -> None:
         """``writer``'s graph becomes ``target`` (triple, time) — interned as it comes, no dict of
         rdflib triples built (their hashes run in Python); a triple given twice keeps its last time."""
         acquire, release = self.terms.acquire_triple, self.terms.release_triple
@@ -285,22 +322,33 @@ class Replica:
                 now = ti
         self._install(writer, ws, new, h, now)
 
-    def _replace_keys(self, writer: str, ws: WriterState, target: Iterable[tuple[tuple[str, str, str], int]]) -> None:
-        """:meth:`_replace` from term keys: each key interned once per load (a dict hit for the
-        terms seen before), the §6 hash of a triple from its keys' §6 forms (bit-identical to
-        ``triple_hash`` of its terms), no rdflib term made."""
+    def _replace_keys(self, writer: str, ws: WriterState, target: Iterable[tuple[tuple[str, str, str], int]],
+                      size: int = 0) -> None:
+        """:meth:`_replace` from term keys (``size`` of them, if known): each key interned once per
+        load (a dict hit for the terms seen before; a new one appended in place while the table
+        has no free ids and room for ``size`` more), the §6 hash of a triple from its keys' §6
+        forms (bit-identical to ``triple_hash`` of its terms), no rdflib term made."""
         terms = self.terms
-        ids, acquire_key, refs = terms.ids, terms.acquire_key, terms.refs
-        form: dict[str, str] = {}  # key -> its §6 form, for the keys met more than once
-        sha, frm = _sha256, form.get
+        ids, acquire_key, refs, keys = terms.ids, terms.acquire_key, terms.refs, terms.keys
+        append = terms.room(3 * size)  # new ids are len(keys), len(keys) + 1, ...
+        form: dict[str, str] = {}  # key -> its §6 form, for the IRIs (they repeat)
+        sha, frm, from_bytes, typed = _sha256, form.get, int.from_bytes, _TYPED_SUFFIX
         new: dict[int, int] = {}
         h = now = 0
+        last_s, i, cs = None, 0, ""
         for (s, p, o), ti in target:
-            i = ids.get(s)
-            if i is None:
-                i = acquire_key(s)
-            else:
+            if s == last_s:  # a snapshot lists a subject's triples together
                 refs[i] += 1
+            else:
+                i = ids.get(s)
+                if i is None:
+                    i = acquire_key(s)
+                else:
+                    refs[i] += 1
+                cs = frm(s)
+                if cs is None:
+                    cs = form[s] = canonical_key(s)
+                last_s = s
             j = ids.get(p)
             if j is None:
                 j = acquire_key(p)
@@ -308,25 +356,30 @@ class Replica:
                 refs[j] += 1
             n = ids.get(o)
             if n is None:
-                n = acquire_key(o)
+                if append:
+                    n = ids[o] = len(keys)
+                    keys.append(o)
+                    refs.append(1)
+                else:
+                    n = acquire_key(o)
             else:
                 refs[n] += 1
             k = (i << _TWO) | (j << BITS) | n
             if k in new:
                 refs[i] -= 1; refs[j] -= 1; refs[n] -= 1  # held once already (never the last)
             else:
-                cs = frm(s)
-                if cs is None:
-                    cs = form[s] = canonical_key(s)
                 cp = frm(p)
                 if cp is None:
                     cp = form[p] = canonical_key(p)
-                co = frm(o) if o[:1] > "\x06" else None  # an IRI object repeats; a literal rarely
-                if co is None:
-                    co = canonical_key(o)
-                    if o[:1] > "\x06":
-                        form[o] = co
-                h += int.from_bytes(sha(f"{cs} {cp} {co} .".encode()).digest(), "big")
+                kind = o[:1]
+                if kind > "\x06":  # an IRI object repeats; a literal rarely
+                    co = frm(o)
+                    if co is None:
+                        co = form[o] = canonical_key(o)
+                else:
+                    suffix = typed.get(kind)  # a number's or boolean's lexical form has nothing to escape
+                    co = '"' + o[1:] + suffix if suffix is not None else canonical_key(o)
+                h += from_bytes(sha(f"{cs} {cp} {co} .".encode()).digest(), "big")
             new[k] = ti
             if ti > now:
                 now = ti
@@ -336,6 +389,11 @@ class Replica:
         """``writer``'s graph becomes ``new`` (packed ids, each held once, -> time), hash ``h``."""
         release, functional = self.terms.release_triple, self.merged.functional_ids
         old = ws.triples
+        if not old:  # nothing of this writer's in the merged view: it takes the graph in bulk
+            ws.triples = new
+            ws.hash = h % MOD
+            self.merged.load(writer, new, now)
+            return
         removed = [k for k in old if k not in new]
         added = [(k, ti) for k, ti in new.items()
                  if k not in old or ((k >> BITS) & MASK in functional and old[k] != ti)]
@@ -363,5 +421,7 @@ class Replica:
         return g
 
 
-def _as_delta(entry: Delta | bytes) -> Delta:
-    return Delta.from_msgpack(entry) if isinstance(entry, bytes) else entry
+def _as_delta(entry: Delta | KeyedDelta | bytes) -> Delta:
+    if isinstance(entry, bytes):
+        return Delta.from_msgpack(entry)
+    return entry.to_delta() if type(entry) is KeyedDelta else entry

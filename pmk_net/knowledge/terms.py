@@ -21,6 +21,7 @@ tag), and :func:`canonical_key` gives the §6 form of a key without making the t
 
 from __future__ import annotations
 
+import hashlib
 from typing import Any
 
 from rdflib import Literal, URIRef
@@ -29,9 +30,10 @@ from rdflib.namespace import XSD
 from pmk_net.errors import BadTerm
 from pmk_net.wire.codec import float_lexical, intern_iri, number_literal
 
-__all__ = ["TermTable", "Copied", "key_of", "term_of", "text_of", "canonical_key", "BITS", "MASK", "pack",
+__all__ = ["TermTable", "Copied", "key_of", "term_of", "text_of", "canonical_key", "key_hash", "BITS", "MASK", "pack",
            "unpack"]
 
+_sha256 = hashlib.sha256
 _DOUBLE, _INTEGER, _BOOLEAN, _STRING = XSD.double, XSD.integer, XSD.boolean, XSD.string
 _KIND = {_DOUBLE: "\x02", _INTEGER: "\x03", _BOOLEAN: "\x04"}
 _DT_OF = {"\x02": _DOUBLE, "\x03": _INTEGER, "\x04": _BOOLEAN}
@@ -129,6 +131,19 @@ def canonical_key(key: str) -> str:
     return _quote(key[1:]) + _DT_TEXT[kind]
 
 
+def key_hash(s: str, p: str, o: str) -> int:
+    """``wire.codec.triple_hash`` of the triple of three keys, without making its terms.
+
+    >>> from rdflib import Literal, URIRef
+    >>> from pmk_net.wire.codec import triple_hash
+    >>> t = (URIRef("http://x/s"), URIRef("http://x/p"), Literal('say "hi"', lang="en"))
+    >>> key_hash(*map(key_of, t)) == triple_hash(t)
+    True
+    """
+    line = f"{canonical_key(s)} {canonical_key(p)} {canonical_key(o)} ."
+    return int.from_bytes(_sha256(line.encode("utf-8")).digest(), "big")
+
+
 class TermTable:
     """Key ↔ id for the terms in use, each with a count of its holders: a term whose count
     falls to zero is forgotten and its id given to the next new term (a long run of pose
@@ -174,6 +189,11 @@ class TermTable:
         if term is not None:
             self._keep(i, term)
         return i
+
+    def room(self, n: int) -> bool:
+        """True if ``n`` new terms would take the ids ``len(keys)`` on, in order (no freed id to
+        reuse, and under the cap): a bulk load may then append them itself."""
+        return not self._free and len(self.keys) + n <= _MASK + 1
 
     def release(self, i: int) -> None:
         """One holder fewer of id ``i``; at none the term is forgotten."""
