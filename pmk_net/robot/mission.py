@@ -7,6 +7,7 @@ where it must get the drink come from the task ontology (``pmk:performedBy``…)
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -25,6 +26,8 @@ from pmk_net.planning.tasks import Task, attribute
 from pmk_net.vocab import IOC, PMK, individual, short
 
 __all__ = ["Mission", "Outcome", "MAX_CORRECTIONS"]
+
+log = logging.getLogger(__name__)
 
 #: replans after a corrected reach, on top of the failures' own (each adds a fact: no loop)
 MAX_CORRECTIONS = 4
@@ -257,6 +260,9 @@ class Mission:
             return self._run()
         except PmkError as exc:
             return self.fail(f"{type(exc).__name__}: {exc}", 0, 0)
+        except Exception as exc:  # a bug of ours: still knowledge, so no other robot waits on us
+            log.exception("the mission ended on an error")
+            return self.fail(f"an internal error: {type(exc).__name__}: {exc}", 0, 0)
 
     def _run(self) -> Outcome:
         restarted = resume.seed_own(self)

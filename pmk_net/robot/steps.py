@@ -143,7 +143,7 @@ def push(x: Any, step: Step, sv: Survey) -> str:
     centre, half = sv.centres[loc], sv.halves.get(loc, 0.05)
     regions = (sv.constraints.get(o, {}).get("manipulation_regions") or [{}])
     height = regions[0].get("height") or (before.hi[2] - before.lo[2]) / 3
-    others = [pose_of(x.k, x) for x in sv.neighbours.get(o, [])]
+    others = [pose_of(x.k, n) for n in sv.neighbours.get(o, [])]
     pushes = ex.push_plans(before, surface, region_centre=centre, region_half=half,
                            height=float(height), others=others, toward=x.body.base[:2])
     # the planned arm first, then any other free arm PMK says reaches the obstacle; the
