@@ -39,6 +39,7 @@ from pmk_net.reasoning.reachmap import load_map
 from pmk_net.reasoning.regions import occupants, placed_regions
 from pmk_net.reasoning.scene import locate
 from pmk_net.reasoning.spatial import rows_of
+from pmk_net.reasoning.walls import box_frame, turn_about
 from pmk_net.vocab import PMK, local_id, short
 
 __all__ = ["RobotArm", "robot_arms", "reaches", "SPEC_GRASP", "SPEC_PLACE", "run_grasping",
@@ -190,9 +191,10 @@ def grasp_points(kb: Kb, artifact, box) -> list[tuple[str, list[tuple[float, flo
     return out or [("lateral", [(cx, cy, bottom + height / 2)])]
 
 
-def container_of(kb: Kb, loc, artifact) -> tuple[URIRef, np.ndarray, float] | None:
+def container_of(kb: Kb, loc, artifact) -> tuple[URIRef, np.ndarray, float, float] | None:
     """The open container ``artifact`` stands in (pmk:shape "openBox"): its IRI, perceived box
-    and wall thickness; None when it stands in none."""
+    (the axis-aligned bound), wall thickness and yaw (pmk:yaw, 0 when none); None when it stands
+    in none."""
     i = loc.index().get(artifact)
     if i is None:
         return None
@@ -203,7 +205,7 @@ def container_of(kb: Kb, loc, artifact) -> tuple[URIRef, np.ndarray, float] | No
         if iri == artifact or kb.text(iri, PMK.shape) != "openBox":
             continue
         if b[0] < cx < b[3] and b[1] < cy < b[4] and b[2] - 0.02 <= a[2] < b[5]:
-            return iri, b, kb.number(iri, PMK.wallThickness) or 0.01
+            return iri, b, kb.number(iri, PMK.wallThickness) or 0.01, kb.number(iri, PMK.yaw) or 0.0
     return None
 
 
@@ -215,11 +217,13 @@ def _hits_walls(q, box: np.ndarray, wall: float, r: float) -> bool:
     return not inside
 
 
-def clear_of_walls(ra: RobotArm, kb: Kb, point, box: np.ndarray, wall: float) -> tuple[float, float] | None:
+def clear_of_walls(ra: RobotArm, kb: Kb, point, box: np.ndarray, wall: float,
+                   yaw: float = 0.0) -> tuple[float, float] | None:
     """A lateral approach to ``point`` (heading, tilt in rad) whose hand (:data:`HAND`), at the
     pre-grasp and at the grasp, stays out of the walls of the open ``box``; None when no heading
     of the world's (and of the agent's retries) keeps it clear. The arm alone (its map) may
-    reach the point: this is the container's share of "reaches".
+    reach the point: this is the container's share of "reaches". A box turned ``yaw`` is
+    checked in its own frame (:func:`box_frame`), the heading given back in the world's.
 
     >>> import numpy as np
     >>> ra = RobotArm(URIRef("urn:r"), URIRef("urn:a"), "left", (0.0, 0.0, 0.765, math.pi / 2))
@@ -230,6 +234,16 @@ def clear_of_walls(ra: RobotArm, kb: Kb, point, box: np.ndarray, wall: float) ->
     True
     >>> clear_of_walls(ra, kb, (-0.195, 0.285, 0.855), box, 0.01)             # its inner corner
     """
+    if abs(yaw) > 1e-6:
+        local, t = box_frame(box, yaw)
+        if abs(t) > 1e-6:
+            cx, cy = (local[0] + local[3]) / 2, (local[1] + local[4]) / 2
+            turn = turn_about(cx, cy, -t)
+            rx, ry = turn(ra.pose[0], ra.pose[1])
+            moved = RobotArm(ra.robot, ra.arm, ra.side, (rx, ry, ra.pose[2], ra.pose[3] - t))
+            found = clear_of_walls(moved, kb, (*turn(point[0], point[1]), point[2]), local, wall)
+            return None if found is None else (found[0] + t, found[1])
+        box = local
     length, r = HAND
     mx, my = kb.number(ra.arm, PMK.mountX) or 0.0, kb.number(ra.arm, PMK.mountY) or 0.0
     c, s_ = math.cos(ra.pose[3]), math.sin(ra.pose[3])
@@ -248,7 +262,7 @@ def clear_of_walls(ra: RobotArm, kb: Kb, point, box: np.ndarray, wall: float) ->
 
 
 def container_move(kb: Kb, arms: list[RobotArm], point, box: np.ndarray, wall: float,
-                   steps=(0.05, 0.10, 0.15)) -> tuple[str, RobotArm] | None:
+                   steps=(0.05, 0.10, 0.15), yaw: float = 0.0) -> tuple[str, RobotArm] | None:
     """How the open ``box``, the drink at ``point`` in it, would have to move for an arm of
     ``arms`` to take the drink by a lateral grasp clear of the walls (the map, then
     :func:`clear_of_walls`): a slide of up to 15 cm in eight directions, the shortest first, or
@@ -268,7 +282,7 @@ def container_move(kb: Kb, arms: list[RobotArm], point, box: np.ndarray, wall: f
                           (cx + c * rx - s_ * ry, cy + s_ * rx + c * ry, point[2]), box))
     for how, p, moved in moves:
         for ra in arms:
-            if reaches(kb, ra, p, "lateral")[0] and clear_of_walls(ra, kb, p, moved, wall) is not None:
+            if reaches(kb, ra, p, "lateral")[0] and clear_of_walls(ra, kb, p, moved, wall, yaw) is not None:
                 return how, ra
     return None
 
@@ -294,7 +308,7 @@ def run_grasping(ctx, kb: Kb, args: dict) -> Answer:
                 ok, ws, why = reaches(kb, ra, pt, kind)
                 region = region or ws
                 if ok and kind == "lateral" and inside is not None:
-                    way = clear_of_walls(ra, kb, pt, inside[1], inside[2])
+                    way = clear_of_walls(ra, kb, pt, inside[1], inside[2], inside[3])
                     ok = way is not None
                     why += (f"; the hand clears {kb.name(inside[0])}'s walls heading {math.degrees(way[0]):.0f} deg, "
                             f"tilted {math.degrees(way[1]):.0f} deg down" if ok else
@@ -309,7 +323,7 @@ def run_grasping(ctx, kb: Kb, args: dict) -> Answer:
                             "workspace_region": None if region is None else str(region),
                             "approaches": took})
     if not answers and inside is not None and ways[0][0] == "lateral":
-        move = container_move(kb, robot_arms(kb, args["robot"]), ways[0][1][0], inside[1], inside[2])
+        move = container_move(kb, robot_arms(kb, args["robot"]), ways[0][1][0], inside[1], inside[2], yaw=inside[3])
         lines.append(f"no arm takes {kb.name(art)} clear of {kb.name(inside[0])}'s walls; " + (
             f"with {kb.name(inside[0])} {move[0]} the {kb.name(move[1].arm)} would (moving the container "
             "is not yet a plan step)" if move else "no slide of it up to 15 cm nor turn of it would help"))
