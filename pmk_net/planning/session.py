@@ -12,13 +12,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from pmk_net.errors import MissingFact
+from pmk_net.errors import MissingFact, NoPlan
 from pmk_net.planning.inquiry import Inquiry
 from pmk_net.planning.model import Goal, Plan
 from pmk_net.planning.situation import Survey, survey
 from pmk_net.planning.solve import plan
 from pmk_net.planning.tasks import Scope, Task
-from pmk_net.vocab import world_ns
+from pmk_net.planning.turn import TurnFirst
+from pmk_net.vocab import short, world_ns
 
 __all__ = ["Session", "prepare", "instances", "goal_of", "choose_target"]
 
@@ -92,5 +93,14 @@ def prepare(ask: Callable[[str, dict], Any], task: Task, *, world: str, robot: s
         customer = (instances(inq, world, scope.destination) or [scope.destination])[0]
     situation, sv = survey(inq, robot=robot, target=targets[0], mobile=scope.mobile,
                            customer=customer, place=place)
-    found = plan(situation, goal, scope.functions, search)
+    try:
+        found = plan(situation, goal, scope.functions, search)
+    except NoPlan as exc:
+        if sv.turn is None:
+            raise
+        # no arm takes the target where its container stands; PMK says how the container would
+        # have to turn for one to: the mission turns it, looks again and plans afresh
+        raise TurnFirst(exc.goal, f"{exc.reason}; PMK: with {sv.turn.container} turned "
+                                  f"{sv.turn.degrees:+.0f} deg the {short(sv.turn.arm)} would",
+                        sv.turn) from None
     return Session(task, scope, targets[0], goal, found, sv, inq)

@@ -20,6 +20,7 @@ from typing import Iterable
 from pmk_net.errors import MissingFact
 from pmk_net.planning.inquiry import Inquiry
 from pmk_net.planning.model import APPROACHES, Arm, Location, Robot, Situation
+from pmk_net.planning.turn import ContainerTurn, wanted_turn
 
 __all__ = ["Survey", "survey", "base_place", "station", "spot", "interior"]
 
@@ -61,6 +62,7 @@ class Survey:
     halves: dict[str, float] = field(default_factory=dict)          # region -> half its side
     neighbours: dict[str, list[str]] = field(default_factory=dict)  # artifact -> others on its surface
     points: dict[str, dict[str, list]] = field(default_factory=dict)  # arm -> region -> where it places
+    turn: ContainerTurn | None = None   # how the target's container would have to turn for an arm to take it
 
     def note_region(self, ans: dict) -> None:
         region = ans["region"]
@@ -186,6 +188,8 @@ def survey(inq: Inquiry, *, robot: str, target: str, mobile: bool = False,
         inq.step = f"3. which arm reaches {target}"
         grasp_arms = {a["arm"] for a in inq("robot-reachability-grasping", artifact=target,
                                             robot=robot) if a.get("arm") in arms}
+        said = inq.transcript[-1]
+        sv.turn = wanted_turn(target, said.answers, said.explanation)
     inq.step = f"4. where {target} can be placed"
     target_regions = _regions(inq, sv, target)
     # what an arm of this robot holds, other than the target, must be put somewhere too

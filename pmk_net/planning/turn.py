@@ -24,8 +24,12 @@ True
 from __future__ import annotations
 
 import math
+import re
+from dataclasses import dataclass
 
-__all__ = ["turn_pushes", "GAP", "INNER", "END", "CLEAR"]
+from pmk_net.errors import NoPlan
+
+__all__ = ["turn_pushes", "GAP", "INNER", "END", "CLEAR", "ContainerTurn", "wanted_turn", "TurnFirst"]
 
 #: how far outside a wall an outside push's contact lies, and the fingers' clearance from the
 #: inner face on an inside push (m)
@@ -70,3 +74,47 @@ def turn_pushes(centre, yaw: float, half: float, wall: float, angle: float, base
                 pair.append((c, d))
         out += pair
     return out
+
+
+#: PMK's sentence (reasoning.reach.run_grasping) when no arm takes a drink in its container and a
+#: turn of the container about its centre would let one
+_TURN = re.compile(r"with (\S+) turned ([+-]\d+) deg about its centre the (\S+) would")
+
+
+@dataclass(frozen=True)
+class ContainerTurn:
+    """A turn of the open ``container`` about its centre (``degrees``, + anticlockwise) after which
+    PMK says ``arm`` takes ``artifact``: a step of the mission before the plan (robot/turning)."""
+    artifact: str
+    container: str
+    degrees: float
+    arm: str
+
+
+def wanted_turn(artifact: str, answers: list, explanation: list) -> ContainerTurn | None:
+    """The turn PMK's grasp answer for ``artifact`` asks for: only when it names no arm and says
+    a turn of the container would let one (a slide is not offered: at a corner it never helps).
+
+    >>> why = ["no arm takes wineglass01 clear of box01's walls; with box01 turned +90 deg about its "
+    ...        "centre the ioc:YuMi_LeftArm would (the mission turns it before it plans: planning.turn)"]
+    >>> wanted_turn("w:wineglass01", [], why)
+    ContainerTurn(artifact='w:wineglass01', container='box01', degrees=90.0, arm='ioc:YuMi_LeftArm')
+    >>> wanted_turn("w:wineglass01", [{"arm": "ioc:YuMi_RightArm"}], why) is None
+    True
+    """
+    if answers:
+        return None
+    for line in explanation:
+        m = _TURN.search(line)
+        if m:
+            return ContainerTurn(artifact, m.group(1), float(m.group(2)), m.group(3))
+    return None
+
+
+class TurnFirst(NoPlan):
+    """No plan, because no arm takes the target where its container stands; ``turn`` says how
+    the container would have to turn for one to (the mission turns it, looks again, replans)."""
+
+    def __init__(self, goal: str, reason: str, turn: ContainerTurn) -> None:
+        super().__init__(goal, reason)
+        self.turn = turn

@@ -325,8 +325,8 @@ def run_grasping(ctx, kb: Kb, args: dict) -> Answer:
     if not answers and inside is not None and ways[0][0] == "lateral":
         move = container_move(kb, robot_arms(kb, args["robot"]), ways[0][1][0], inside[1], inside[2], yaw=inside[3])
         lines.append(f"no arm takes {kb.name(art)} clear of {kb.name(inside[0])}'s walls; " + (
-            f"with {kb.name(inside[0])} {move[0]} the {kb.name(move[1].arm)} would (moving the container "
-            "is not yet a plan step)" if move else "no slide of it up to 15 cm nor turn of it would help"))
+            f"with {kb.name(inside[0])} {move[0]} the {kb.name(move[1].arm)} would"
+            + (" (the mission turns it before it plans: planning.turn)" if "turned" in move[0] else "") if move else "no slide of it up to 15 cm nor turn of it would help"))
     return Answer(answers, lines)
 
 
