@@ -96,7 +96,7 @@ def wanted_turn(artifact: str, answers: list, explanation: list) -> ContainerTur
     a turn of the container would let one (a slide is not offered: at a corner it never helps).
 
     >>> why = ["no arm takes wineglass01 clear of box01's walls; with box01 turned +90 deg about its "
-    ...        "centre the ioc:YuMi_LeftArm would (the mission turns it before it plans: planning.turn)"]
+    ...        "centre the ioc:YuMi_LeftArm would (planning.turn.TurnFirst: a turn before the plan)"]
     >>> wanted_turn("w:wineglass01", [], why)
     ContainerTurn(artifact='w:wineglass01', container='box01', degrees=90.0, arm='ioc:YuMi_LeftArm')
     >>> wanted_turn("w:wineglass01", [{"arm": "ioc:YuMi_RightArm"}], why) is None

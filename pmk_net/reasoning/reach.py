@@ -326,7 +326,7 @@ def run_grasping(ctx, kb: Kb, args: dict) -> Answer:
         move = container_move(kb, robot_arms(kb, args["robot"]), ways[0][1][0], inside[1], inside[2], yaw=inside[3])
         lines.append(f"no arm takes {kb.name(art)} clear of {kb.name(inside[0])}'s walls; " + (
             f"with {kb.name(inside[0])} {move[0]} the {kb.name(move[1].arm)} would"
-            + (" (the mission turns it before it plans: planning.turn)" if "turned" in move[0] else "") if move else "no slide of it up to 15 cm nor turn of it would help"))
+            + (" (planning.turn.TurnFirst: a turn before the plan)" if "turned" in move[0] else "") if move else "no slide of it up to 15 cm nor turn of it would help"))
     return Answer(answers, lines)
 
 
