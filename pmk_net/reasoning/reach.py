@@ -281,7 +281,7 @@ def container_move(kb: Kb, arms: list[RobotArm], point, box: np.ndarray, wall: f
             moves.append((f"turned {math.degrees(t):+.0f} deg about its centre",
                           (cx + c * rx - s_ * ry, cy + s_ * rx + c * ry, point[2]), box))
     for how, p, moved in moves:
-        for ra in arms:
+        for ra in sorted(arms, key=lambda a: str(a.arm)):   # the same arm named in every process
             if reaches(kb, ra, p, "lateral")[0] and clear_of_walls(ra, kb, p, moved, wall, yaw) is not None:
                 return how, ra
     return None
