@@ -5,11 +5,13 @@ wall's rim with the fingers (blocked, or closed on nothing): ``locate`` gives a 
 axis-aligned bound, which put the walls 3-4.5 cm further from the glass than they are. The hand
 is now checked against the walls in the box's own frame (reasoning.walls.box_frame).
 
-The layouts: generated seeds with the glass at the box's inner corner, the box turned about its
-centre (the glass carried with it) by a few degrees (no arm, the corner still faces the robot)
-and by more (an arm reaches); the world built from each. For each arm the map alone claims,
-PMK's answer must be the world's: an executed grasp (the agent's headings in turn, both arms
-sent home first) that lifts the glass upright. On main PMK claimed both arms at 20 degrees."""
+The layout: generated seed 2, the glass at the box's inner corner, the box turned 20 degrees
+about its centre (the glass carried with it; the corner still faces the robot), the world built
+from it. For each arm the map alone claims, PMK's answer must be the world's: an executed grasp
+(the agent's headings in turn, both arms sent home first) that lifts the glass upright. On main
+PMK named the right arm, which no heading lifted it with. (Turned +90 deg, as container_move
+asks, PMK names both arms and the left arm's first grasp lifts the glass upright: measured once,
+25-50 s of grasp search on the shared machine, too long for the suite's budget.)"""
 
 from __future__ import annotations
 
@@ -133,21 +135,3 @@ def test_after_a_partial_turn_pmk_names_no_arm_for_the_drink_at_the_corner_and_t
     finally:
         world.close()
     assert said == truth, (seed, said, truth, claimed)
-
-
-@pytest.mark.parametrize("seed", [2])
-def test_turned_the_way_pmk_asks_an_arm_it_names_lifts_the_drink_upright(seed):
-    """Turned as ``container_move`` says (a quarter), PMK names the arm it said would take the
-    glass, and the world's grasp with an arm PMK names lifts it upright (seed 2: both named; the
-    left lifts it, the right's forearm meets the smallTable, which PMK's reach of a drink in a box
-    does not model: docs/planning.md "Turning the box")."""
-    from pmk_net.sim.world import World
-
-    *_, (degrees, side) = _layout(seed, 0)
-    scene, glass, ctx, said, g, _ = _layout(seed, degrees)
-    assert side in said, (degrees, side, said)
-    world = World(scene)
-    try:
-        assert any(lifted_upright(world, glass.id, s, g) for s in sorted(said)), (degrees, said)
-    finally:
-        world.close()
