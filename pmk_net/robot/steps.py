@@ -15,7 +15,7 @@ import itertools
 import logging
 import math
 from dataclasses import replace
-from typing import Any
+from typing import Any, Sequence
 
 from rdflib import URIRef
 
@@ -28,7 +28,7 @@ from pmk_net.robot.knowing import pose_of
 from pmk_net.vocab import PMK, short
 from pmk_net.wire import actions as act
 
-__all__ = ["StepFailed", "PLACE_TRIES", "pick", "carry", "place", "push", "holds", "navigate", "tuck", "serve",
+__all__ = ["StepFailed", "PLACE_TRIES", "pick", "carry", "place", "rising", "leave", "push", "holds", "navigate", "tuck", "serve",
            "presentations"]
 
 log = logging.getLogger(__name__)
@@ -121,7 +121,7 @@ def place(x: Any, step: Step, sv: Survey) -> str:
         x.world.act(x.body.robot, act.Gripper(arm=x.arm_name(step), open=True))
     x.held.pop(step.arm or "", None)
     holds(x, step, None)
-    x.home(step, res.tcp_position)
+    leave(x, step, top=at[2] + _height(x, o))
     obs = x.find(o, (at[0], at[1], at[2] + looking.AIM_ABOVE), region=loc).get(o)
     if obs is None:
         raise StepFailed(step, f"after placing, no camera sees {short(o)} at {short(loc)}")
@@ -134,6 +134,78 @@ def place(x: Any, step: Step, sv: Survey) -> str:
                                f"({centre[0]:.3f}, {centre[1]:.3f}, {centre[2]:.3f})")
     return (f"{short(o)} stands in {short(loc)} ({math.hypot(dx, dy) * 1000:.0f} mm from its centre"
             + (f"; {len(refused)} point(s) of it refused first" if refused else "") + ")")
+
+
+#: after a place, the free hand rises this far above the top of what it set down before it
+#: moves anywhere else (m), each tried in turn
+CLEAR_ABOVE = (0.08,)
+#: the hand's approach pitched this much further down (rad) when it cannot rise as it is
+PITCHES = (0.0, 0.35)
+
+
+def _height(x: Any, o: str) -> float:
+    """How tall ``o`` is, from its last perceived box (a drink's height, when nothing is known)."""
+    try:
+        pose = pose_of(x.k, o)
+    except PmkError:
+        return 0.2
+    return float(pose.hi[2] - pose.lo[2]) or 0.2
+
+
+def rising(name: str | None, tcp: Sequence[float], rot: Sequence[Sequence[float]], top: float) -> list[list[act.Move]]:
+    """Ways for a hand that has just let go at ``tcp`` to rise straight up clear of ``top`` (the
+    placed object's top): as it is, or first pitched further down about its closing axis in
+    place (the arm may not rise with the hand as the place left it). Straight lines only
+    (``detour: false``): the world's detour via home, this close to what was set down, swept it
+    off the table (generated serve-wine seed 13: the glass knocked off ST1 before the look).
+
+    >>> rot = [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]   # approach +y, level
+    >>> ways = rising("right", [0.0, 0.3, 1.0], rot, top=1.05)
+    >>> [m.position for m in ways[0]], ways[0][0].detour
+    ([(0.0, 0.3, 1.13)], False)
+    >>> [round(v, 3) for v in ways[1][0].approach], [m.position for m in ways[1]]
+    ([0.0, 0.939, -0.343], [(0.0, 0.3, 1.0), (0.0, 0.3, 1.13)])
+    """
+    a, c = [r[0] for r in rot], [r[1] for r in rot]
+    h = math.hypot(a[0], a[1])
+    pitch0 = math.atan2(-a[2], h)
+    out: list[list[act.Move]] = []
+    for above in CLEAR_ABOVE:
+        z = round(max(float(tcp[2]), top + above), 4)
+        up = (float(tcp[0]), float(tcp[1]), z)
+        for turn in PITCHES:
+            if turn == 0.0:
+                out.append([act.Move(arm=name, position=up, detour=False, **moves.keeping(rot))])
+                continue
+            if h < 1e-3 or pitch0 + turn > math.pi / 2 + 1e-6:
+                continue  # already pointing down: nothing to pitch
+            p = pitch0 + turn
+            turned = (a[0] / h * math.cos(p), a[1] / h * math.cos(p), -math.sin(p))
+            here = (float(tcp[0]), float(tcp[1]), float(tcp[2]))
+            out.append([act.Move(arm=name, position=here, approach=turned, closing=tuple(c), detour=False),
+                        act.Move(arm=name, position=up, approach=turned, closing=tuple(c), detour=False)])
+    return out
+
+
+def leave(x: Any, step: Step, top: float) -> None:
+    """Take the hand that just placed away from what it set down without sweeping it: straight
+    up clear of ``top`` first (:func:`rising`), then to its rest, out of the cameras' view."""
+    name = x.arm_name(step)
+    state = x.arm_state(name)
+    tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
+    if tcp and rot and not state.get("holding"):
+        for way in rising(name, tcp, rot, top):
+            done = 0
+            while done < len(way) and x.world.act(x.body.robot, way[done]).ok:
+                done += 1
+            if done == len(way):
+                break
+            if done:  # turned in place, then could not rise: turn back
+                x.world.act(x.body.robot, act.Move(arm=name, position=tuple(tcp), detour=False,
+                                                   **moves.keeping(rot)))
+        else:
+            log.info("after the place, the %s hand found no straight way up clear of %.3f m", name, top)
+    x.home(step, x.arm_state(name).get("tcp_position"))
 
 
 def push(x: Any, step: Step, sv: Survey) -> str:

@@ -269,41 +269,62 @@ def _opening(arm: Arm, width: float) -> list[float]:
     return [each] * len(arm.fingers) if width > 0 else arm.finger_open
 
 
+#: after a place the open hand rises to this far above the top of what it set down (m)
+CLEAR_ABOVE = 0.05
+
+
 def _place(world: "World", robot: Robot, a: Place) -> Result:
     arm = robot.arm(a.arm)
     p = np.array(a.position)
     retreat = a.retreat
     if arm.held is None:
         return _result(False, "nothing is held to place", a, robot, arm)
-    _, R_held = robot.tcp_pose(arm)
-    above = p + np.array([0, 0, 0.10])
+    tcp_held, R_held = robot.tcp_pose(arm)
+    # the held object's top above the tool point: where it will stand, the hand must rise past
+    over = float(world.client.getAABB(arm.held[1], -1)[1][2]) - float(tcp_held[2])
     # the held object may turn about the vertical on the way: it still stands as it was held
     aim = np.array(arm.extra.get("aim", (0.0, 0.0, 0.0)))
     target = p
-    for t in (0.0, 0.4, -0.4, 0.8, -0.8, 1.2, -1.2):
-        R = rotation_z(t) @ R_held
-        p = target - R @ aim
-        above = p + np.array([0, 0, 0.10])
-        if motion.approach_config(robot, arm, above, R, [p], tries=1, world=world) is not None:
+    chosen = None
+    # first a pose from which the hand also backs out and rises clear of what it set down in
+    # straight lines: from one at a joint's limit no straight way out solves, and the moves after
+    # it swept the glass off the table in joint space (generated serve-wine seed 13); failing
+    # that, any pose that reaches the place, as before
+    for way_out in (True, False):
+        for t in (0.0, 0.4, -0.4, 0.8, -0.8, 1.2, -1.2):
+            R = rotation_z(t) @ R_held
+            p = target - R @ aim
+            above = p + np.array([0, 0, 0.10])
+            then = [p, *_way_out(p, R, retreat, p[2] + over)] if way_out else [p]
+            if motion.approach_config(robot, arm, above, R, then, tries=1, world=world) is not None:
+                chosen = (R, p, above, then)
+                break
+        if chosen is not None:
             break
-    else:
+    if chosen is None:
         return _result(False, f"the place pose {target.round(3).tolist()} is out of the {arm.name} arm's reach",
                        a, robot, arm)
-    ok, why = motion.approach(world, robot, arm, above, R, [p])
+    R, p, above, then = chosen
+    ok, why = motion.approach(world, robot, arm, above, R, then)
     if ok:
         ok, why = motion.line(world, robot, arm, p, R, tolerate_block=True)
     if not ok:
         return _result(False, why, a, robot, arm)
     _release(robot, arm)
     motion.set_fingers(world, robot, arm, arm.finger_open, steps=36)
-    # out the way the hand came in (a steep lateral hold too: straight up, its open fingers would
-    # run up the stem into the bowl and tip the glass over); a top grasp's is straight up anyway
-    back = robot.tcp_pose(arm)[0] - R[:, 0] * retreat if R[2, 0] > -0.95 else robot.tcp_pose(arm)[0]
-    motion.line(world, robot, arm, back, R, pieces=2, tolerate_block=True)
-    motion.line(world, robot, arm, back + np.array([0, 0, 0.08]), R, pieces=2, tolerate_block=True)
+    for point in _way_out(robot.tcp_pose(arm)[0], R, retreat, p[2] + over):
+        motion.line(world, robot, arm, point, R, pieces=2, tolerate_block=True)
     still = motion.finger_contacts(robot, arm)
     ok = not any(b not in (world.floor,) for b in still)
     return _result(ok, "" if ok else "the object stayed stuck to the fingers", a, robot, arm)
+
+
+def _way_out(at: np.ndarray, R: np.ndarray, retreat: float, top: float) -> list[np.ndarray]:
+    """Where the open hand goes after a place at ``at``: out the way it came in (a steep lateral
+    hold too: straight up, its open fingers would run up the stem into the bowl and tip the glass
+    over; a top grasp's is straight up anyway), then up, past ``top`` of what it set down."""
+    back = at - R[:, 0] * retreat if R[2, 0] > -0.95 else np.array(at, dtype=float)
+    return [back, back + np.array([0.0, 0.0, max(0.08, top + CLEAR_ABOVE - back[2])])]
 
 
 def _handover(world: "World", robot: Robot, a: Handover) -> Result:
@@ -416,7 +437,4 @@ def execute(world: "World", robot: Robot, action: Action | Mapping[str, Any]) ->
     t0, wall = world.sim_time, time.perf_counter()
     result = ACTIONS[type(action)](world, robot, action)
     result = replace(result, sim_seconds=round(world.sim_time - t0, 3))
-    log.info("%s %s -> %s%s (%.1f s simulated in %.1f s)", robot.id, action.to_dict(),
-             "ok" if result.ok else "failed: ", result.reason if not result.ok else "",
-             result.sim_seconds, time.perf_counter() - wall)
     return result
