@@ -22,7 +22,7 @@ import numpy as np
 
 from pmk_net.errors import BadArguments
 from pmk_net.geometry import look_at, rotation_z
-from pmk_net.sim import motion
+from pmk_net.sim import motion, placing
 from pmk_net.sim.grasping import choose_grasp, claw_approach, grasp_frames, held_point, rim_points, shoulder, unit
 from pmk_net.sim.robots import FINGER_WALL, Arm, Robot
 from pmk_net.wire.actions import (
@@ -269,10 +269,6 @@ def _opening(arm: Arm, width: float) -> list[float]:
     return [each] * len(arm.fingers) if width > 0 else arm.finger_open
 
 
-#: after a place the open hand rises to this far above the top of what it set down (m)
-CLEAR_ABOVE = 0.05
-
-
 def _place(world: "World", robot: Robot, a: Place) -> Result:
     arm = robot.arm(a.arm)
     p = np.array(a.position)
@@ -295,7 +291,7 @@ def _place(world: "World", robot: Robot, a: Place) -> Result:
             R = rotation_z(t) @ R_held
             p = target - R @ aim
             above = p + np.array([0, 0, 0.10])
-            then = [p, *_way_out(p, R, retreat, p[2] + over)] if way_out else [p]
+            then = [p, *placing.way_out(p, R, retreat, p[2] + over)] if way_out else [p]
             if motion.approach_config(robot, arm, above, R, then, tries=1, world=world) is not None:
                 chosen = (R, p, above, then)
                 break
@@ -310,21 +306,13 @@ def _place(world: "World", robot: Robot, a: Place) -> Result:
         ok, why = motion.line(world, robot, arm, p, R, tolerate_block=True)
     if not ok:
         return _result(False, why, a, robot, arm)
+    body = arm.held[1]
     _release(robot, arm)
     motion.set_fingers(world, robot, arm, arm.finger_open, steps=36)
-    for point in _way_out(robot.tcp_pose(arm)[0], R, retreat, p[2] + over):
-        motion.line(world, robot, arm, point, R, pieces=2, tolerate_block=True)
+    placing.leave(world, robot, arm, R, retreat, p[2] + over, body)
     still = motion.finger_contacts(robot, arm)
     ok = not any(b not in (world.floor,) for b in still)
     return _result(ok, "" if ok else "the object stayed stuck to the fingers", a, robot, arm)
-
-
-def _way_out(at: np.ndarray, R: np.ndarray, retreat: float, top: float) -> list[np.ndarray]:
-    """Where the open hand goes after a place at ``at``: out the way it came in (a steep lateral
-    hold too: straight up, its open fingers would run up the stem into the bowl and tip the glass
-    over; a top grasp's is straight up anyway), then up, past ``top`` of what it set down."""
-    back = at - R[:, 0] * retreat if R[2, 0] > -0.95 else np.array(at, dtype=float)
-    return [back, back + np.array([0.0, 0.0, max(0.08, top + CLEAR_ABOVE - back[2])])]
 
 
 def _handover(world: "World", robot: Robot, a: Handover) -> Result:
