@@ -133,3 +133,26 @@ def test_a_drink_set_down_on_st1_still_stands_there_and_is_seen(seed):
         assert near, f"seed {seed}: no camera sees the glass standing at {np.round(pos, 3).tolist()}: {after}"
     finally:
         world.close()
+
+
+def test_a_joint_space_way_out_that_would_pass_through_the_object_is_refused():
+    """sim/placing.clear_of on the real YuMi twin: a move that ends with the hand in the glass's
+    box is refused; one that ends 25 cm above it, from a start beside it, is not."""
+    from pmk_net.sim import placing
+    from pmk_net.sim.world import World
+
+    _, scene = generate(13, "serve-wine", world=False)
+    glass = next(o for o in scene.objects if o.cls == "WineGlass")
+    world = World(scene)
+    try:
+        robot = world.robot("yumi")
+        arm = robot.arm("right")
+        lo, hi = (np.array(v) for v in world.client.getAABB(world.bodies[glass.id], -1))
+        centre = (lo + hi) / 2
+        into = robot.kin_solve(arm, centre, None, restarts=4)
+        over = robot.kin_solve(arm, centre + np.array([0.0, -0.05, 0.25 + (hi[2] - centre[2])]), None, restarts=4)
+        assert into.ok and over.ok, (into, over)
+        assert not placing.clear_of(robot, arm, into.q, lo, hi)
+        assert placing.clear_of(robot, arm, over.q, lo, hi)
+    finally:
+        world.close()
