@@ -156,3 +156,13 @@ def test_a_joint_space_way_out_that_would_pass_through_the_object_is_refused():
         assert placing.clear_of(robot, arm, over.q, lo, hi)
     finally:
         world.close()
+
+
+def test_the_examples_in_the_place_helpers_docstrings_run():
+    import doctest
+
+    from pmk_net.sim import placing
+
+    for module in (steps, placing):
+        result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+        assert result.attempted and result.failed == 0, (module.__name__, result)
