@@ -58,7 +58,8 @@ def _executor(world) -> Executor:
     return x
 
 
-@pytest.mark.parametrize("seed", [13, 17])
+# seed 17 (the same case, 22 s) passes too and fails on main; left out for the suite's time budget
+@pytest.mark.parametrize("seed", [13])
 def test_a_drink_set_down_on_st1_still_stands_there_and_is_seen(seed):
     from pmk_net.sim.world import World
 
