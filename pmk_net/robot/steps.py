@@ -189,7 +189,8 @@ def rising(name: str | None, tcp: Sequence[float], rot: Sequence[Sequence[float]
 
 def leave(x: Any, step: Step, top: float) -> None:
     """Take the hand that just placed away from what it set down without sweeping it: straight
-    up clear of ``top`` first (:func:`rising`), then to its rest, out of the cameras' view."""
+    up clear of ``top`` first (:func:`rising`), then to its rest, out of the cameras' view, in
+    straight lines only (the world's place already took it home when a clear way was found)."""
     name = x.arm_name(step)
     state = x.arm_state(name)
     tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
@@ -205,7 +206,16 @@ def leave(x: Any, step: Step, top: float) -> None:
                                                    **moves.keeping(rot)))
         else:
             log.info("after the place, the %s hand found no straight way up clear of %.3f m", name, top)
-    x.home(step, x.arm_state(name).get("tcp_position"))
+    # to the rest in straight lines only: the world's detour home from here goes straight through
+    # whatever it finds no way round (generated serve-wine seed 24: the glass thrown to the floor)
+    now = x.arm_state(name)
+    here, rot, rest = now.get("tcp_position"), now.get("tcp_rotation"), x.rest.get(name or "arm")
+    if not here or not rot or not rest or math.dist(here, rest) < 0.02:
+        return
+    for move in moves.to_rest(name, here, rest, rot):
+        if not x.world.act(x.body.robot, replace(move, detour=False)).ok:
+            log.info("after the place, the %s arm stays out of the way at %s", name, [round(v, 3) for v in here])
+            return
 
 
 def push(x: Any, step: Step, sv: Survey) -> str:

@@ -53,9 +53,10 @@ def leave(world: "World", robot: "Robot", arm: "Arm", R: np.ndarray, retreat: fl
         if not ok:
             break
     now = robot.tcp_pose(arm)[0]
-    if now[2] >= top + CLEAR_ABOVE - 0.01:
-        return True
     lo, hi = (np.array(v, dtype=float) for v in world.client.getAABB(body, -1))
+    if now[2] >= top + CLEAR_ABOVE - 0.01:
+        _home(world, robot, arm, lo, hi)
+        return True
     back = -R[:, 0].copy()
     back[2] = 0.0
     back = back / np.linalg.norm(back) if np.linalg.norm(back) > 1e-3 else back * 0.0
@@ -66,8 +67,17 @@ def leave(world: "World", robot: "Robot", arm: "Arm", R: np.ndarray, retreat: fl
             ik = robot.kin_solve(arm, goal, rotation, restarts=3)
             if ik.ok and clear_of(robot, arm, ik.q, lo, hi) and not motion.path_hits(world, robot, arm, ik.q):
                 motion.move_joints(world, robot, arm.joints, ik.q)
+                _home(world, robot, arm, lo, hi)
                 return True
     return False
+
+
+def _home(world: "World", robot: "Robot", arm: "Arm", lo: np.ndarray, hi: np.ndarray) -> None:
+    """From above what was set down, to the arm's home when the way there keeps out of its box
+    (the world's own moves home go straight when they find no clear way: generated serve-wine
+    seed 24 threw the glass to the floor from 5 cm above it); else the hand stays up there."""
+    if clear_of(robot, arm, arm.home, lo, hi) and not motion.path_hits(world, robot, arm, arm.home):
+        motion.move_joints(world, robot, arm.joints, arm.home)
 
 
 def clear_of(robot: "Robot", arm: "Arm", target: Sequence[float], lo: np.ndarray, hi: np.ndarray,

@@ -110,9 +110,11 @@ def test_a_drink_set_down_on_st1_still_stands_there_and_is_seen(seed):
                 break
         placed = world.act("yumi", put)
         assert placed.ok, f"seed {seed}: the place at ST1's centre failed: {placed.reason}"
-        # the open hand is out of the glass's way before anything else moves: above its top
+        # the open hand is out of the glass's way before anything else moves: above its top, or
+        # gone (home) by a way that kept out of it
         glass_top = c.getAABB(body, -1)[1][2]
-        assert placed.tcp_position[2] > glass_top + 0.03, \
+        away = math.dist(placed.tcp_position[:2], c.getBasePositionAndOrientation(body)[0][:2])
+        assert placed.tcp_position[2] > glass_top + 0.03 or away > 0.2, \
             f"seed {seed}: the place left the hand at {np.round(placed.tcp_position, 3).tolist()}, " \
             f"beside the glass (its top at {glass_top:.3f} m)"
         steps.leave(x, Step(action="place", robot="yumi", arm=str(IOC.YuMi_RightArm)),
