@@ -147,12 +147,18 @@ class Recorder:
         self.stats.received += 1
         if self.gaps is not None and kind == "put":
             self._account(key, payload)
+        self._record(writer, key, payload, receive_ns, kind)
+
+    def _record(self, writer: RecordingWriter, key: str, payload: bytes, receive_ns: int, kind: str) -> bool:
+        """Write one message and count it; False when the writer kept nothing of it."""
         before = writer.count
         writer.write(key, payload, receive_ns, kind)
-        if writer.count > before:
-            self.stats.written += 1
-            k = key.split("/", 3)[2] if key.count("/") >= 3 else "other"
-            self.stats.by_kind[k] = self.stats.by_kind.get(k, 0) + 1
+        if writer.count == before:
+            return False
+        self.stats.written += 1
+        k = key.split("/", 3)[2] if key.count("/") >= 3 else "other"
+        self.stats.by_kind[k] = self.stats.by_kind.get(k, 0) + 1
+        return True
 
     def _account(self, key: str, payload: bytes) -> None:
         """Note a tapped delta's seq, or a digest's vv, in the gaps' account."""
@@ -198,10 +204,6 @@ class Recorder:
             if d.agent != info.agent:
                 self.stats.refused += 1
                 continue
-            if self.gaps.recorded(d.agent, d.seq, time.monotonic()):
-                before = writer.count
-                writer.write(keys.delta(self.world, d.agent), pack(raw), receive_ns, "put")
-                if writer.count > before:
-                    self.stats.backfilled += 1
-                    self.stats.written += 1
-                    self.stats.by_kind["delta"] = self.stats.by_kind.get("delta", 0) + 1
+            if self.gaps.recorded(d.agent, d.seq, time.monotonic()) and \
+                    self._record(writer, keys.delta(self.world, d.agent), pack(raw), receive_ns, "put"):
+                self.stats.backfilled += 1

@@ -183,10 +183,11 @@ class Mission:
                              around=beside(pose), what=f"what {short(o)} stands on or in")
             o = self.holder(o)
 
-    def holders(self, o: str) -> list[str]:
-        """What PMK says ``o`` stands on or in (its spatial relations ``on`` and ``inside``)."""
-        return [r["object"] for r in Inquiry(self.k.ask)("spatial", subject=o)
-                if r.get("relation") in ("on", "inside") and r.get("object")]
+    def holders(self, o: str) -> list[tuple[str, str]]:
+        """(relation, holder) of what PMK says ``o`` is inside or on, containers first."""
+        rel = {(r["relation"], r["object"]) for r in Inquiry(self.k.ask)("spatial", subject=o)
+               if r.get("relation") in ("inside", "on") and r.get("object")}
+        return sorted(rel, key=lambda ro: (ro[0] != "inside", ro[1]))
 
     def supported(self, o: str) -> bool:
         """PMK relates ``o`` to a surface or container it stands on or in."""
@@ -194,12 +195,7 @@ class Mission:
 
     def holder(self, o: str) -> str | None:
         """The holder to ground next: ``o``'s container when it is inside one, else what it is on."""
-        rel = {(r.get("relation"), r.get("object")) for r in Inquiry(self.k.ask)("spatial", subject=o)}
-        for kind in ("inside", "on"):
-            for r, obj in sorted(rel, key=str):
-                if r == kind and obj:
-                    return obj
-        return None
+        return next((obj for _, obj in self.holders(o)), None)
 
     def scan_targets(self) -> list[tuple[float, float, float]]:
         bx, by, yaw = self.x.body.base

@@ -13,12 +13,11 @@ from collections import Counter
 from hypothesis import given, settings, strategies as st
 from rdflib import URIRef
 
-from pmk_net.errors import PmkError
 from pmk_net.knowledge.replica import Replica
 from pmk_net.vocab import graph_iri
 from pmk_net.wire.codec import pack
 from pmk_net.wire.messages import Delta, KeyedDelta
-from tests.property.test_keyed_snapshot import objects as any_object
+from tests.property.test_keyed_snapshot import objects as any_object, outcome
 from tests.reference import graph_hash
 
 WORLD = "keyed"
@@ -59,13 +58,6 @@ def payloads(draw):
     return draw(st.permutations(out + draw(st.lists(st.sampled_from(out), max_size=2))))
 
 
-def _outcome(fn):
-    try:
-        return "ok", fn()
-    except PmkError as exc:
-        return type(exc).__name__, str(exc)
-
-
 def _state(r: Replica):
     return (r.vv(), r.hashes(), {w: r.triples(w) for w in r.writers}, len(r.terms), set(r.merged.graph),
             r.gaps(), Counter(r.history.all()), {w: {s: r.log(w, s, s) for s in range(1, 8)} for w in r.writers})
@@ -80,13 +72,13 @@ def test_keyed_decode_and_offer_is_the_rdflib_path(sent):
     applied = []
     a.observers.append(applied.append)
     for payload in sent:
-        plain, keyed = _outcome(lambda: Delta.from_msgpack(payload)), _outcome(lambda: KeyedDelta.from_msgpack(payload))
+        plain, keyed = outcome(lambda: Delta.from_msgpack(payload)), outcome(lambda: KeyedDelta.from_msgpack(payload))
         assert plain[0] == keyed[0] and (plain[0] == "ok" or plain[1] == keyed[1]), (plain, keyed)
         if plain[0] != "ok":
             continue
         assert keyed[1].to_delta() == plain[1]
         was = _state(b)
-        oa, ob = _outcome(lambda: a.offer(plain[1], payload)), _outcome(lambda: b.offer(keyed[1], payload))
+        oa, ob = outcome(lambda: a.offer(plain[1], payload)), outcome(lambda: b.offer(keyed[1], payload))
         assert oa[0] == ob[0] and (oa[0] != "ok" or (oa[1].status, oa[1].gap) == (ob[1].status, ob[1].gap)), (oa, ob)
         if ob[0] != "ok":
             assert _state(b) == was  # refused (an impersonation of "me"), nothing changed

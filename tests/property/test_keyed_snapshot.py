@@ -57,7 +57,8 @@ def snapshots(draw):
     return msg
 
 
-def _outcome(fn):
+def outcome(fn):
+    """("ok", what ``fn`` returns), or the PmkError it raised as (its class name, its message)."""
     try:
         return "ok", fn()
     except PmkError as exc:
@@ -77,7 +78,7 @@ def _replica() -> Replica:
 @settings(max_examples=200, deadline=None)
 @given(st.one_of(objects, st.sampled_from(IRIS)))
 def test_a_key_decoded_is_the_key_of_the_term_decoded(value):
-    got, want = _outcome(lambda: decode_key(value)), _outcome(lambda: key_of(decode_term(value)))
+    got, want = outcome(lambda: decode_key(value)), outcome(lambda: key_of(decode_term(value)))
     assert got == want
 
 
@@ -95,7 +96,7 @@ def test_a_key_decoded_is_the_key_of_the_term_decoded(value):
 def test_keyed_decode_and_load_is_the_rdflib_path(msg, before):
     from rdflib import Literal, URIRef
     payload = pack(msg)
-    plain, keyed = _outcome(lambda: Snapshot.from_msgpack(payload)), _outcome(lambda: KeyedSnapshot.from_msgpack(payload))
+    plain, keyed = outcome(lambda: Snapshot.from_msgpack(payload)), outcome(lambda: KeyedSnapshot.from_msgpack(payload))
     assert plain[0] == keyed[0] and (plain[0] == "ok" or plain[1] == keyed[1])
     if plain[0] != "ok":
         return
@@ -103,7 +104,7 @@ def test_keyed_decode_and_load_is_the_rdflib_path(msg, before):
     for r in (a, b):  # something of its own and of a peer first, so a load replaces and releases
         r.commit(add=[(URIRef(s), URIRef(p), Literal(o)) for s, p, o in before], time_ns=3)
     was = _state(a)
-    la, lb = _outcome(lambda: a.load_snapshot(plain[1])), _outcome(lambda: b.load_snapshot(keyed[1]))
+    la, lb = outcome(lambda: a.load_snapshot(plain[1])), outcome(lambda: b.load_snapshot(keyed[1]))
     assert la[0] == lb[0] and (la[0] != "ok" or la[1] == lb[1]), (la, lb)
     assert _state(a) == _state(b)
     if la[0] != "ok":
