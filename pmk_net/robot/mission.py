@@ -177,11 +177,19 @@ class Mission:
                 return
             if pose.lo[2] <= FLOOR_Z:
                 return  # furniture stands on the floor, which is no individual
+            if self.held(o):
+                return  # a hand holds it: it stands on nothing, and needs nothing to
             if not self.supported(o):
                 self.say(f"  {short(o)} seen on or in nothing perceived: looking around it")
                 looking.find(self.x, lambda seen: self.supported(o), near=tuple(pose.position),
                              around=beside(pose), what=f"what {short(o)} stands on or in")
             o = self.holder(o)
+
+    def held(self, o: str) -> bool:
+        """A hand holds ``o``: one of this robot's, by its own account, or any gripper, as
+        ``pmk:holds`` says. (Killed holding the glass, the restarted YuMi saw it in its hand on
+        nothing, and looked around it until the TIAGo's wait ran out: test_serve_faults[31337].)"""
+        return o in self.x.held.values() or bool(rows(self.k, "SELECT ?g WHERE { ?g pmk:holds <%s> }" % o))
 
     def holders(self, o: str) -> list[tuple[str, str]]:
         """(relation, holder) of what PMK says ``o`` is inside or on, containers first."""

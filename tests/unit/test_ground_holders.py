@@ -1,7 +1,8 @@
 """Mission.ground: a target's holders are grounded up to the furniture on the floor — each one
 seen on or in nothing perceived is looked around until what holds it is perceived (serve-wine
 seed 32 of the competence batch: the glass in its box, the box on no table, and no free region
-left for the blocker). The walk's logic, over generated chains, with PMK's spatial answers and
+left for the blocker) — and an object a hand holds is never looked around (the restarted YuMi,
+holding the glass, looked around it until the TIAGo gave up: test_serve_faults[31337]). The walk's logic, over generated chains, with PMK's spatial answers and
 the looks as stand-ins (the looks themselves are real in the demo and the competence runs)."""
 
 from __future__ import annotations
@@ -22,19 +23,27 @@ def chains():
     return st.integers(1, 5).flatmap(lambda n: st.tuples(
         st.just(n), st.lists(st.tuples(st.sampled_from(["on", "inside"]), st.booleans(), st.booleans()),
                              min_size=n, max_size=n),
-        st.booleans()))  # whether the top of the chain stands on the floor
+        st.booleans(),  # whether the top of the chain stands on the floor
+        # which link a hand holds, if any, and whose account says so: the robot's own hand or
+        # pmk:holds in the shared knowledge (a restarted YuMi holding the glass)
+        st.one_of(st.none(), st.tuples(st.integers(0, n), st.sampled_from(["own", "pmk"])))))
 
 
 @settings(max_examples=200, deadline=None)
 @given(chains())
 def test_each_unsupported_holder_up_the_chain_is_looked_around_once(chain):
-    n, links, top_on_floor = chain
+    n, links, top_on_floor, hold = chain
     names = [f"o{i}" for i in range(n + 1)]  # o0 the target, o{n} the furniture
     related = {names[i]: (links[i][0], names[i + 1]) for i in range(n) if links[i][1]}
     revealed = {names[i]: (links[i][0], names[i + 1]) for i in range(n) if not links[i][1] and links[i][2]}
     looks: list[str] = []
 
+    held = names[hold[0]] if hold else None
+
     def ask(predicate, args):
+        if predicate == "sparql":  # who holds it, in the shared knowledge
+            assert "holds" in args["query"]
+            return [{"g": "urn:gripper"}] if hold and hold[1] == "pmk" and f"<{held}>" in args["query"] else []
         assert predicate == "spatial"
         o = args["subject"]
         if o in related:
@@ -58,7 +67,8 @@ def test_each_unsupported_holder_up_the_chain_is_looked_around_once(chain):
         return {}
 
     m = Mission.__new__(Mission)
-    m.k, m.x, m.say = SimpleNamespace(ask=ask), None, lambda line: None
+    own = {"urn:arm": held} if hold and hold[1] == "own" else {}
+    m.k, m.x, m.say = SimpleNamespace(ask=ask), SimpleNamespace(held=own), lambda line: None
     old = mission_mod.pose_of, mission_mod.looking.find
     mission_mod.pose_of, mission_mod.looking.find = pose_of, find
     try:
@@ -71,6 +81,8 @@ def test_each_unsupported_holder_up_the_chain_is_looked_around_once(chain):
     for i, o in enumerate(names):
         if i == n and top_on_floor:
             break
+        if o == held:
+            break  # a hand holds it: nothing to look for around it, nor above it
         if i < n and links[i][1]:
             continue
         want.append(o)
@@ -82,7 +94,7 @@ def test_each_unsupported_holder_up_the_chain_is_looked_around_once(chain):
 
 def test_a_target_on_the_floor_is_never_looked_around():
     m = Mission.__new__(Mission)
-    m.k, m.x, m.say = SimpleNamespace(ask=lambda p, a: []), None, lambda line: None
+    m.k, m.x, m.say = SimpleNamespace(ask=lambda p, a: []), SimpleNamespace(held={}), lambda line: None
     looks = []
     old = mission_mod.pose_of, mission_mod.looking.find
     mission_mod.pose_of = lambda k, o: Pose(position=(0, 0, 0), lo=(0, 0, 0.0), hi=(1, 1, 0.7))
