@@ -51,6 +51,7 @@ async def _scene(port: int, topic: str, want: set[str], timeout: float = 30.0) -
         subscribed, decode = False, None
         deadline = time.monotonic() + timeout
         seen: list[set[str]] = []
+        refused = 0
         while time.monotonic() < deadline:
             try:
                 msg = await asyncio.wait_for(ws.recv(), timeout=max(0.1, deadline - time.monotonic()))
@@ -60,6 +61,12 @@ async def _scene(port: int, topic: str, want: set[str], timeout: float = 30.0) -
                 op = json.loads(msg)
                 if op.get("op") == "advertise":
                     channels.update({c["topic"]: c for c in op["channels"]})
+                if op.get("op") == "status" and "Unknown channel ID" in str(op.get("message")):
+                    # foxglove-sdk sends a channel's advertise before it files the channel under
+                    # the client (rust/foxglove/src/websocket/connected_client.rs,
+                    # advertise_channels): a client quick enough is told the channel is unknown
+                    subscribed = False
+                    refused += 1
                 if not subscribed and topic in channels:
                     ch = channels[topic]
                     assert ch["schemaName"] == "foxglove.SceneUpdate" and ch["encoding"] == "protobuf"
@@ -77,7 +84,7 @@ async def _scene(port: int, topic: str, want: set[str], timeout: float = 30.0) -
                 return channels, ents
             seen.append(set(ents))
         raise AssertionError(f"no scene on {topic} with {sorted(want)} within {timeout} s (channels: {sorted(channels)}, "
-                             f"subscribed: {subscribed}, scenes: {[sorted(s) for s in seen[-3:]]} of {len(seen)})")
+                             f"subscribed: {subscribed} (refused {refused}), scenes: {[sorted(s) for s in seen[-3:]]} of {len(seen)})")
 
 
 def test_a_foxglove_client_sees_what_the_agent_believes(world, seed_endpoint, spawn):
