@@ -119,6 +119,12 @@ def place(x: Any, step: Step, sv: Survey) -> str:
     if not res.ok and "stuck" in res.reason:
         # open wide and let go before the arm moves on, or it drags the object along
         x.world.act(x.body.robot, act.Gripper(arm=x.arm_name(step), open=True))
+    elif x.hand(step.arm or "").get("holding"):
+        # the hand's own sense, not the world's word: a place that did not let go leaves the
+        # object held, and the replan must know it (competence seeds 3 and 25 serve-wine: the
+        # hold forgotten, the next pick with that hand refused "already holds something" twice)
+        raise StepFailed(step, f"the place did not let go: {short(o)} is still in the hand"
+                               + (f" ({res.reason})" if not res.ok else ""))
     x.held.pop(step.arm or "", None)
     holds(x, step, None)
     leave(x, step, top=at[2] + _height(x, o))
