@@ -247,9 +247,16 @@ def push(x: Any, step: Step, sv: Survey) -> str:
             step = replace(step, arm=arm)
             break
     x.home(step, res.tcp_position if res is not None else None)
-    obs = x.see(push.end(before) + (before.position[2],), want=o).get(o)
+    end = push.end(before) + (before.position[2],)
+    obs = x.see(end, want=o).get(o)
     if obs is None:
-        raise StepFailed(step, f"after the push no camera sees {short(o)}")
+        # not where the push should have left it: look for it around there and over the
+        # workspace before saying it is lost (generated serve-coffee seed 27: one look at the
+        # planned end saw nothing, three times, and the task gave up)
+        obs = x.find(o, end).get(o)
+    if obs is None:
+        raise StepFailed(step, f"after the push no camera sees {short(o)}"
+                               + (f" ({res.reason})" if res is not None and not res.ok else ""))
     after = ex.Pose(position=obs.position, lo=obs.aabb_min, hi=obs.aabb_max)
     still = (abs(obs.position[0] - centre[0]) < half + before.radius - 0.002
              and abs(obs.position[1] - centre[1]) < half + before.radius - 0.002)
