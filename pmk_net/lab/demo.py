@@ -267,6 +267,7 @@ def run_demo(name: str, scene: Path, world: str, zenoh_opts: Any, log_dir: Path,
     sup = Supervisor(echo)
     codes: dict[str, int | None] = {}
     finished, ok, why = False, False, "not checked"
+    truth: dict = {}
     echo(f"pmk demo {name}: task {task}, scene {scene}, world {world}, seed {seed}")
     try:
         extra = ["--fault", fault] if fault else []
@@ -276,13 +277,18 @@ def run_demo(name: str, scene: Path, world: str, zenoh_opts: Any, log_dir: Path,
         finished = sup.relay_until_exit(set(ROBOTS), timeout)
         codes = {r: sup.code(r) for r in ROBOTS}
         with SimClient(world, ZenohOptions(mode="client", connect=(seed,))) as sim:
-            ok, why = check_served(sim.ground_truth(), target_class)
+            truth = sim.ground_truth()
+            ok, why = check_served(truth, target_class)
     finally:
         sup.stop()
     echo("")
     echo(f"agents: yumi exit {codes.get('yumi')}, tiago exit {codes.get('tiago')}"
          + ("" if finished else f" (stopped after {timeout:.0f} s)"))
     echo(f"simulator check: {why}")
+    if not ok and truth:  # for the reader of a failed run (never for the agents): where things ended
+        echo("objects at the end (ground truth): " + "; ".join(
+            f"{k} {[round(v, 3) for v in o['position']]} up {[round(v, 2) for v in o.get('up', ())]}"
+            for k, o in sorted(truth.get("objects", {}).items())))
     echo(f"knowledge traffic recorded in {mcap}")
     success = ok and finished and all(c == 0 for c in codes.values())
     echo(f"RESULT: {'SUCCESS' if success else 'FAILURE'} — {task}")
