@@ -64,7 +64,9 @@ class Situation:
     stands at the place. ``pick_reach`` (default: ``reach``) holds the triples a pick may use:
     where an object stands now, only the arms PMK's grasp reach names for it — an arm that
     reaches a region to place there need not reach the object standing in it (its grasp
-    reach may have been corrected). ``placeable`` holds ``(artifact, location)`` pairs.
+    reach may have been corrected). ``place_reach`` (default: every artifact wherever ``reach``
+    goes) holds ``(arm, artifact, location)``: the arm sets that artifact down there with its
+    own hold. ``placeable`` holds ``(artifact, location)`` pairs.
     """
 
     robots: dict[str, Robot]
@@ -78,6 +80,7 @@ class Situation:
     placeable: frozenset[tuple[str, str]] = frozenset()
     reach: frozenset[tuple[str, str, str]] = frozenset()
     pick_reach: frozenset[tuple[str, str, str]] | None = None
+    place_reach: frozenset[tuple[str, str, str]] | None = None
     customer_places: frozenset[str] = frozenset()
     places: frozenset[str] = frozenset()
 

@@ -43,7 +43,7 @@ SCHEMAS: dict[str, str] = {
     "pick-top": _pick("top"),
     "place": f"""(:action place
   :parameters {_COMMON[0]}
-  :precondition (and {_COMMON[1]} (holding ?a ?o) (free ?l) (placeable ?o ?l))
+  :precondition (and {_COMMON[1]} (holding ?a ?o) (free ?l) (placeable ?o ?l) (place-reach ?a ?o ?l))
   :effect (and (at ?o ?l) (on-surface ?o ?s) (handempty ?a)
                (not (holding ?a ?o)) (not (free ?l))))""",
     "push": f"""(:action push
@@ -71,6 +71,7 @@ FUNCTIONS: dict[str, tuple[str, ...]] = {
 
 _PREDICATES = """(arm-of ?a - arm ?r - robot) (robot-at ?r - robot ?p - place) (mobile ?r - robot)
     (reach ?a - arm ?l - location ?p - place) (pick-reach ?a - arm ?l - location ?p - place)
+    (place-reach ?a - arm ?o - artifact ?l - location)
     (location-of ?l - location ?s - artifact) (at ?o - artifact ?l - location) (on-surface ?o - artifact ?s - artifact)
     (free ?l - location) (handempty ?a - arm) (holding ?a - arm ?o - artifact)
     (pickable ?o - artifact) (pushable ?o - artifact) (grasp-lateral ?o - artifact)
@@ -137,6 +138,9 @@ def _init_facts(s: Situation, n: Names) -> list[str]:
     facts += [f"(reach {n.of(a)} {n.of(loc)} {n.of(p)})" for a, loc, p in sorted(s.reach)]
     picks = s.reach if s.pick_reach is None else s.pick_reach
     facts += [f"(pick-reach {n.of(a)} {n.of(loc)} {n.of(p)})" for a, loc, p in sorted(picks)]
+    sets_down = s.place_reach if s.place_reach is not None else {
+        (a, o, loc) for a, loc, _ in s.reach for o in {o for o, _ in s.placeable}}
+    facts += [f"(place-reach {n.of(a)} {n.of(o)} {n.of(loc)})" for a, o, loc in sorted(sets_down)]
     facts += [f"(customer-at {n.of(p)})" for p in sorted(s.customer_places)]
     return facts
 

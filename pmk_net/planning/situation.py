@@ -61,7 +61,9 @@ class Survey:
     centres: dict[str, list[float]] = field(default_factory=dict)   # region -> world centre
     halves: dict[str, float] = field(default_factory=dict)          # region -> half its side
     neighbours: dict[str, list[str]] = field(default_factory=dict)  # artifact -> others on its surface
-    points: dict[str, dict[str, list]] = field(default_factory=dict)  # arm -> region -> where it places
+    # artifact -> arm -> region -> where that arm sets that artifact down (its own hold: a cup
+    # held by its rim goes down at another height, and PMK's corrections are by hold)
+    points: dict[str, dict[str, dict[str, list]]] = field(default_factory=dict)
     turn: ContainerTurn | None = None   # how the target's container would have to turn for an arm to take it
 
     def note_region(self, ans: dict) -> None:
@@ -205,26 +207,32 @@ def survey(inq: Inquiry, *, robot: str, target: str, mobile: bool = False,
     found = inq("feasible", artifact=target, action="pick", robot=robot)
     sv.feasible[target] = {a["action"]: bool(a["feasible"]) for a in found}
     sv.approaches[target] = [ap for a in found for ap in a.get("approaches", [])]
-    place_reach: dict[str, list[str]] = {}
+    place_reach: dict[str, dict[str, list[str]]] = {}
     if not mobile:
-        inq.step = "7. where each arm can place"
-        for a in sorted(arms):
-            found = inq("robot-reachability-placement", arm=a, robot=robot, artifact=target)
-            place_reach[a] = [x["region"] for x in found]
-            sv.points[a] = {x["region"]: [list(p) for p in x.get("points") or []] for x in found}
-            for x in found:
-                sv.note_region(x)
+        # each artifact a plan may set down, with its own hold: the target, and what it moves
+        # out of the way by pick and place (generated serve-wine seed 25: the cup, held by its
+        # rim, was planned onto MainTable_PR1 by the left arm four times, by the glass's reach,
+        # after execution had refused every point of it for the cup's hold)
+        for o in [target, *[o for o in sv.obstacles if sv.feasible[o].get("pick")]]:
+            inq.step = "7. where each arm can place" + ("" if o == target else f" {o}")
+            for a in sorted(arms):
+                found = inq("robot-reachability-placement", arm=a, robot=robot, artifact=o)
+                place_reach.setdefault(o, {})[a] = [x["region"] for x in found]
+                sv.points.setdefault(o, {})[a] = {x["region"]: [list(p) for p in x.get("points") or []]
+                                                  for x in found}
+                for x in found:
+                    sv.note_region(x)
     return _assemble(inq, sv, robot=robot, target=target, arms=arms, grasp_arms=grasp_arms,
                      target_regions=target_regions, place_reach=place_reach,
                      mobile=mobile, customer=customer, place=place), sv
 
 
 def _assemble(inq: Inquiry, sv: Survey, *, robot: str, target: str, arms: dict[str, Arm],
-              grasp_arms: set[str], target_regions: list[str], place_reach: dict[str, list[str]],
+              grasp_arms: set[str], target_regions: list[str], place_reach: dict[str, dict[str, list[str]]],
               mobile: bool, customer: str | None, place: str | None = None) -> Situation:
     obstacle_regions = {o: _regions(inq, sv, o, tagged=False) for o in sv.obstacles
                         if sv.feasible[o].get("pick") and sv.feasible[o].get("place", True)}
-    all_regions = set(target_regions) | {r for rs in place_reach.values() for r in rs}
+    all_regions = set(target_regions) | {r for by_arm in place_reach.values() for rs in by_arm.values() for r in rs}
     all_regions |= {r for rs in obstacle_regions.values() for r in rs}
     missing = all_regions - set(sv.regions_of)
     surfaces = {**(_surfaces(inq, missing) if missing else {}), **sv.regions_of}
@@ -248,11 +256,16 @@ def _assemble(inq: Inquiry, sv: Survey, *, robot: str, target: str, arms: dict[s
                 if (a := _approach(sv.constraints.get(o, {}), sv.approaches.get(o, [])))}
     placeable = {(target, r) for r in target_regions}
     placeable |= {(o, r) for o, rs in obstacle_regions.items() for r in rs}
+    # a mobile arm sets down what it holds wherever it reaches; a fixed one, by PMK's answer
+    # for that artifact (the others it holds, unasked, by the target's)
+    sets_down = None if mobile else frozenset(
+        (a, o, r) for o in {target, *sv.obstacles, *sv.holding.values()}
+        for a, rs in place_reach.get(o, place_reach.get(target, {})).items() for r in rs)
     return Situation(
         robots={robot: Robot(iri=robot, place=home, mobile=mobile)}, arms=arms,
         locations=locations, at=at, holding=dict(sv.holding), pickable=frozenset(pickable), pushable=frozenset(pushable),
         approach=approach, placeable=frozenset(placeable), reach=frozenset(reach),
-        pick_reach=frozenset(pick_reach),
+        pick_reach=frozenset(pick_reach), place_reach=sets_down,
         customer_places=frozenset({customer} if customer else set()), places=frozenset({home}))
 
 
@@ -272,7 +285,7 @@ def _pick_reach(reach: set[tuple[str, str, str]], at: dict[str, str], grasp_arms
 
 
 def _reach(at: dict[str, str], arms: dict[str, Arm], grasp_arms: set[str], target: str,
-           sv: Survey, place_reach: dict[str, list[str]], home: str, mobile: bool,
+           sv: Survey, place_reach: dict[str, dict[str, list[str]]], home: str, mobile: bool,
            locations: dict[str, Location]) -> set[tuple[str, str, str]]:
     if mobile:
         # a mobile arm reaches a surface's locations from the station in front of it
@@ -280,5 +293,5 @@ def _reach(at: dict[str, str], arms: dict[str, Arm], grasp_arms: set[str], targe
     reach = {(a, at[target], home) for a in grasp_arms if target in at}
     reach |= {(a, at[o], home) for o in sv.obstacles for a in sv.grasp_arms.get(o, ())
               if a in arms and o in at}
-    reach |= {(a, r, home) for a, rs in place_reach.items() for r in rs}
+    reach |= {(a, r, home) for by_arm in place_reach.values() for a, rs in by_arm.items() for r in rs}
     return reach

@@ -99,7 +99,7 @@ def place(x: Any, step: Step, sv: Survey) -> str:
     if (centre := sv.centres.get(loc)) is None:
         raise StepFailed(step, f"no centre known for {short(loc)}")
     part, approach = x.grasps.get(o) or (ex.grasp_part(sv.constraints.get(o, {}), "lateral"), "lateral")
-    points = (sv.points.get(step.arm or "", {}).get(loc) or [centre])[:PLACE_TRIES]
+    points = (sv.points.get(o, {}).get(step.arm or "", {}).get(loc) or [centre])[:PLACE_TRIES]
     kind, refused = ("top" if approach == "top" else "place"), []
     for n, at in enumerate(points):
         action = ex.place_action(x.arm_name(step), at, at[2], part, approach)

@@ -11,6 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pmk_net.errors import BadArguments, NoPlan
 from pmk_net.planning import Goal, plan
@@ -49,6 +51,9 @@ class World:
     aperture: float = 0.05
     payload: float = 0.5
     push_force: float = 5.0
+    # (arm, thing, region): that arm reaches the region but cannot set that thing down there
+    # with its hold (as execution corrects PMK: a cup held by its rim, not a glass by its stem)
+    refused: set[tuple[str, str, str]] = field(default_factory=set)
 
     def region_of(self, name: str) -> str | None:
         x, y = self.things[name].xy
@@ -90,7 +95,8 @@ class GeoPmk:
                 if self.w.reaches(a, self.w.things[artifact].xy)]
 
     def robot_reachability_placement(self, arm: str, robot: str, artifact: str | None = None) -> list[dict]:
-        return [{"region": r} for r, g in self.w.regions.items() if self.w.reaches(arm, g.xy)]
+        return [{"region": r} for r, g in self.w.regions.items()
+                if self.w.reaches(arm, g.xy) and (arm, artifact, r) not in self.w.refused]
 
     def placement_region(self, artifact: str) -> list[dict]:
         cls = self.w.things[artifact].cls
@@ -136,6 +142,8 @@ def replay(world: World, steps, target: str) -> str:
         elif st.action == "place":
             assert held.pop(st.arm) == st.artifact
             assert st.location in world.regions and world.reaches(st.arm, xy(st.location))
+            assert (st.arm, st.artifact, st.location) not in world.refused, \
+                f"{st.arm} cannot set {st.artifact} down at {st.location}"
             assert all(v != st.location for v in where.values()), f"{st.location} is occupied"
             where[st.artifact] = st.location
     loc = where[target]
@@ -192,6 +200,29 @@ def test_case2_the_glass_in_the_way_is_picked_and_placed_elsewhere() -> None:
     assert [s.action for s in moved] == ["pick", "place"]
     assert moved[1].location != W + "st-pr"
     assert all(s.approach == "top" for s in p.steps if s.artifact == W + "drink" and s.approach)
+    assert replay(world, p.steps, W + "drink") == W + "servingTable"
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sets(st.tuples(st.sampled_from([W + "right", W + "left"]),
+                         st.sampled_from([W + "obstacle", W + "drink"]),
+                         st.sampled_from([W + "st-free", W + "mt-pr1", W + "st-pr", W + "sv-pr"]))))
+def test_each_artifact_is_set_down_only_where_that_arm_places_it(refused) -> None:
+    """PMK answers where an arm places *each* artifact, with its own hold (generated serve-wine
+    seed 25: the cup, held by its rim, planned onto a region four times by the glass's reach
+    after execution had refused every point of it for the cup)."""
+    glass = Thing("WineGlass", (0.45, -0.02), grasp_width=0.01, mass=0.15)
+    cup = Thing("Cup", (0.40, -0.30), grasp_width=0.04, mass=0.3, approach="top")
+    world = lab(glass, cup, ("WineGlass", "Cup"))
+    free, _ = solve(world)  # with nothing refused: a witness that a plan exists
+    world.refused = set(refused)
+    try:
+        p, _ = solve(world)
+    except NoPlan:
+        # the witness still works unless one of its own places was refused
+        assert any((s.arm, s.artifact, s.location) in world.refused for s in free.steps if s.action == "place"), \
+            f"no plan, though {[s.pddl for s in free.steps]} sets nothing down where it is refused"
+        return
     assert replay(world, p.steps, W + "drink") == W + "servingTable"
 
 
