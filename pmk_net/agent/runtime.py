@@ -27,6 +27,7 @@ from pmk_net.agent.answering import Answerer, Limits, Outcome
 from pmk_net.agent.loading import load_knowledge_base
 from pmk_net.agent.membership import Membership
 from pmk_net.agent.receiving import Receiver
+from pmk_net.agent.sending import Sender
 from pmk_net.agent.serving import Server
 from pmk_net.agent.stats import Stats
 from pmk_net.agent.sync import Sync
@@ -81,8 +82,7 @@ _STOP = object()
 
 
 def _as_sent(triples: Iterable[Triple]) -> tuple[tuple[Triple, ...], list]:
-    """The triples as a receiver decodes them from the wire (BadTerm when §3 forbids one), and
-    their wire form (so that publishing does not encode them again)."""
+    """The triples as a receiver decodes them (BadTerm when §3 forbids one), and their wire form."""
     wire = [encode_triple(t) for t in triples]
     return tuple(decode_triple(w) for w in wire), wire
 
@@ -130,6 +130,7 @@ class Agent:
         self.server = Server(world=world, name=name, replica=self.replica, answerer=self.answerer,
                              stats=self.stats, link=self.link)
         self._waiters: list[_Waiter] = []
+        self.sender = Sender(self.replica, self.sync, self.stats, self.link.publish_delta)
         self._thread: threading.Thread | None = None
         self._stopping = False
         self._heap_held = False
@@ -234,9 +235,18 @@ class Agent:
         """Write this agent's next delta (remove, then add), apply and publish it.
 
         Raises BadTerm (and changes nothing) for a triple §3 cannot carry. The triples are
-        committed as every receiver will decode them, so that all replicas hash alike."""
+        committed as every receiver will decode them, so that all replicas hash alike. The
+        delta is put from the caller's thread, its commit queued to the loop first
+        (agent/sending.py); this returns once the loop has applied it."""
         (add, add_w), (remove, remove_w) = _as_sent(add), _as_sent(remove)
-        return self.call(lambda: self._commit(add, remove, source, (add_w, remove_w)), timeout)
+        if self._stopping or self._thread is None:
+            raise AgentTimeout(f"agent {self.name} is not running")
+        on_loop = threading.current_thread() is self._thread
+        fut = self.sender.send(add, remove, (add_w, remove_w), source, None if on_loop else self._queue_commit)
+        try:
+            return fut.result(timeout)
+        except TimeoutError:
+            raise AgentTimeout(f"agent {self.name}'s loop did not commit its delta within {timeout} s") from None
 
     def ask(self, predicate: str, args: dict[str, Any] | None = None, *, record: bool = True,
             timeout: float = 60.0) -> QueryReply:
@@ -401,14 +411,8 @@ class Agent:
         self.stats.count("digests.sent")
 
     # --- writing ----------------------------------------------------------------------------
-    def _commit(self, add: tuple, remove: tuple, source: Source | None, wire: tuple[list, list] | None = None) -> Delta:
-        delta = self.replica.commit(add, remove, source)
-        self.sync.committed = True
-        raw = delta.to_msgpack(wire)
-        self.replica.logged_as(delta.seq, raw)  # the log keeps bytes: no GC-tracked objects
-        self.link.publish_delta(raw)
-        self.stats.count("deltas.published")
-        return delta
+    def _queue_commit(self, fn: Callable[[], Delta], fut: Future) -> None:
+        self._inbox.put(_Call(fn, fut))
 
     def _on_joined(self, snapshots: int) -> None:
         self._join_replies = snapshots

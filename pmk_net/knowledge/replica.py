@@ -128,11 +128,24 @@ class Replica:
     def commit(self, add: Iterable[Triple] = (), remove: Iterable[Triple] = (),
                source: Source | None = None, time_ns: int | None = None) -> Delta:
         """Make, apply and log this agent's next delta; the caller publishes it."""
-        now = time_ns if time_ns is not None else time.time_ns()
-        now = self._last_time = max(now, self._last_time + 1)
+        return self.commit_draft(self.draft(add, remove, source, time_ns))
+
+    def draft(self, add: Iterable[Triple] = (), remove: Iterable[Triple] = (), source: Source | None = None,
+              time_ns: int | None = None, after: tuple[int, int] = (0, 0)) -> Delta:
+        """This agent's next delta, made but not applied: it only reads the replica, so a sender
+        may draft (and publish) on its own thread; ``after`` is the (seq, time_ns) of a draft
+        sent but not committed yet, which this one follows."""
+        now = max(time_ns if time_ns is not None else time.time_ns(), self._last_time + 1, after[1] + 1)
+        return Delta(agent=self.agent, seq=max(self.seq(self.agent), after[0]) + 1, time_ns=now,
+                     graph=self.graph(self.agent), add=tuple(add), remove=tuple(remove), source=source)
+
+    def commit_draft(self, delta: Delta) -> Delta:
+        """Apply and log a :meth:`draft`, which must be this agent's next delta."""
         ws = self.state(self.agent)
-        delta = Delta(agent=self.agent, seq=ws.seq + 1, time_ns=now, graph=self.graph(self.agent),
-                      add=tuple(add), remove=tuple(remove), source=source)
+        if delta.agent != self.agent or delta.seq != ws.seq + 1 or delta.time_ns <= self._last_time:
+            raise ProtocolError(f"a draft of {delta.agent} at seq {delta.seq}, time {delta.time_ns} is not "
+                                f"{self.agent}'s next (seq {ws.seq + 1}, after time {self._last_time})")
+        self._last_time = delta.time_ns
         self._apply(ws, delta)
         return delta
 
