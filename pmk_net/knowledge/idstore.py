@@ -98,9 +98,9 @@ class IdStore(Store):
     def add_packed(self, ks: list[int]) -> None:
         """Add packed triples (:func:`~pmk_net.knowledge.terms.pack`), none of them here yet,
         each holding one reference of its terms: :meth:`add_ids` inlined, for a bulk load."""
-        spo, pos, two = self.spo, self.pos, 2 * BITS
+        spo, pos, two, iids = self.spo, self.pos, 2 * BITS, self.terms.iids
         for k in ks:
-            s, p, o = k >> two, (k >> BITS) & MASK, k & MASK
+            s, p, o = iids[k >> two], iids[(k >> BITS) & MASK], iids[k & MASK]
             po = spo.get(s)
             if po is None:
                 spo[s] = {p: o}

@@ -79,7 +79,7 @@ class MergedView:
         snapshot), in bulk: ``new`` is its whole graph (packed triple -> time, terms held by the
         caller). The same view as adding them one by one — counts, candidates, store, history
         and the notes for open views and the query process — without a call per triple."""
-        functional, count, candidates = self.functional_ids, self._count, self._candidates
+        functional, count, candidates, iids = self.functional_ids, self._count, self._candidates, self.terms.iids
         fresh: list[int] = []  # enter the graph now, at their own time
         times: list[int] = []
         contested: set[int] = set()  # functional (s, p) that must be resolved one by one
@@ -89,13 +89,13 @@ class MergedView:
                 sp = k >> BITS
                 c = candidates.get(sp)
                 if c is None:
-                    candidates[sp] = (writer, k & MASK, t)
+                    candidates[sp] = (writer, iids[k & MASK], t)
                     won.append(sp)
                 else:
                     if type(c) is tuple:
-                        candidates[sp] = {(c[0], c[1]): c[2], (writer, k & MASK): t}
+                        candidates[sp] = {(c[0], c[1]): c[2], (writer, iids[k & MASK]): t}
                     else:
-                        c[(writer, k & MASK)] = t
+                        c[(writer, iids[k & MASK])] = t
                     contested.add(sp)
                 continue
             n = count.get(k)
@@ -139,7 +139,7 @@ class MergedView:
 
     def _add(self, writer: str, k: int, t: int) -> None:
         if (k >> BITS) & MASK in self.functional_ids:
-            sp, o = k >> BITS, k & MASK
+            sp, o = k >> BITS, self.terms.iids[k & MASK]
             candidates = self._candidates
             c = candidates.get(sp)
             if c is None or (type(c) is tuple and c[0] == writer and c[1] == o):
@@ -217,7 +217,8 @@ class MergedView:
 
     def _show(self, k: int, time_ns: int) -> None:
         """A triple enters the merged graph: its history begins with it."""
-        s, p, o = k >> (2 * BITS), (k >> BITS) & MASK, k & MASK
+        iids = self.terms.iids
+        s, p, o = iids[k >> (2 * BITS)], iids[(k >> BITS) & MASK], iids[k & MASK]
         if self.views:
             triple = self.terms.triple(k)
             with self.lock:

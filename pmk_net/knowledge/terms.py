@@ -155,6 +155,9 @@ class TermTable:
         self.ids: dict[str, int] = {}
         self.keys: list[str | None] = []
         self.refs: list[int] = []
+        #: id -> the one int object of that id (``ids``' value): the indexes hold it rather than
+        #: an equal int made by unpacking a triple (28 B each, two or three a triple)
+        self.iids: list[int] = []
         self._free: list[int] = []
         #: id -> its rdflib term: every IRI read, and up to ``cache`` literals
         self._made: dict[int, Any] = {}
@@ -177,7 +180,7 @@ class TermTable:
             self.refs[i] += 1
             return i
         if self._free:
-            i = self._free.pop()
+            i = self.iids[self._free.pop()]
             self.keys[i], self.refs[i] = key, 1
         else:
             i = len(self.keys)
@@ -185,6 +188,7 @@ class TermTable:
                 raise OverflowError(f"more than {_MASK + 1} terms in use")
             self.keys.append(key)
             self.refs.append(1)
+            self.iids.append(i)
         self.ids[key] = i
         if term is not None:
             self._keep(i, term)

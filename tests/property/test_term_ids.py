@@ -1,0 +1,90 @@
+"""``TermTable.iids`` (knowledge/terms.py): each id in use has one int object, and every index
+of the replica holds that object, not an equal int made by unpacking a packed triple (the
+memory work of issue 16, sixth round). Checked against a plain dict model of the holders, and
+on a replica moved by random deltas and a late joiner's keyed snapshot. Ids start above 256:
+CPython shares the ints up to 256, so below it every check of identity would pass anyway."""
+
+from __future__ import annotations
+
+from hypothesis import given, settings, strategies as st
+from rdflib import Literal, URIRef
+
+from pmk_net.knowledge.replica import Replica
+from pmk_net.knowledge.terms import TermTable
+from pmk_net.wire import KeyedSnapshot
+from pmk_net.wire.codec import decode_triple, encode_triple
+
+X = "http://x/"
+FILL = 300  # terms acquired first, so that the ids under test are not CPython's shared small ints
+KEYS = [f"{X}k{i}" for i in range(6)]
+
+
+def _filled() -> TermTable:
+    t = TermTable()
+    for i in range(FILL):
+        t.acquire_key(f"{X}fill{i}")
+    return t
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.booleans(), st.sampled_from(KEYS)), max_size=40))
+def test_each_id_in_use_has_one_object_and_the_model_holders(ops):
+    t, model, held = _filled(), {}, []
+    for acquire, key in ops:
+        if acquire or not held:
+            held.append((key, t.acquire_key(key)))
+            model[key] = model.get(key, 0) + 1
+        else:
+            key, i = held.pop(0)
+            t.release(i)
+            model[key] -= 1
+            if not model[key]:
+                del model[key]
+        assert len(t) == FILL + len(model)
+        for k, n in model.items():
+            i = t.ids[k]
+            assert t.keys[i] == k and t.refs[i] == n and t.iids[i] == i and t.iids[i] is i
+
+
+W = "w"
+FUNCTIONAL = [URIRef(X + "f")]
+SUBJECTS = [URIRef(f"{X}s{i}") for i in range(3)]
+triple = st.tuples(st.sampled_from(SUBJECTS), st.sampled_from(FUNCTIONAL + [URIRef(X + "p")]),
+                   st.integers(0, 4).map(lambda n: Literal(n / 2)) | st.sampled_from(SUBJECTS))
+delta = st.tuples(st.lists(triple, max_size=4), st.lists(triple, max_size=3))
+
+
+def _held_objects(r: Replica) -> list[int]:
+    """Every id object the merged view's indexes and candidates hold."""
+    out: list[int] = []
+    for index in (r.merged.store.spo, r.merged.store.pos):
+        for a, inner in index.items():
+            out.append(a)
+            for b, c in inner.items():
+                out.append(b)
+                out += c if type(c) is set else [c]
+    for c in r.merged._candidates.values():
+        out += [c[1]] if type(c) is tuple else [o for _, o in c]
+    return out
+
+
+def _sent(ts):
+    return [decode_triple(encode_triple(t)) for t in ts]
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(delta, max_size=6), st.lists(delta, max_size=4))
+def test_the_indexes_hold_the_one_object_of_each_id(mine, theirs):
+    writer, me = Replica(W, "a", functional=FUNCTIONAL), Replica(W, "b", functional=FUNCTIONAL)
+    for r in (writer, me):
+        for i in range(FILL):
+            r.terms.acquire_key(f"{X}fill{i}")
+    for add, remove in theirs:
+        writer.commit(add=_sent(add), remove=_sent(remove))
+    for add, remove in mine:
+        me.commit(add=_sent(add), remove=_sent(remove))
+    me.load_snapshot(KeyedSnapshot.from_msgpack(writer.snapshot().to_msgpack()))  # a's graph in bulk
+    for r in (writer, me):
+        iids = r.terms.iids
+        for i in _held_objects(r):
+            assert iids[i] is i, f"id {i} held as an int of its own"
