@@ -37,7 +37,6 @@ from pmk_net.transport.client import Client
 from pmk_net.transport.config import ZenohOptions, free_port as _free_port, zenoh_config
 from pmk_net.transport.link import delta_publisher, delta_subscriber, settle, undeclare_all
 from pmk_net.vocab import PMK, individual
-from pmk_net.transport import keys
 from pmk_net.wire import KeyedDelta, KeyedSnapshot
 
 WORLD = "bench"
@@ -49,13 +48,16 @@ BENCH_KEY = str(BENCH_T)
 
 
 
+SENDER_NS: list[int] = []  # --split: each assert_facts call -> its put, in A
+
+
 def _pct(xs: list[float], q: float) -> float:
     xs = sorted(xs)
     return xs[min(len(xs) - 1, int(q * len(xs)))] if xs else float("nan")
 
 
 # --- the child: agent B, raw subscriber, raw queryable ------------------------------------
-def child(connect: str, n: int, split: bool = False) -> None:
+def child(connect: str, n: int, split: bool = False, query_process: bool = True) -> None:
     raw_lat, hop_lat, pmk_lat, adv_lat = [], [], [], []
     arrived: list[tuple[int, bytes]] = []  # --split: each delta's sample at a raw subscriber of its key
     applied: dict[int, int] = {}  # --split: seq -> when B's observer saw it applied
@@ -83,7 +85,7 @@ def child(connect: str, n: int, split: bool = False) -> None:
             q.reply(RAW_Q, b"x" * 200)
 
     opts = ZenohOptions(connect=(connect,))
-    with zenoh.open(zenoh_config(opts)) as z, Agent(WORLD, "bee", opts) as bee:
+    with zenoh.open(zenoh_config(opts)) as z, Agent(WORLD, "bee", opts, query_process=query_process) as bee:
         z.declare_subscriber(RAW_KEY, zenoh.handlers.Callback(on_raw, indirect=False))
         z.declare_queryable(RAW_Q, zenoh.handlers.Callback(on_query, indirect=False))
         adv = delta_subscriber(z, ADV_KEY, on_adv)
@@ -101,19 +103,30 @@ def child(connect: str, n: int, split: bool = False) -> None:
 
         bee.observe(on_delta)
         if split:
-            z.declare_subscriber(keys.delta(WORLD, "ant"), zenoh.handlers.Callback(
-                lambda sample: arrived.append((time.time_ns(), sample.payload.to_bytes())), indirect=False))
+            # each delta's stamps in B: in the agent's own zenoh callback (Sample.received_ns), when
+            # its loop takes it up, and applied (the observer). (Before 2026-12-18 a second, raw
+            # subscriber timed the arrival; its callback ran after the agent's and often after
+            # the apply, while B's loop held the GIL: the sender's side read too long.)
+            handle = bee.receiver.delta
+
+            def timed(sample) -> None:
+                arrived.append((sample.received_ns, time.time_ns(), sample.payload))
+                handle(sample)
+
+            bee.receiver.delta = timed
         print(json.dumps({"ready": True}), flush=True)
         done_raw.wait(120)
         done_pmk.wait(120)
-        to_b, in_b = [], []
-        for t, payload in arrived:  # sent (the probe's value) -> at B's zenoh -> applied in B
+        to_b, in_b, to_loop = [], [], []
+        for t, taken, payload in arrived:  # sent (the probe's value) -> B's callback -> B's loop -> applied
             d = KeyedDelta.from_msgpack(payload)
             sent = [int(o[1:]) for _, p, o in d.add_keys if p == BENCH_KEY]
             if sent and d.seq in applied:
                 to_b.append(t - sent[0])
                 in_b.append(applied[d.seq] - t)
-        print(json.dumps({"raw": raw_lat, "hop": hop_lat, "pmk": pmk_lat, "adv": adv_lat, "to_b": to_b, "in_b": in_b}), flush=True)
+                to_loop.append(taken - t)
+        print(json.dumps({"raw": raw_lat, "hop": hop_lat, "pmk": pmk_lat, "adv": adv_lat, "to_b": to_b, "in_b": in_b,
+                          "to_loop": to_loop}), flush=True)
         sys.stdin.readline()  # stay up for the query round trips until the parent is done
         undeclare_all(adv)
 
@@ -133,10 +146,18 @@ def latency(n: int, z: zenoh.Session, ant: Agent, gap_s: float) -> None:
         time.sleep(gap_s)
     adv.undeclare()
     subj = URIRef(individual(WORLD, "probe"))
+    put, before_put = getattr(ant, "sender", None), []
+    if put is not None:  # the sender's own part: assert_facts called -> the put begins (A's Python)
+        real = put.put
+        put.put = lambda raw: (before_put.append(time.time_ns()), real(raw))
     for _ in range(n):
         t0 = time.time_ns()
         ant.assert_facts(add=[(subj, BENCH_T, Literal(t0))], remove=[])
+        if before_put:
+            SENDER_NS.append(before_put[-1] - t0)
         time.sleep(gap_s)
+    if put is not None:
+        put.put = real
 
 
 def round_trips(n: int, z: zenoh.Session, c: Client) -> dict[str, list[float]]:
@@ -204,23 +225,26 @@ def main() -> None:
     ap.add_argument("--catchup", default="10000,100000")
     ap.add_argument("--split", action="store_true",
                     help="also time each delta at a raw subscriber of its key in B: sender side / receiver side")
+    ap.add_argument("--no-query-process", action="store_true",
+                    help="agents without their SPARQL query process (what its feed costs a delta; no round trips)")
     ns = ap.parse_args()
     if ns.role == "child":
-        child(ns.connect, ns.n, ns.split)
+        child(ns.connect, ns.n, ns.split, not ns.no_query_process)
         return
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
     opts = ZenohOptions(connect=(endpoint,))
     with zenoh.open(zenoh_config(ZenohOptions(listen=(endpoint,)))) as z:
         proc = subprocess.Popen([sys.executable, __file__, "--role", "child", "--connect", endpoint, "--n", str(ns.n)]
-                                + (["--split"] if ns.split else []),
+                                + (["--split"] if ns.split else [])
+                                + (["--no-query-process"] if ns.no_query_process else []),
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         try:
             assert json.loads(proc.stdout.readline())["ready"]
-            with Agent(WORLD, "ant", opts) as ant, Client(WORLD, opts) as c:
+            with Agent(WORLD, "ant", opts, query_process=not ns.no_query_process) as ant, Client(WORLD, opts) as c:
                 settle(z)
                 latency(ns.n, z, ant, ns.gap_ms / 1000)
                 lat = json.loads(proc.stdout.readline())
-                rts = round_trips(min(ns.n, 1000), z, c)
+                rts = round_trips(0 if ns.no_query_process else min(ns.n, 1000), z, c)
             proc.stdin.write("\n")
             proc.stdin.flush()
             proc.wait(30)
@@ -248,14 +272,18 @@ def report(lat: dict, rts: dict, catch: list[dict], ns: argparse.Namespace) -> N
           f"{h50 / raw50:.2f}x / {h99 / raw99:.2f}x")
     print(f"assert_facts in A -> applied in B           {us(p50):8.1f} {us(p99):8.1f}   "
           f"{p50 / raw50:.2f}x / {p99 / raw99:.2f}x")
+    if SENDER_NS:
+        a, b = _pct(SENDER_NS, 0.5), _pct(SENDER_NS, 0.99)
+        print(f"  of which A's assert_facts -> its put        {us(a):8.1f} {us(b):8.1f}   {a / raw50:.2f}x / {b / raw99:.2f}x")
     if lat.get("to_b"):
-        for label, xs in (("  of which A -> B's zenoh (raw sub on key)", lat["to_b"]),
-                          ("  of which B's zenoh -> applied in B    ", lat["in_b"])):
+        for label, xs in (("  of which A -> B's delta callback      ", lat["to_b"]),
+                          ("  of which B's callback -> applied in B ", lat["in_b"]),
+                          ("    of which B's callback -> B's loop   ", lat["to_loop"])):
             a, b = _pct(xs, 0.5), _pct(xs, 0.99)
             print(f"{label}     {us(a):8.1f} {us(b):8.1f}   {a / raw50:.2f}x / {b / raw99:.2f}x")
     print(f"\nquery round trip, {len(rts['raw get'])} each, µs             p50      p99   ratio p50/p99")
     r50, r99 = _pct(rts["raw get"], 0.5), _pct(rts["raw get"], 0.99)
-    for name, xs in rts.items():
+    for name, xs in rts.items() if rts["raw get"] else ():
         a, b = _pct(xs, 0.5), _pct(xs, 0.99)
         print(f"{name:<43} {us(a):8.1f} {us(b):8.1f}   {a / r50:.2f}x / {b / r99:.2f}x")
     print("\nlate joiner     deltas  snapshot MB  catch-up s | raw get of as many bytes s  ratio"
