@@ -342,10 +342,15 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
         target = sweep.held_by(world, g) if not wall else None
         # a two-finger hand's lateral hold may go a little lower on the part when at the aimed
         # height the hand would meet the object above it (seed 22: the glass seen 16 mm too high,
-        # the hold by the bowl, the glass knocked over), never below the object's foot
+        # the hold by the bowl, the glass knocked over), never below the object's foot — and only
+        # then: a lower hold tried because the aimed one had no pose (no IK, a hit on the way, no
+        # way round) solved in another IK branch, one from which the carry's straight lines did
+        # not, and the case demo's place on ST1 was blocked with the glass still held (h12d)
         floor = world.client.getAABB(target, -1)[0][2] + 0.02 if target is not None and not top else math.inf
         fallback = None
         for drop in [d for d in (0.0, *LOWER) if d == 0.0 or tcp[2] - d > floor]:
+            if drop > 0.0 and fallback is None:
+                break  # the aimed hold failed for another reason than the hand by the object
             hold = tcp - np.array([0.0, 0.0, drop])
             pre = hold - approach * back
             above = pre + np.array([0, 0, rise])
@@ -379,7 +384,6 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
 
 #: how much lower (m) than aimed a two-finger lateral hold may take the grasp part, in turn
 LOWER = (0.01, 0.02)
-
 
 
 def _chain(robot: Robot, arm: Arm, q: tuple[float, ...], R: np.ndarray, start: np.ndarray,

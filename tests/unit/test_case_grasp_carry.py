@@ -1,0 +1,94 @@
+"""Branch h12c's dense grasp way on the shipped case scene (scenes/ioclab.toml), where it broke
+``pmk demo serve-wine``: the right arm's place on ST1 was "blocked on its way" with the glass still
+held, and the agent then saw the glass 12–27 cm above the smallTable.
+
+Measured in one process (branch h12d): the glass's aimed hold on the stem had no approach pose in
+the tilted frame the world tried first, and ``choose_grasp`` went on to the same frame's holds
+1 and 2 cm lower (``sim/grasping.LOWER``, meant only for a hand that would meet the bowl at the
+aimed height). The 2 cm one solved in another IK branch (joint 1 at +0.73 rad instead of -1.62),
+from which the lift worked but the carry's straight lines up and over to ST1 did not ("no straight
+way"), and the place from the low carry was blocked. Now a lower hold is tried only when the aimed
+one was refused for the hand by the object.
+
+On the real pybullet world of the case scene: the right arm's grasp aimed at the glass's stem
+where it stands, sent as robot/grasping.take sends it, the carries of robot/moves and the place
+at ST1's centre. The glass must stand upright in ST1 — its rectangle from the ontology's class facts (sim/generate.Layout) around the
+smallTable's true position — and the hand must hold nothing and touch nothing. With h12c's
+``choose_grasp`` the carries fail and the place is blocked, the glass in the hand (seen).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pmk_net.planning.execute import Pose, grasp_action, place_action
+from pmk_net.robot.moves import carries, turned_grasps
+from pmk_net.sim import motion
+from pmk_net.sim.facts import default_ontology_graph
+from pmk_net.sim.generate import Layout
+from pmk_net.sim.scene import load_scene
+from pmk_net.vocab import IOC, PMK
+
+pytestmark = pytest.mark.slow
+
+SCENE = Path(__file__).resolve().parents[2] / "scenes" / "ioclab.toml"
+
+
+def _tilt(world, body) -> float:
+    _, q = world.client.getBasePositionAndOrientation(body)
+    up = np.array(world.client.getMatrixFromQuaternion(q)).reshape(3, 3)[:, 2]
+    return math.degrees(math.acos(min(1.0, float(up[2]))))
+
+
+def test_the_case_glass_taken_from_the_box_is_carried_and_set_down_on_st1():
+    from pmk_net.sim.world import World
+
+    graph = default_ontology_graph()
+    stem = float(graph.value(IOC.WineGlass_Stem, PMK.graspHeight))
+    scene = load_scene(SCENE)
+    glass = next(o for o in scene.objects if o.cls == "WineGlass")
+    small = scene.object("smallTable")
+    st1 = next(r for r in Layout(graph).regions("SmallTable", small.position[:2]) if r.label == "ST1")
+    world = World(scene)
+    try:
+        c, robot, body = world.client, world.robot("yumi"), world.bodies[glass.id]
+        arm = robot.arm("right")
+        # the demo's plan pushes the can off ST1 first; here it goes
+        for o in scene.objects:
+            if not o.static and o.id != glass.id and all(abs(o.position[k] - st1.centre[k]) < st1.half[k] + 0.05
+                                                          for k in range(2)):
+                c.resetBasePositionAndOrientation(world.bodies[o.id], [2.0, 2.0, 0.2], [0, 0, 0, 1])
+        # aimed at the glass where it stands (a well-perceived aim: the world's own pose), its
+        # smallTable and ST1 likewise
+        lo, hi = c.getAABB(body, -1)
+        at = c.getBasePositionAndOrientation(body)[0]
+        pose = Pose(position=(at[0], at[1], lo[2]), lo=tuple(lo), hi=tuple(hi))
+        grasp = grasp_action("right", pose, {"height": stem, "width": 0.008}, "lateral")
+        for a in [grasp] + turned_grasps(grasp, (0.0, 0.0), pose.position):   # as robot/grasping.take
+            took = world.act("yumi", a)
+            if took.ok or "reach" not in took.reason:
+                break
+        assert took.ok, f"the right arm did not take the glass: {took.reason}"
+        table_top = c.getAABB(world.bodies["smallTable"], -1)[1][2]
+        put = place_action("right", st1.centre, table_top, {"height": stem}, "lateral")
+        tcp, rot = robot.tcp_pose(arm)
+        tried = []
+        for up, over in carries("right", tcp.tolist(), list(put.position), rot.tolist()):   # as the agent
+            tried.append((world.act("yumi", up).reason, world.act("yumi", over).reason))
+            if tried[-1] == ("done", "done"):
+                break
+        assert tried[-1] == ("done", "done"), f"no carry to above ST1 from the grasp's pose: {tried}"
+        placed = world.act("yumi", put)
+        assert placed.ok, f"the place at ST1's centre failed: {placed.reason}"
+        world.step(120)
+        pos, _ = c.getBasePositionAndOrientation(body)
+        assert _tilt(world, body) < 5.0 and abs(c.getAABB(body, -1)[0][2] - table_top) < 0.01, \
+            f"the glass does not stand on the smallTable: at {np.round(pos, 3).tolist()}, tilted {_tilt(world, body):.0f} deg"
+        assert all(abs(pos[k] - st1.centre[k]) <= st1.half[k] for k in range(2)), (pos, st1)
+        assert arm.held is None and not motion.finger_contacts(robot, arm), "the hand still holds or touches the glass"
+    finally:
+        world.close()
