@@ -8,8 +8,8 @@ rectangle (the slab method, and a segment-to-rectangle distance). Where the rods
 pass through the wall shrunk by 3 mm, :func:`sweep.hits` must find a hit; where they keep more
 than their half-width, the margin and 2 mm from it all the way, it must find none. Between the
 two either answer is right. A check at the move's ends only (the waypoints) misses the first
-kind: the sweep through a wall between two clear ends (counted below, so that the property is
-known to be exercised).
+kind: the sweep through a wall between two clear ends (a fixed example below, checked against
+the same reference, so that the case is known to be exercised in every run and every worker).
 
 Stand-ins: the world, the robot and the arm here are plain objects carrying what sweep reads
 (bodies, links, limits) — one algorithm in a unit test, as the house rules allow.
@@ -126,7 +126,6 @@ def _end_gap(q, lo, hi) -> float:
 
 
 angle = st.floats(-3.0, 3.0)
-SEEN = {"between_clear_ends": 0}
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -151,9 +150,6 @@ def test_the_dense_check_finds_every_sweep_through_a_wall_and_no_hit_where_it_ke
     found = sweep.hits(rig.world, rig.robot, rig.arm, [tuple(q0), tuple(q1)])
     if deep:
         assert found, f"the rods sweep through the wall {lo.round(3)}..{hi.round(3)} and the dense check saw nothing"
-        end_gap = _end_gap(q1, lo, hi)
-        if end_gap > HALF + sweep.MARGIN + 0.002:
-            SEEN["between_clear_ends"] += 1
     elif least > HALF + sweep.MARGIN + 0.002:
         assert not found, f"no part comes within {least:.4f} m of the wall, yet: {found}"
     # where it is left standing: the same geometry for the next example
@@ -161,7 +157,29 @@ def test_the_dense_check_finds_every_sweep_through_a_wall_and_no_hit_where_it_ke
         c.resetJointState(rig.body, j, float(v))
 
 
-def test_the_property_met_sweeps_between_clear_ends():
-    """The examples above included moves whose two ends were clear of the wall and whose sweep
-    was not: what a waypoint check passes (run after the property, in this module's order)."""
-    assert SEEN["between_clear_ends"] > 0
+def _place_wall(rig, lo, hi):
+    c = rig.c
+    c.removeBody(rig.wall)
+    half = (np.asarray(hi) - np.asarray(lo)) / 2
+    shape = c.createCollisionShape(c.GEOM_BOX, halfExtents=[half[0], half[1], 0.05])
+    rig.wall = c.createMultiBody(0, shape, basePosition=[*((np.asarray(lo) + np.asarray(hi)) / 2), Z])
+    rig.world.bodies["wall"] = rig.wall
+
+
+def test_a_sweep_through_a_wall_between_two_clear_ends_is_found_and_the_ends_alone_pass_it(rig):
+    """The straight arm swung from -0.6 to +0.6 rad past a 1 cm wall across its way at 0.35-0.45 m
+    out: the reference has the rods through the wall and both ends clear of it; the dense check
+    finds the hit, each end checked alone finds none (what a waypoint check would pass). Its
+    own example: the property's random moves may or may not draw one in a given worker."""
+    lo, hi = np.array([0.35, -0.005]), np.array([0.45, 0.005])
+    q0, q1 = np.array([-0.6, 0.0]), np.array([0.6, 0.0])
+    deep, _ = _reference(q0, q1, lo, hi)
+    clear = HALF + sweep.MARGIN + 0.002
+    assert deep and _end_gap(q0, lo, hi) > clear and _end_gap(q1, lo, hi) > clear
+    _place_wall(rig, lo, hi)
+    for j, v in zip(rig.arm.joints, q0):
+        rig.c.resetJointState(rig.body, j, float(v))
+    found = sweep.hits(rig.world, rig.robot, rig.arm, [tuple(q0), tuple(q1)])
+    assert any(h.what == "wall" for h in found), found
+    for end in (q0, q1):
+        assert not sweep.configs_hit(rig.world, rig.robot, rig.arm, tuple(end)), end
