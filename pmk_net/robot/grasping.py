@@ -25,7 +25,7 @@ if TYPE_CHECKING:
     from pmk_net.planning.model import Step
     from pmk_net.robot.execution import Executor
 
-__all__ = ["take", "LOOKS", "MISSED", "AWAY", "missed_side", "sides", "around", "away_from"]
+__all__ = ["take", "LOOKS", "MISSED", "AWAY", "BLOCKED", "missed_side", "sides", "around", "away_from", "unreached"]
 
 #: looks again after a grasp that closed on nothing, before the step fails
 LOOKS = 2
@@ -33,6 +33,27 @@ LOOKS = 2
 MISSED = "closed on nothing"
 #: another try goes to a side at least this far round the object from the one that missed (rad)
 AWAY = math.radians(45)
+#: the world's reason when the arm's way in met something it did not let through (sim/motion.py)
+BLOCKED = "blocked on its way"
+
+
+def unreached(res: act.ActionResult, action: act.Grasp) -> tuple[str, tuple] | None:
+    """(kind, tool point) of a grasp whose arm could not get to the object — the world found no
+    grasp pose, or the arm's way in was blocked — for PMK to record (``pmk:UnreachedPose``) so
+    that the replan tries another arm or way; ``None`` for any other outcome. A blocked way was
+    not recorded before, and the replan took the same arm and grasp three times (competence
+    seeds 25 and 26 serve-coffee).
+
+    >>> g = act.Grasp(arm="left", mode="top", position=(0.1, 0.4, 0.9), width=0.005)
+    >>> r = lambda why: act.ActionResult(ok=False, reason=why, action="grasp", robot="yumi")
+    >>> unreached(r("the left arm was blocked on its way (tracking error 0.950)"), g)
+    ('top', (0.1, 0.4, 0.9))
+    >>> unreached(r("the fingers closed on nothing (missed grasp)"), g) is None
+    True
+    """
+    if res.ok or not any(w in res.reason for w in (ex.NO_POSE[0], BLOCKED)):
+        return None
+    return action.mode, tuple(action.position)
 
 
 def _angle(a: float, b: float) -> float:

@@ -55,7 +55,7 @@ def pick(x: Any, step: Step, sv: Survey) -> str:
         raise StepFailed(step, f"the grasp failed: {res.reason}"
                                + (f"; perception sees {short(o)} at z {obs.position[2]:.3f} m" if obs else
                                   f"; perception no longer sees {short(o)}"),
-                         unreached=(action.mode, action.position) if ex.NO_POSE[0] in res.reason else None)
+                         unreached=grasping.unreached(res, action))
     if obs is not None and obs.position[2] < before.position[2] + 0.03:
         raise StepFailed(step, f"perception still sees {short(o)} at z {obs.position[2]:.3f} m "
                                f"(before {before.position[2]:.3f} m): it was not lifted"
