@@ -328,6 +328,8 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
     also needs a way in that keeps its hand off the object, the furniture and the other robots
     (:func:`claw_way`); the plans of the frames that have none are added to ``unclear``."""
     wall = robot.model.hand == FINGER_WALL
+    # a hold the object cannot rise from straight up (an IK branch that cannot carry) if no other
+    stiff = None
     for R in frames:
         tcp, approach, back, rise = g, R[:, 0], 0.08, (0.0 if top else 0.18)
         if wall and top:  # down beside the rim, then in against the wall
@@ -342,10 +344,8 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
         target = sweep.held_by(world, g) if not wall else None
         # a two-finger hand's lateral hold may go a little lower on the part when at the aimed
         # height the hand would meet the object above it (seed 22: the glass seen 16 mm too high,
-        # the hold by the bowl, the glass knocked over), never below the object's foot — and only
-        # then: a lower hold tried because the aimed one had no pose (no IK, a hit on the way, no
-        # way round) solved in another IK branch, one from which the carry's straight lines did
-        # not, and the case demo's place on ST1 was blocked with the glass still held (h12d)
+        # the hold by the bowl, the glass knocked over), never below the object's foot, and only
+        # then (tried for an aimed hold with no pose, one solved in an IK branch that could not carry)
         floor = world.client.getAABB(target, -1)[0][2] + 0.02 if target is not None and not top else math.inf
         fallback = None
         for drop in [d for d in (0.0, *LOWER) if d == 0.0 or tcp[2] - d > floor]:
@@ -376,14 +376,23 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
                 continue
             if not wall and sweep.grasp_way(world, robot, arm, q, R, above) is None:
                 continue
+            if not wall and not motion.lines_feasible(robot, arm, above, q, R, [*then, then[-1] + CARRY_RISE]):
+                stiff = stiff or (R, pre, above, then)
+                break
             return R, pre, above, then
         if fallback is not None and sweep.grasp_way(world, robot, arm, fallback[0], R, fallback[1][2]) is not None:
+            q, (_, _, above, then) = fallback
+            if not motion.lines_feasible(robot, arm, above, q, R, [*then, then[-1] + CARRY_RISE]):
+                stiff = stiff or fallback[1]
+                continue
             return fallback[1]
-    return None
+    return stiff
 
 
 #: how much lower (m) than aimed a two-finger lateral hold may take the grasp part, in turn
 LOWER = (0.01, 0.02)
+#: how far above its lift a held object must rise in a straight line (robot/moves.carries: 0.12 m)
+CARRY_RISE = np.array([0.0, 0.0, 0.14])
 
 
 def _chain(robot: Robot, arm: Arm, q: tuple[float, ...], R: np.ndarray, start: np.ndarray,

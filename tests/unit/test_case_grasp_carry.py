@@ -2,19 +2,25 @@
 ``pmk demo serve-wine``: the right arm's place on ST1 was "blocked on its way" with the glass still
 held, and the agent then saw the glass 12–27 cm above the smallTable.
 
-Measured in one process (branch h12d): the glass's aimed hold on the stem had no approach pose in
-the tilted frame the world tried first, and ``choose_grasp`` went on to the same frame's holds
-1 and 2 cm lower (``sim/grasping.LOWER``, meant only for a hand that would meet the bowl at the
-aimed height). The 2 cm one solved in another IK branch (joint 1 at +0.73 rad instead of -1.62),
-from which the lift worked but the carry's straight lines up and over to ST1 did not ("no straight
-way"), and the place from the low carry was blocked. Now a lower hold is tried only when the aimed
-one was refused for the hand by the object.
+Measured in one process (branch h12d), two causes. (1) The glass's aimed hold on the stem had
+no approach pose in the tilted frame the world tried first, and ``choose_grasp`` went on to the
+same frame's holds 1 and 2 cm lower (``sim/grasping.LOWER``, meant only for a hand that would
+meet the bowl at the aimed height); the 2 cm one solved in another IK branch (joint 1 at +0.73 rad
+instead of -1.62), from which the carry's straight lines up and over to ST1 did not ("no
+straight way"), and the place from the low carry was blocked. A lower hold is now tried only when
+the aimed one was refused for the hand by the object. (2) Aimed where the demo's cameras saw the
+glass (2 mm higher), the aimed hold itself solved in such a branch — on main too — and the carries
+failed at every height; the place from low down then set the glass down in the demo, and knocked
+it over in the kill test (``test_serve_faults[31337]``, 2 of 3 runs). A hold from which the object
+cannot rise straight up a carry's travel (``sim/grasping.CARRY_RISE``) is now taken only when no
+frame's can.
 
 On the real pybullet world of the case scene: the right arm's grasp aimed at the glass's stem
-where it stands, sent as robot/grasping.take sends it, the carries of robot/moves and the place
+where the demo saw it, sent as robot/grasping.take sends it, the carries of robot/moves and the place
 at ST1's centre. The glass must stand upright in ST1 — its rectangle from the ontology's class facts (sim/generate.Layout) around the
 smallTable's true position — and the hand must hold nothing and touch nothing. With h12c's
-``choose_grasp`` the carries fail and the place is blocked, the glass in the hand (seen).
+``choose_grasp`` the carries fail and the place is blocked, the glass in the hand; with (1) alone
+the carries fail (both seen).
 """
 
 from __future__ import annotations
@@ -36,6 +42,9 @@ from pmk_net.vocab import IOC, PMK
 pytestmark = pytest.mark.slow
 
 SCENE = Path(__file__).resolve().parents[2] / "scenes" / "ioclab.toml"
+#: where the demo's agent saw the glass (its grasp aimed at (0.3041, 0.4202, 0.8572)), less
+#: where it stands (0.30498, 0.42002, 0.85498 at the stem's height): under a millimetre and 2 mm
+SEEN_ERROR = (-0.0009, 0.0002, 0.0022)
 
 
 def _tilt(world, body) -> float:
@@ -62,10 +71,10 @@ def test_the_case_glass_taken_from_the_box_is_carried_and_set_down_on_st1():
             if not o.static and o.id != glass.id and all(abs(o.position[k] - st1.centre[k]) < st1.half[k] + 0.05
                                                           for k in range(2)):
                 c.resetBasePositionAndOrientation(world.bodies[o.id], [2.0, 2.0, 0.2], [0, 0, 0, 1])
-        # aimed at the glass where it stands (a well-perceived aim: the world's own pose), its
-        # smallTable and ST1 likewise
-        lo, hi = c.getAABB(body, -1)
-        at = c.getBasePositionAndOrientation(body)[0]
+        # aimed where the demo's cameras saw the glass (its error from the world's own pose, as
+        # logged from the demo's grasp at 05:29 UTC), the smallTable and ST1 where they stand
+        lo, hi = np.add(c.getAABB(body, -1), SEEN_ERROR)
+        at = np.add(c.getBasePositionAndOrientation(body)[0], SEEN_ERROR)
         pose = Pose(position=(at[0], at[1], lo[2]), lo=tuple(lo), hi=tuple(hi))
         grasp = grasp_action("right", pose, {"height": stem, "width": 0.008}, "lateral")
         for a in [grasp] + turned_grasps(grasp, (0.0, 0.0), pose.position):   # as robot/grasping.take
