@@ -344,13 +344,10 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
         target = sweep.held_by(world, g) if not wall else None
         # a two-finger hand's lateral hold may go a little lower on the part when at the aimed
         # height the hand would meet the object above it (seed 22: the glass seen 16 mm too high,
-        # the hold by the bowl, the glass knocked over), never below the object's foot, and only
-        # then (tried for an aimed hold with no pose, one solved in an IK branch that could not carry)
+        # the hold by the bowl, the glass knocked over), never below the object's foot
         floor = world.client.getAABB(target, -1)[0][2] + 0.02 if target is not None and not top else math.inf
         fallback = None
         for drop in [d for d in (0.0, *LOWER) if d == 0.0 or tcp[2] - d > floor]:
-            if drop > 0.0 and fallback is None:
-                break  # the aimed hold failed for another reason than the hand by the object
             hold = tcp - np.array([0.0, 0.0, drop])
             pre = hold - approach * back
             above = pre + np.array([0, 0, rise])

@@ -2,25 +2,25 @@
 ``pmk demo serve-wine``: the right arm's place on ST1 was "blocked on its way" with the glass still
 held, and the agent then saw the glass 12–27 cm above the smallTable.
 
-Measured in one process (branch h12d), two causes. (1) The glass's aimed hold on the stem had
-no approach pose in the tilted frame the world tried first, and ``choose_grasp`` went on to the
-same frame's holds 1 and 2 cm lower (``sim/grasping.LOWER``, meant only for a hand that would
-meet the bowl at the aimed height); the 2 cm one solved in another IK branch (joint 1 at +0.73 rad
-instead of -1.62), from which the carry's straight lines up and over to ST1 did not ("no
-straight way"), and the place from the low carry was blocked. A lower hold is now tried only when
-the aimed one was refused for the hand by the object. (2) Aimed where the demo's cameras saw the
-glass (2 mm higher), the aimed hold itself solved in such a branch — on main too — and the carries
-failed at every height; the place from low down then set the glass down in the demo, and knocked
-it over in the kill test (``test_serve_faults[31337]``, 2 of 3 runs). A hold from which the object
-cannot rise straight up a carry's travel (``sim/grasping.CARRY_RISE``) is now taken only when no
-frame's can.
+Measured in one process (branch h12d): aimed at the glass's true pose, h12c's ``choose_grasp``
+found no approach pose for the aimed hold in the tilted frame it tried first and went on to the
+same frame's hold 2 cm lower (``sim/grasping.LOWER``), which solved in another IK branch of the
+right arm (joint 1 at +0.73 rad instead of -1.62): the lift worked, the carry's straight lines up
+and over to ST1 did not ("no straight way"), and the place from the low carry was blocked. Aimed
+where the demo's cameras saw it (2 mm higher) or the fixed camera alone (2 mm lower), the aimed
+hold itself solved in such a branch (the latter on main too) and the carries failed at every
+height; the place from low down then set the glass down in one demo run, and the glass was left
+on its side on ST1 in the kill test (``test_serve_faults[31337]``, 2 of 3 runs on the branch
+before this fix). A hold from which the object cannot rise straight up a carry's travel
+(``sim/grasping.CARRY_RISE``) is now taken only when no frame's can. (Trying the lower holds only
+after the strict check failed also served the true-pose aim, but not the demo's, and it lost the
+left arm's pose of test_reach_in_box's seed 3: not kept.)
 
 On the real pybullet world of the case scene: the right arm's grasp aimed at the glass's stem
 where the demo saw it, sent as robot/grasping.take sends it, the carries of robot/moves and the place
 at ST1's centre. The glass must stand upright in ST1 — its rectangle from the ontology's class facts (sim/generate.Layout) around the
 smallTable's true position — and the hand must hold nothing and touch nothing. With h12c's
-``choose_grasp`` the carries fail and the place is blocked, the glass in the hand; with (1) alone
-the carries fail (both seen).
+``choose_grasp`` the carries fail and the place is blocked, the glass in the hand (seen).
 """
 
 from __future__ import annotations
