@@ -328,7 +328,8 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
     also needs a way in that keeps its hand off the object, the furniture and the other robots
     (:func:`claw_way`); the plans of the frames that have none are added to ``unclear``."""
     wall = robot.model.hand == FINGER_WALL
-    # a hold the object cannot rise from straight up (an IK branch that cannot carry) if no other
+    # a lower hold the object cannot rise from straight up (an IK branch that cannot carry) only
+    # if no frame's hold does better (the case glass from the box: "no straight way" to ST1, h12d)
     stiff = None
     for R in frames:
         tcp, approach, back, rise = g, R[:, 0], 0.08, (0.0 if top else 0.18)
@@ -373,22 +374,18 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
                 continue
             if not wall and sweep.grasp_way(world, robot, arm, q, R, above) is None:
                 continue
-            if not wall and not motion.lines_feasible(robot, arm, above, q, R, [*then, then[-1] + CARRY_RISE]):
+            if drop > 0.0 and not motion.lines_feasible(robot, arm, above, q, R, [*then, then[-1] + CARRY_RISE]):
                 stiff = stiff or (R, pre, above, then)
                 break
             return R, pre, above, then
         if fallback is not None and sweep.grasp_way(world, robot, arm, fallback[0], R, fallback[1][2]) is not None:
-            q, (_, _, above, then) = fallback
-            if not motion.lines_feasible(robot, arm, above, q, R, [*then, then[-1] + CARRY_RISE]):
-                stiff = stiff or fallback[1]
-                continue
             return fallback[1]
     return stiff
 
 
 #: how much lower (m) than aimed a two-finger lateral hold may take the grasp part, in turn
 LOWER = (0.01, 0.02)
-#: how far above its lift a held object must rise in a straight line (robot/moves.carries: 0.12 m)
+#: how far above its lift an object held lower than aimed must rise straight (moves.carries: 0.12)
 CARRY_RISE = np.array([0.0, 0.0, 0.14])
 
 
