@@ -22,7 +22,7 @@ import numpy as np
 
 from pmk_net.errors import BadArguments
 from pmk_net.geometry import look_at, rotation_z
-from pmk_net.sim import motion, placing, sweep
+from pmk_net.sim import motion, placing
 from pmk_net.sim.grasping import choose_grasp, claw_approach, grasp_frames, held_point, rim_points, shoulder, unit
 from pmk_net.sim.robots import FINGER_WALL, Arm, Robot
 from pmk_net.wire.actions import (
@@ -32,7 +32,7 @@ from pmk_net.wire.actions import (
 if TYPE_CHECKING:
     from pmk_net.sim.world import World
 
-__all__ = ["execute", "ACTIONS", "push_time", "PUSH_HELD"]
+__all__ = ["execute", "ACTIONS"]
 
 Result = ActionResult
 
@@ -202,7 +202,7 @@ def _grasp(world: "World", robot: Robot, a: Grasp) -> Result:
             if plan is None and unclear and not fallback:
                 fallback = [unclear[0], rim, ai]
             if plan is not None:
-                g, a = (rim if top else plan[3][1] if robot.model.hand != FINGER_WALL else held_point(robot, plan[0], rim)), ai
+                g, a = (rim if top else held_point(robot, plan[0], rim)), ai
                 break
         if plan is None and fallback:
             plan, g, a = fallback
@@ -216,9 +216,7 @@ def _grasp(world: "World", robot: Robot, a: Grasp) -> Result:
     if top and robot.model.hand == FINGER_WALL:
         ok, why = claw_approach(world, robot, arm, above, R, then, g)
     else:
-        ok, why = sweep.approach_by(world, robot, arm, above, R,
-                                    lambda q: motion.move_joints(world, robot, arm.joints, q)) or \
-            motion.approach(world, robot, arm, above, R, then)
+        ok, why = motion.approach(world, robot, arm, above, R, then)
     for p in ((pre, then[1]) if ok else ()):
         ok, why = motion.line(world, robot, arm, p, R)
         if not ok:
@@ -330,16 +328,6 @@ def _handover(world: "World", robot: Robot, a: Handover) -> Result:
 
 
 # -- pushing -------------------------------------------------------------------------------------
-#: how far (m) the tool may fall behind the push's line before the push counts as held back
-PUSH_HELD = 0.015
-
-
-def push_time(distance: float) -> float:
-    """The most simulated time (s) a push along ``distance`` (m) may take: twice its pace (0.02 m
-    in at most 2 s of ``motion.line``) and a second."""
-    return 1.0 + 2 * 2.0 * max(2, math.ceil(distance / 0.02))
-
-
 def _push(world: "World", robot: Robot, a: Push) -> Result:
     arm = robot.arm(a.arm)
     contact = np.array(a.contact)
@@ -363,18 +351,10 @@ def _push(world: "World", robot: Robot, a: Push) -> Result:
     end = contact + d * dist
     pieces = max(2, int(dist / 0.02))
     p0 = robot.tcp_pose(arm)[0]
-    t0, limit = world.sim_time, push_time(float(np.linalg.norm(end - p0)))
     for k in range(1, pieces + 1):
-        goal = p0 + (end - p0) * k / pieces
-        ok, why = motion.line(world, robot, arm, goal, R, pieces=1, speed=0.4, tolerate_block=True)
+        ok, why = motion.line(world, robot, arm, p0 + (end - p0) * k / pieces, R, pieces=1, speed=0.4,
+                              tolerate_block=True)
         felt |= set(motion.finger_contacts(robot, arm))
-        lag = float(np.linalg.norm(goal - robot.tcp_pose(arm)[0]))
-        if ok and (lag > PUSH_HELD or world.sim_time - t0 > limit):
-            # what it pushes does not give way (or the push takes longer than it may): stop and
-            # say so, rather than press on and report a push done (or never end)
-            ok, why = False, (f"the push was held back {float((robot.tcp_pose(arm)[0] - p0) @ d):.3f} m "
-                              f"along its {float(np.linalg.norm(end - p0)):.3f} m (the tool {lag * 1000:.0f} mm "
-                              f"short after {world.sim_time - t0:.1f} s simulated, at most {limit:.1f} s)")
         if not ok:
             break
     # back off first (the fingers may rest on what they pushed), then up

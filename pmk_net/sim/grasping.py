@@ -14,7 +14,7 @@ import numpy as np
 
 from pmk_net.errors import BadArguments
 from pmk_net.geometry import quat_to_matrix
-from pmk_net.sim import motion, sweep
+from pmk_net.sim import motion
 from pmk_net.sim.robots import FINGER_WALL, Arm, Robot
 from pmk_net.wire.actions import Grasp
 
@@ -328,9 +328,6 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
     also needs a way in that keeps its hand off the object, the furniture and the other robots
     (:func:`claw_way`); the plans of the frames that have none are added to ``unclear``."""
     wall = robot.model.hand == FINGER_WALL
-    # a lower hold the object cannot rise from straight up (an IK branch that cannot carry) only
-    # if no frame's hold does better (the case glass from the box: "no straight way" to ST1, h12d)
-    stiff = None
     for R in frames:
         tcp, approach, back, rise = g, R[:, 0], 0.08, (0.0 if top else 0.18)
         if wall and top:  # down beside the rim, then in against the wall
@@ -342,51 +339,23 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
             tcp, approach = _palm_point(world, R, g, width), R[:, 1]
         elif not top:
             tcp = held_point(robot, R, g)
-        target = sweep.held_by(world, g) if not wall else None
-        # a two-finger hand's lateral hold may go a little lower on the part when at the aimed
-        # height the hand would meet the object above it (seed 22: the glass seen 16 mm too high,
-        # the hold by the bowl, the glass knocked over), never below the object's foot
-        floor = world.client.getAABB(target, -1)[0][2] + 0.02 if target is not None and not top else math.inf
-        fallback = None
-        for drop in [d for d in (0.0, *LOWER) if d == 0.0 or tcp[2] - d > floor]:
-            hold = tcp - np.array([0.0, 0.0, drop])
-            pre = hold - approach * back
-            above = pre + np.array([0, 0, rise])
-            then = [pre, hold, hold + np.array([0.0, 0.0, lift])]
-            q = motion.approach_config(robot, arm, above, R, then, tries=3, world=world)
-            if q is None:
-                continue
-            configs = _chain(robot, arm, q, R, above, then)
-            if _approach_hits(world, robot, arm, configs, g):
-                continue
-            if wall and top and (found := _target_body(world, g)) and not claw_clear(robot, arm, configs, found[2]):
-                continue
-            if wall and top and unclear is not None and claw_way(world, robot, arm, q, above, g) is None:
-                unclear.append((R, pre, above, then))
-                continue
-            # a two-finger hand: the lines in checked densely with the real shapes (the waypoints'
-            # point check passed a forearm through the box's wall: seeds 11 and 21 of serve-wine),
-            # best with only the fingers by the object; else as aimed, the hand by it
-            if not wall and not sweep.lines_clear(world, robot, arm, q, R, above, then[:2], target, strict=True):
-                if drop == 0.0 and not sweep.lines_clear(world, robot, arm, q, R, above, then[:2], target):
-                    break
-                fallback = fallback or (q, (R, pre, above, then))
-                continue
-            if not wall and sweep.grasp_way(world, robot, arm, q, R, above) is None:
-                continue
-            if drop > 0.0 and not motion.lines_feasible(robot, arm, above, q, R, [*then, then[-1] + CARRY_RISE]):
-                stiff = stiff or (R, pre, above, then)
-                break
-            return R, pre, above, then
-        if fallback is not None and sweep.grasp_way(world, robot, arm, fallback[0], R, fallback[1][2]) is not None:
-            return fallback[1]
-    return stiff
+        pre = tcp - approach * back
+        above = pre + np.array([0, 0, rise])
+        then = [pre, tcp, tcp + np.array([0.0, 0.0, lift])]
+        q = motion.approach_config(robot, arm, above, R, then, tries=3, world=world)
+        if q is None:
+            continue
+        configs = _chain(robot, arm, q, R, above, then)
+        if _approach_hits(world, robot, arm, configs, g):
+            continue
+        if wall and top and (found := _target_body(world, g)) and not claw_clear(robot, arm, configs, found[2]):
+            continue
+        if wall and top and unclear is not None and claw_way(world, robot, arm, q, above, g) is None:
+            unclear.append((R, pre, above, then))
+            continue
+        return R, pre, above, then
+    return None
 
-
-#: how much lower (m) than aimed a two-finger lateral hold may take the grasp part, in turn
-LOWER = (0.01, 0.02)
-#: how far above its lift an object held lower than aimed must rise straight (moves.carries: 0.12)
-CARRY_RISE = np.array([0.0, 0.0, 0.14])
 
 
 def _chain(robot: Robot, arm: Arm, q: tuple[float, ...], R: np.ndarray, start: np.ndarray,

@@ -1,24 +1,22 @@
-"""Branch h12c's dense grasp way on the shipped case scene (scenes/ioclab.toml), where it broke
-``pmk demo serve-wine``: the right arm's place on ST1 was "blocked on its way" with the glass still
-held, and the agent then saw the glass 12–27 cm above the smallTable.
+"""The shipped case scene's glass, taken from the box by the right arm, carried and set down on
+ST1 in one process — what branch h12c's dense grasp way (sim/sweep) broke in ``pmk demo
+serve-wine`` (reverted from main in e2ca9ea; re-applied and taken out again on branch h12d).
 
 Measured in one process (branch h12d): aimed at the glass's true pose, h12c's ``choose_grasp``
 found no approach pose for the aimed hold in the tilted frame it tried first and went on to the
-same frame's hold 2 cm lower (``sim/grasping.LOWER``), which solved in another IK branch of the
-right arm (joint 1 at +0.73 rad instead of -1.62): the lift worked, the carry's straight lines up
-and over to ST1 did not ("no straight way"), and the place from the low carry was blocked. A
-lower hold from which the object cannot rise straight up a carry's travel
-(``sim/grasping.CARRY_RISE``) is now taken only when no frame's hold does better. (Left open:
-aimed where the demo's cameras saw the glass, 2 mm higher, or the fixed camera alone, 2 mm lower,
-the aimed hold itself solves in such a branch — the latter on main too — and the carries fail;
-the rise check on every hold served those aims in one process, but then the carry went straight
-over the can the push had left beside ST1 and the glass was set down on it: docs/STATUS.md.)
+same frame's hold 2 cm lower (``LOWER``), which solved in another IK branch of the right arm
+(joint 1 at +0.73 rad instead of -1.62): the lift worked, the carry's straight lines up and over to
+ST1 did not ("no straight way"), and the place from the low carry was blocked, the glass held.
+Main's grasp carries it (this test passes on main and fails on h12c as it was merged). Left open
+(docs/STATUS.md): aimed 2 mm off, as the demo's cameras see it, even main's aimed hold may solve in
+such a branch; and where the carries work, the glass's way over ST1 passes through the can that
+the plan's push left beside it (this test takes the can away, as test_place_then_look does).
 
 On the real pybullet world of the case scene: the right arm's grasp aimed at the glass's stem
 where it stands, sent as robot/grasping.take sends it, the carries of robot/moves and the place
-at ST1's centre. The glass must stand upright in ST1 — its rectangle from the ontology's class facts (sim/generate.Layout) around the
-smallTable's true position — and the hand must hold nothing and touch nothing. With h12c's
-``choose_grasp`` the carries fail and the place is blocked, the glass in the hand (seen).
+at ST1's centre. The glass must stand upright in ST1 — its rectangle from the ontology's class
+facts (sim/generate.Layout) around the smallTable's true position — and the hand must hold
+nothing and touch nothing.
 """
 
 from __future__ import annotations
