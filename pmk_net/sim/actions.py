@@ -21,9 +21,11 @@ from typing import TYPE_CHECKING, Any, Callable, Mapping
 import numpy as np
 
 from pmk_net.errors import BadArguments
-from pmk_net.geometry import look_at, rotation_z
+from pmk_net.geometry import rotation_z
 from pmk_net.sim import motion, placing
-from pmk_net.sim.grasping import choose_grasp, claw_approach, grasp_frames, held_point, rim_points, shoulder, unit
+from pmk_net.sim.looks import look as _look
+from pmk_net.sim.results import result as _result
+from pmk_net.sim.grasping import choose_grasp, claw_approach, grasp_frames, held_point, rim_points, unit
 from pmk_net.sim.robots import FINGER_WALL, Arm, Robot
 from pmk_net.wire.actions import (
     Action, ActionResult, Drive, Grasp, Gripper, Handover, Home, Look, Move, Place, Push, action_from_dict,
@@ -35,15 +37,6 @@ if TYPE_CHECKING:
 __all__ = ["execute", "ACTIONS"]
 
 Result = ActionResult
-
-
-def _result(ok: bool, reason: str, action: Action, robot: Robot, arm: Arm | None = None,
-            **extra: Any) -> Result:
-    if arm is not None:
-        tp, _ = robot.tcp_pose(arm)
-        extra.update(arm=arm.name, tcp_position=tp.tolist(), holding=arm.held is not None)
-    return ActionResult(ok=ok, reason=reason or ("done" if ok else "failed"), action=action.TYPE, robot=robot.id,
-                        **extra)
 
 
 # -- simple moves --------------------------------------------------------------------------------
@@ -71,62 +64,6 @@ def _gripper(world: "World", robot: Robot, a: Gripper) -> Result:
         _release(robot, arm)
     motion.set_fingers(world, robot, arm, arm.finger_open if a.open else arm.finger_closed)
     return _result(True, "", a, robot, arm)
-
-
-def _look(world: "World", robot: Robot, a: Look) -> Result:
-    camera = a.camera or next(iter(robot.cameras), None)
-    if camera not in robot.cameras:
-        raise BadArguments(f"action 'look': robot {robot.id} has no camera {camera!r} "
-                           f"(cameras: {', '.join(robot.cameras)})")
-    target = np.array(a.target)
-    if robot.model.look_arm is None:
-        return _look_head(world, robot, a, camera, target)
-    arm = robot.arm(robot.model.look_arm)
-    link = robot.l(robot.cameras[camera].link)
-    eyes = [np.array(a.eye)] if a.eye is not None else _eye_candidates(robot, arm, target)
-    why = ""
-    for eye in eyes:
-        R = look_at(eye, target, up=(0, 0, 1) if abs(unit(target - eye, "sight")[2]) < 0.95 else (0, 1, 0))[:3, :3]
-        ik = robot.kin_solve(arm, eye, R, link=link)
-        if ik.ok:
-            err = motion.move_joints(world, robot, arm.joints, ik.q)
-            return _result(err < motion.TRACK_TOL, "" if err < motion.TRACK_TOL else "blocked", a, robot, arm,
-                           camera=camera)
-        why = f"no wrist pose sees {target.round(3).tolist()} (IK misses by {ik.position_error * 1000:.0f} mm)"
-    return _result(False, why, a, robot, arm, camera=camera)
-
-
-def _eye_candidates(robot: Robot, arm: Arm, target: np.ndarray) -> list[np.ndarray]:
-    toward = shoulder(robot, arm) - target
-    toward[2] = 0.0
-    toward = unit(toward, "direction to the arm")
-    return [target + toward * back + np.array([0, 0, up]) for back, up in
-            ((0.15, 0.35), (0.25, 0.3), (0.1, 0.45), (0.3, 0.2), (0.05, 0.3))]
-
-
-def _look_head(world: "World", robot: Robot, a: Look, camera: str, target: np.ndarray) -> Result:
-    """Pan and tilt the head so the camera's optical axis passes through ``target``."""
-    head = robot.arm(None).extra["head"]
-    link = robot.l(robot.cameras[camera].link)
-    kin = robot.kin
-    pos, orn = robot.base_pose()
-    kin.set_base(pos, orn)
-    q = robot.q()
-    for _ in range(60):
-        kin.set_joints(q)
-        p, R = kin.link_pose(link)
-        d = unit(target - p, "line of sight")
-        err = np.cross(R[:, 2], d)
-        if np.linalg.norm(err) < 1e-3:
-            break
-        _, ang = kin.jacobian(link, q)
-        J = ang[:, [kin.movable.index(j) for j in head]]
-        step = J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(3), err)
-        for k, j in enumerate(head):
-            q[j] = float(np.clip(q[j] + step[k], *kin.limits[j]))
-    ok = float(np.linalg.norm(err)) < 0.02
-    motion.move_joints(world, robot, head, [q[j] for j in head])
-    return _result(ok, "" if ok else "the target is beyond the head's pan/tilt range", a, robot, camera=camera)
 
 
 # -- grasping ------------------------------------------------------------------------------------
@@ -328,6 +265,12 @@ def _handover(world: "World", robot: Robot, a: Handover) -> Result:
 
 
 # -- pushing -------------------------------------------------------------------------------------
+#: the push's pace (rad/s of the fastest joint, motion.line): at 0.4 the left arm's push of a can
+#: off ST1 tipped it over and rolled it 30 cm off the smallTable (generated serve-coffee seed 27,
+#: "after the push no camera sees can01"); at 0.15 it slides, standing, to where the push ends
+PUSH_SPEED = 0.15
+
+
 def _push(world: "World", robot: Robot, a: Push) -> Result:
     arm = robot.arm(a.arm)
     contact = np.array(a.contact)
@@ -352,7 +295,7 @@ def _push(world: "World", robot: Robot, a: Push) -> Result:
     pieces = max(2, int(dist / 0.02))
     p0 = robot.tcp_pose(arm)[0]
     for k in range(1, pieces + 1):
-        ok, why = motion.line(world, robot, arm, p0 + (end - p0) * k / pieces, R, pieces=1, speed=0.4,
+        ok, why = motion.line(world, robot, arm, p0 + (end - p0) * k / pieces, R, pieces=1, speed=PUSH_SPEED,
                               tolerate_block=True)
         felt |= set(motion.finger_contacts(robot, arm))
         if not ok:
