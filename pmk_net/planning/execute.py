@@ -78,13 +78,17 @@ def push_plan(obj: Pose, surface: Pose, *, region_centre: Sequence[float], regio
 
 
 def push_plans(obj: Pose, surface: Pose, *, region_centre: Sequence[float], region_half: float,
-               height: float, others: Sequence[Pose] = (), toward: Sequence[float] | None = None) -> list[Push]:
+               height: float, others: Sequence[Pose] = (), toward: Sequence[float] | None = None,
+               keep_clear: Sequence[tuple[Sequence[float], Sequence[float], float]] = ()) -> list[Push]:
     """Every push that takes ``obj`` out of the region and keeps it on ``surface``, best first.
 
     Candidate directions are the 8 compass ones; a push must leave the object's footprint on the
-    surface and clear of ``others``. Shorter first; ties prefer the direction nearest ``toward``.
+    surface and clear of ``others``. A push that leaves it within ``w`` of a way ``(a, b, w)`` of
+    ``keep_clear`` (the next carry's, from the target to the region: the case scene's can pushed
+    beside ST1 was met by the glass carried there) comes after those that do not. Then shorter
+    first; ties prefer the direction nearest ``toward``.
     """
-    found: list[tuple[float, float, Push]] = []
+    found: list[tuple[bool, float, float, Push]] = []
     r = obj.radius
     for dx, dy in _directions():
         dist = _exit_distance(obj.position, (dx, dy), region_centre, region_half + r + PUSH_MARGIN)
@@ -97,10 +101,20 @@ def push_plans(obj: Pose, surface: Pose, *, region_centre: Sequence[float], regi
         pref = 0.0 if toward is None else -(dx * (toward[0] - obj.position[0])
                                             + dy * (toward[1] - obj.position[1]))
         contact = (obj.position[0] - dx * r, obj.position[1] - dy * r, obj.position[2] + height)
-        found.append((round(dist, 4), round(pref, 6), Push(contact, (dx, dy), dist)))
+        in_way = any(_to_segment(end, a, b) < r + w for a, b, w in keep_clear)
+        found.append((in_way, round(dist, 4), round(pref, 6), Push(contact, (dx, dy), dist)))
     if not found:
         raise MissingFact("the obstacle", "push that clears the region and keeps it on its surface")
-    return [p for _, _, p in sorted(found, key=lambda c: c[:2])]
+    return [p for *_, p in sorted(found, key=lambda c: c[:3])]
+
+
+def _to_segment(p: Sequence[float], a: Sequence[float], b: Sequence[float]) -> float:
+    """How far the point ``p`` (x, y) is from the segment ``a``–``b``."""
+    ax, ay, bx, by = a[0], a[1], b[0], b[1]
+    vx, vy = bx - ax, by - ay
+    d2 = vx * vx + vy * vy
+    t = 0.0 if d2 == 0.0 else max(0.0, min(1.0, ((p[0] - ax) * vx + (p[1] - ay) * vy) / d2))
+    return math.hypot(p[0] - ax - t * vx, p[1] - ay - t * vy)
 
 
 def _exit_distance(p: Sequence[float], d: tuple[float, float], c: Sequence[float], half: float) -> float:

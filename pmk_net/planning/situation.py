@@ -65,6 +65,7 @@ class Survey:
     # held by its rim goes down at another height, and PMK's corrections are by hold)
     points: dict[str, dict[str, dict[str, list]]] = field(default_factory=dict)
     turn: ContainerTurn | None = None   # how the target's container would have to turn for an arm to take it
+    target: str = ""                    # the task's target, whose carry a push keeps clear of
 
     def note_region(self, ans: dict) -> None:
         region = ans["region"]
@@ -178,7 +179,7 @@ def _ask_obstacle(inq: Inquiry, sv: Survey, o: str, robot: str) -> None:
 def survey(inq: Inquiry, *, robot: str, target: str, mobile: bool = False,
            customer: str | None = None, place: str | None = None) -> tuple[Situation, Survey]:
     """Ask the paper's questions about ``target`` and build the planner's situation."""
-    sv = Survey()
+    sv = Survey(target=target)
     inq.step = "1. which sensors and algorithms to run"
     inq("perception")
     inq.step = "2. the spatial situation"

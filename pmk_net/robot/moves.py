@@ -16,7 +16,7 @@ from typing import Sequence
 
 from pmk_net.wire.actions import Grasp, Move
 
-__all__ = ["keeping", "to_rest", "raised", "retracted", "carries", "tucks", "presentations", "turned_grasps"]
+__all__ = ["keeping", "to_rest", "raised", "retracted", "clear_height", "carries", "tucks", "presentations", "turned_grasps"]
 
 Rotation = Sequence[Sequence[float]]
 
@@ -44,14 +44,43 @@ def retracted(name: str | None, here: Sequence[float], base: Sequence[float], ro
     return Move(arm=name, position=[x, y, here[2] + by], **keeping(rot))
 
 
-def carries(name: str | None, tcp: Sequence[float], to: Sequence[float], rot: Rotation) -> list[tuple[Move, Move]]:
+def clear_height(start: Sequence[float], end: Sequence[float], boxes: Sequence[tuple[Sequence[float], Sequence[float]]],
+                 hang: float, radius: float, margin: float = 0.03) -> float | None:
+    """The lowest tool height at which an object held ``hang`` below the tool, ``radius`` round,
+    travels in a straight line from ``start`` to ``end`` (x, y) over every box ``(lo, hi)`` whose
+    footprint comes within ``radius + margin`` of that line: ``margin`` above the highest of
+    them; None when none does.
+
+    >>> clear_height((0.0, 0.0), (1.0, 0.0), [((0.4, 0.05, 0.0), (0.5, 0.15, 0.2)),   # beside the way
+    ...                                        ((0.4, 0.5, 0.0), (0.5, 0.6, 0.9))], 0.08, 0.04)  # far off it
+    0.31
+    """
+    (ax, ay), (bx, by) = start[:2], end[:2]
+    top = None
+    for lo, hi in boxes:
+        # the segment's nearest approach to the box's footprint, by sampling it finely
+        n = max(2, int(math.hypot(bx - ax, by - ay) / 0.005))
+        near = min(math.hypot(max(lo[0] - x, 0.0, x - hi[0]), max(lo[1] - y, 0.0, y - hi[1]))
+                   for x, y in ((ax + (bx - ax) * k / n, ay + (by - ay) * k / n) for k in range(n + 1)))
+        if near <= radius + margin:
+            top = hi[2] if top is None else max(top, hi[2])
+    return None if top is None else round(top + hang + margin, 6)
+
+
+def carries(name: str | None, tcp: Sequence[float], to: Sequence[float], rot: Rotation,
+            clear: float | None = None) -> list[tuple[Move, Move]]:
     """Straight up and straight over to above ``to``, at the highest travel first: a detour via
     home swings a held object over the table. A hand already high above ``to`` (a carry that
-    ran on after its agent died) may also travel at its own height."""
+    ran on after its agent died) may also travel at its own height. With ``clear`` (the lowest
+    travel that passes over what stands along the way, :func:`clear_height`), the travels at or
+    above it come first, ``clear`` itself when none is, then the others as before."""
     out = []
     highs = [max(to[2], tcp[2]) + lift for lift in (0.12, 0.08, 0.05)]
     if tcp[2] >= to[2] + 0.05:
         highs.append(tcp[2])
+    if clear is not None:
+        over = [h for h in highs if h >= clear]
+        highs = (over or [clear]) + [h for h in highs if h < clear]
     for high in highs:  # the highest travel the arm reaches at both ends
         out.append((Move(arm=name, detour=False, position=[tcp[0], tcp[1], high], **keeping(rot)),
                     Move(arm=name, detour=False, position=[to[0], to[1], high], **keeping(rot))))

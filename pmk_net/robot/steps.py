@@ -24,7 +24,7 @@ from pmk_net.planning import execute as ex
 from pmk_net.planning.model import Step
 from pmk_net.planning.situation import Survey
 from pmk_net.robot import grasping, looking, moves
-from pmk_net.robot.knowing import pose_of
+from pmk_net.robot.knowing import all_poses, pose_of
 from pmk_net.vocab import PMK, short
 from pmk_net.wire import actions as act
 
@@ -77,13 +77,28 @@ def carry(x: Any, step: Step, to: list) -> None:
     tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
     if not tcp or not rot:
         return
-    for up, over in moves.carries(name, tcp, to, rot):
+    for up, over in moves.carries(name, tcp, to, rot, clear=_over_the_way(x, step, tcp, to)):
         if not x.world.act(x.body.robot, up).ok:
             continue
         res = x.world.act(x.body.robot, over)
         if res.ok:
             return
         log.info("carry at %.2f m: %s", over.position[2], res.reason)
+
+
+def _over_the_way(x: Any, step: Step, tcp: Sequence[float], to: Sequence[float]) -> float | None:
+    """The lowest travel of the tool that takes the held object over what PMK has standing along
+    the carry's way (the case scene: the glass, hanging 8 cm below the hand, met the can the
+    plan's push had left beside ST1, and knocked it over: test_serve_faults[31337])."""
+    o = step.artifact or ""
+    poses = all_poses(x.k)
+    held = poses.get(o)
+    part = (x.grasps.get(o) or ({},))[0]
+    hang = float(part.get("height") or (held.hi[2] - held.lo[2] if held is not None else 0.0))
+    radius = held.radius if held is not None else 0.04
+    taken = set(x.held.values())
+    boxes = [(p.lo, p.hi) for iri, p in poses.items() if iri not in taken and iri != o]
+    return moves.clear_height(tcp, to, boxes, hang, radius)
 
 
 #: at most this many points of a region are tried before the place fails (each refusal is the
@@ -224,6 +239,10 @@ def leave(x: Any, step: Step, top: float) -> None:
             return
 
 
+#: how far (m) beyond the carried object's radius a pushed object should stay from the carry's way
+CARRY_MARGIN = 0.05
+
+
 def push(x: Any, step: Step, sv: Survey) -> str:
     o, loc = step.artifact or "", step.location or ""
     before = pose_of(x.k, o)
@@ -232,18 +251,24 @@ def push(x: Any, step: Step, sv: Survey) -> str:
     regions = (sv.constraints.get(o, {}).get("manipulation_regions") or [{}])
     height = regions[0].get("height") or (before.hi[2] - before.lo[2]) / 3
     others = [pose_of(x.k, n) for n in sv.neighbours.get(o, [])]
+    # out of the way of the carry to come: the target, from where it stands to the region
+    way = []
+    if sv.target and sv.target != o:
+        try:
+            drink = pose_of(x.k, sv.target)
+            way = [(drink.position[:2], centre[:2], drink.radius + CARRY_MARGIN)]
+        except PmkError:
+            pass  # not perceived yet: no way to keep clear of
     pushes = ex.push_plans(before, surface, region_centre=centre, region_half=half,
-                           height=float(height), others=others, toward=x.body.base[:2])
-    # the planned arm first, then any other free arm PMK says reaches the obstacle; the
-    # world refuses an unreachable path before anything moves
+                           height=float(height), others=others, toward=x.body.base[:2], keep_clear=way)
+    # each push best first, by the planned arm, then by any other free arm PMK says reaches the
+    # obstacle (a push out of the carry's way by the other arm before one into it by this one);
+    # the world refuses an unreachable path before anything moves
     arms = [step.arm] + [a for a in sv.grasp_arms.get(o, []) if a != step.arm and a not in x.held]
     res: act.ActionResult | None = None
-    for arm in arms:
-        for push in pushes:
-            res = x.perform(step, ex.push_action(x.body.arm_names.get(arm or ""), push))
-            if res.ok or "reach" not in res.reason:
-                break
-        if res is None or res.ok or "reach" not in res.reason:
+    for push, arm in itertools.product(pushes, arms):
+        res = x.perform(step, ex.push_action(x.body.arm_names.get(arm or ""), push))
+        if res.ok or "reach" not in res.reason:
             step = replace(step, arm=arm)
             break
     x.home(step, res.tcp_position if res is not None else None)

@@ -93,3 +93,74 @@ def test_the_case_glass_taken_from_the_box_is_carried_and_set_down_on_st1():
         assert arm.held is None and not motion.finger_contacts(robot, arm), "the hand still holds or touches the glass"
     finally:
         world.close()
+
+
+def test_the_carry_to_st1_passes_over_the_can_the_push_left_beside_it():
+    """As the demo runs: the can is pushed off ST1 first (planning.execute.push_plans, each push
+    by either arm, best first, as robot/steps.push: out of the glass's way to ST1 before into
+    it), and then the right arm's carry of the glass to ST1 passes over whatever stands along its
+    way (robot/steps.carry: moves.clear_height from the boxes the agent perceives; here the
+    simulator's). Before, the left arm pushed the can 10 cm to ST1's right, into that way, and the
+    glass, hanging 8 cm below the hand, met it and dragged it over ST1 on its side
+    (test_serve_faults[31337], docs/STATUS.md)."""
+    from pmk_net.planning import execute as ex
+    from pmk_net.robot.moves import clear_height
+    from pmk_net.robot.steps import CARRY_MARGIN
+    from pmk_net.sim.world import World
+
+    graph = default_ontology_graph()
+    stem = float(graph.value(IOC.WineGlass_Stem, PMK.graspHeight))
+    scene = load_scene(SCENE)
+    glass = next(o for o in scene.objects if o.cls == "WineGlass")
+    can_id = next(o.id for o in scene.objects if o.cls == "Can")
+    small = scene.object("smallTable")
+    st1 = next(r for r in Layout(graph).regions("SmallTable", small.position[:2]) if r.label == "ST1")
+    world = World(scene)
+    try:
+        c, robot, body = world.client, world.robot("yumi"), world.bodies[glass.id]
+        arm = robot.arm("right")
+
+        def box(oid):
+            lo, hi = c.getAABB(world.bodies[oid], -1)
+            return Pose(position=((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]), lo=tuple(lo), hi=tuple(hi))
+
+        others = [box(o.id) for o in scene.objects if not o.static and o.id not in (can_id,)]
+        drink = box(glass.id)   # the push keeps the can out of the glass's way to ST1, as robot/steps.push
+        pushes = ex.push_plans(box(can_id), box("smallTable"), region_centre=st1.centre, region_half=st1.half[0],
+                               height=0.05, others=others, toward=(0.0, 0.0),
+                               keep_clear=[(drink.position[:2], st1.centre[:2], drink.radius + CARRY_MARGIN)])
+        for push, side in ((p, a) for p in pushes for a in ("left", "right")):   # as robot/steps.push
+            pushed = world.act("yumi", ex.push_action(side, push))
+            if pushed.ok or "reach" not in pushed.reason:
+                break
+        assert pushed.ok, f"the push of the can failed: {pushed.reason}"
+        world.act("yumi", {"type": "home", "arm": side})
+        world.step(120)
+        can_at = c.getBasePositionAndOrientation(world.bodies[can_id])[0]
+        assert can_at[2] > c.getAABB(world.bodies["smallTable"], -1)[1][2], "the push left the can on the smallTable"
+        pose = box(glass.id)
+        grasp = grasp_action("right", pose, {"height": stem, "width": 0.008}, "lateral")
+        for a in [grasp] + turned_grasps(grasp, (0.0, 0.0), pose.position):
+            took = world.act("yumi", a)
+            if took.ok or "reach" not in took.reason:
+                break
+        assert took.ok, f"the right arm did not take the glass: {took.reason}"
+        table_top = c.getAABB(world.bodies["smallTable"], -1)[1][2]
+        put = place_action("right", st1.centre, table_top, {"height": stem}, "lateral")
+        tcp, rot = robot.tcp_pose(arm)
+        boxes = [(box(o.id).lo, box(o.id).hi) for o in scene.objects if o.id != glass.id]
+        clear = clear_height(tcp.tolist(), list(put.position), boxes, stem, pose.radius)
+        assert clear is not None, "the way to ST1 passes over the smallTable at least"
+        for up, over in carries("right", tcp.tolist(), list(put.position), rot.tolist(), clear=clear):
+            if world.act("yumi", up).ok and world.act("yumi", over).ok:
+                break
+        placed = world.act("yumi", put)
+        world.step(120)
+        moved = math.dist(can_at, c.getBasePositionAndOrientation(world.bodies[can_id])[0])
+        assert moved < 0.01, f"the carry or the place moved the can {moved * 100:.1f} cm"
+        assert placed.ok, f"the place at ST1's centre failed: {placed.reason}"
+        pos, _ = c.getBasePositionAndOrientation(body)
+        assert _tilt(world, body) < 5.0 and all(abs(pos[k] - st1.centre[k]) <= st1.half[k] for k in range(2)), \
+            f"the glass does not stand in ST1: at {np.round(pos, 3).tolist()}, tilted {_tilt(world, body):.0f} deg"
+    finally:
+        world.close()

@@ -84,3 +84,23 @@ def test_a_station_the_arm_could_not_work_from_is_avoided_while_another_side_is_
     assert 0.3 <= fwd <= 0.8
     for b in (table,):   # still outside the table by the base's radius
         assert not (b.lo[0] - 0.35 < second[0] < b.hi[0] + 0.35 and b.lo[1] - 0.35 < second[1] < b.hi[1] + 0.35)
+
+
+@settings(max_examples=80, deadline=None)
+@given(x=st.floats(-0.06, 0.06), y=st.floats(-0.08, 0.08),
+       a=st.tuples(st.floats(-0.4, 0.4), st.floats(-0.4, 0.4)), b=st.tuples(st.floats(-0.4, 0.4), st.floats(-0.4, 0.4)),
+       w=st.floats(0.0, 0.1))
+def test_pushes_into_the_carrys_way_come_last(x, y, a, b, w) -> None:
+    """The same pushes, those leaving the object clear of the way (a, b, w) first (the case
+    scene's can pushed beside ST1, into the glass's way there)."""
+    obj = box(x, y, 0.0275, 0.0275, 0.89, 1.04)
+    plain = push_plans(obj, TABLE, region_centre=(x, y), region_half=0.05, height=0.05)
+    kept = push_plans(obj, TABLE, region_centre=(x, y), region_half=0.05, height=0.05, keep_clear=[(a, b, w)])
+    assert sorted(map(repr, plain)) == sorted(map(repr, kept))
+
+    def gap(p) -> float:  # the end's distance to the segment (sampled finely: within 1 mm), less r + w
+        ex, ey = x + p.direction[0] * p.distance, y + p.direction[1] * p.distance
+        return min(math.hypot(ex - (a[0] + (b[0] - a[0]) * k / 600), ey - (a[1] + (b[1] - a[1]) * k / 600))
+                   for k in range(601)) - (0.0275 + w)
+    flags = [g < 0 for g in map(gap, kept) if abs(g) > 0.002]   # those on the edge either way
+    assert flags == sorted(flags), "a push into the way before one clear of it"

@@ -38,7 +38,7 @@ def _push(end: tuple[float, float, float] | None, found_on_looking: bool, monkey
         find=lambda o, near, region=None: {CAN: obs_at(end)} if end is not None and found_on_looking else {})
     monkeypatch.setattr(steps, "pose_of", lambda k, iri: CAN_POSE if iri == CAN else TABLE_POSE)
     sv = SimpleNamespace(centres={REGION: CENTRE}, halves={REGION: HALF}, constraints={}, neighbours={},
-                         grasp_arms={})
+                         grasp_arms={}, target="")
     step = Step(action="push", robot="urn:w/yumi", artifact=CAN, location=REGION, arm=ARM, surface=TABLE)
     try:
         return steps.push(x, step, sv)
