@@ -18,7 +18,13 @@ from pmk_net.wire.actions import ActionResult, Look
 if TYPE_CHECKING:
     from pmk_net.sim.world import World
 
-__all__ = ["look"]
+__all__ = ["look", "LOOK_SEARCH"]
+
+#: the samples of a way round (sweep.rrt_connect) a look may spend, on its first eye only: none —
+#: with 400 a look among the boxes took up to a minute (the slip demo's support search: 21
+#: looks), and a look refused is only a view less; with 0 the slip demo took 96 s (64 s before
+#: looks were checked at all)
+LOOK_SEARCH = 0
 
 
 def look(world: "World", robot: Robot, a: Look) -> ActionResult:
@@ -32,28 +38,31 @@ def look(world: "World", robot: Robot, a: Look) -> ActionResult:
     arm = robot.arm(robot.model.look_arm)
     link = robot.l(robot.cameras[camera].link)
     eyes = [np.array(a.eye)] if a.eye is not None else _eye_candidates(robot, arm, target)
-    why = blocked = ""
+    why, solved = "", []
     for eye in eyes:
         R = look_at(eye, target, up=(0, 0, 1) if abs(unit(target - eye, "sight")[2]) < 0.95 else (0, 1, 0))[:3, :3]
         ik = robot.kin_solve(arm, eye, R, link=link)
         if not ik.ok:
             why = f"no wrist pose sees {target.round(3).tolist()} (IK misses by {ik.position_error * 1000:.0f} mm)"
             continue
-        # a look moves a whole arm: by a way checked clear of everything (generated serve-wine
-        # seed 20: the wrist camera's look beside the box, in one joint-space move, swept the box
-        # with the glass off the table), else the next eye, else no look at all
-        legs = sweep.way(world, robot, arm, ik.q)
+        solved.append(ik.q)
+    # a look moves a whole arm: by a way checked clear of everything (generated serve-wine seed
+    # 20: the wrist camera's look beside the box, in one joint-space move, swept the box with the
+    # glass off the table) — to any eye straight or over a lifted point, else to the first by a
+    # sampled way round (LOOK_SEARCH), else none
+    for q, budget in [(q, 0) for q in solved] + ([(q, LOOK_SEARCH) for q in solved[:1]] if LOOK_SEARCH else []):
+        legs = sweep.way(world, robot, arm, q, budget=budget)
         if legs is None:
-            blocked = f"no clear way for the {arm.name} arm to a pose that sees {target.round(3).tolist()}"
+            why = f"no clear way for the {arm.name} arm to a pose that sees {target.round(3).tolist()}"
             continue
         err = 0.0
-        for q in legs:
-            err = motion.move_joints(world, robot, arm.joints, q)
+        for leg in legs:
+            err = motion.move_joints(world, robot, arm.joints, leg)
             if err >= motion.TRACK_TOL:
                 break
         return result(err < motion.TRACK_TOL, "" if err < motion.TRACK_TOL else "blocked", a, robot, arm,
-                       camera=camera)
-    return result(False, blocked or why, a, robot, arm, camera=camera)
+                      camera=camera)
+    return result(False, why, a, robot, arm, camera=camera)
 
 
 def _eye_candidates(robot: Robot, arm: Arm, target: np.ndarray) -> list[np.ndarray]:
