@@ -46,6 +46,17 @@ def _tilt(world, body) -> float:
     return math.degrees(math.acos(min(1.0, float(up[2]))))
 
 
+def _take(world, pose: Pose, stem: float) -> None:
+    """The right arm's lateral grasp of the glass's stem at ``pose``, then other headings while
+    the arm cannot get there, as robot/grasping.take sends them."""
+    grasp = grasp_action("right", pose, {"height": stem, "width": 0.008}, "lateral")
+    for a in [grasp] + turned_grasps(grasp, (0.0, 0.0), pose.position):
+        took = world.act("yumi", a)
+        if took.ok or "reach" not in took.reason:
+            break
+    assert took.ok, f"the right arm did not take the glass: {took.reason}"
+
+
 def test_the_case_glass_taken_from_the_box_is_carried_and_set_down_on_st1():
     from pmk_net.sim.world import World
 
@@ -68,12 +79,7 @@ def test_the_case_glass_taken_from_the_box_is_carried_and_set_down_on_st1():
         lo, hi = c.getAABB(body, -1)
         at = c.getBasePositionAndOrientation(body)[0]
         pose = Pose(position=(at[0], at[1], lo[2]), lo=tuple(lo), hi=tuple(hi))
-        grasp = grasp_action("right", pose, {"height": stem, "width": 0.008}, "lateral")
-        for a in [grasp] + turned_grasps(grasp, (0.0, 0.0), pose.position):   # as robot/grasping.take
-            took = world.act("yumi", a)
-            if took.ok or "reach" not in took.reason:
-                break
-        assert took.ok, f"the right arm did not take the glass: {took.reason}"
+        _take(world, pose, stem)
         table_top = c.getAABB(world.bodies["smallTable"], -1)[1][2]
         put = place_action("right", st1.centre, table_top, {"height": stem}, "lateral")
         tcp, rot = robot.tcp_pose(arm)
@@ -139,12 +145,7 @@ def test_the_carry_to_st1_passes_over_the_can_the_push_left_beside_it():
         can_at = c.getBasePositionAndOrientation(world.bodies[can_id])[0]
         assert can_at[2] > c.getAABB(world.bodies["smallTable"], -1)[1][2], "the push left the can on the smallTable"
         pose = box(glass.id)
-        grasp = grasp_action("right", pose, {"height": stem, "width": 0.008}, "lateral")
-        for a in [grasp] + turned_grasps(grasp, (0.0, 0.0), pose.position):
-            took = world.act("yumi", a)
-            if took.ok or "reach" not in took.reason:
-                break
-        assert took.ok, f"the right arm did not take the glass: {took.reason}"
+        _take(world, pose, stem)
         table_top = c.getAABB(world.bodies["smallTable"], -1)[1][2]
         put = place_action("right", st1.centre, table_top, {"height": stem}, "lateral")
         tcp, rot = robot.tcp_pose(arm)
