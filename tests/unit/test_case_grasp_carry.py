@@ -46,6 +46,17 @@ def _tilt(world, body) -> float:
     return math.degrees(math.acos(min(1.0, float(up[2]))))
 
 
+def _case():
+    """The shipped case scene: the stem's grasp height, the scene, its glass, and ST1 as the
+    ontology's class facts place it around the smallTable."""
+    graph = default_ontology_graph()
+    scene = load_scene(SCENE)
+    small = scene.object("smallTable")
+    return (float(graph.value(IOC.WineGlass_Stem, PMK.graspHeight)), scene,
+            next(o for o in scene.objects if o.cls == "WineGlass"),
+            next(r for r in Layout(graph).regions("SmallTable", small.position[:2]) if r.label == "ST1"))
+
+
 def _take(world, pose: Pose, stem: float) -> None:
     """The right arm's lateral grasp of the glass's stem at ``pose``, then other headings while
     the arm cannot get there, as robot/grasping.take sends them."""
@@ -60,12 +71,7 @@ def _take(world, pose: Pose, stem: float) -> None:
 def test_the_case_glass_taken_from_the_box_is_carried_and_set_down_on_st1():
     from pmk_net.sim.world import World
 
-    graph = default_ontology_graph()
-    stem = float(graph.value(IOC.WineGlass_Stem, PMK.graspHeight))
-    scene = load_scene(SCENE)
-    glass = next(o for o in scene.objects if o.cls == "WineGlass")
-    small = scene.object("smallTable")
-    st1 = next(r for r in Layout(graph).regions("SmallTable", small.position[:2]) if r.label == "ST1")
+    stem, scene, glass, st1 = _case()
     world = World(scene)
     try:
         c, robot, body = world.client, world.robot("yumi"), world.bodies[glass.id]
@@ -114,13 +120,8 @@ def test_the_carry_to_st1_passes_over_the_can_the_push_left_beside_it():
     from pmk_net.robot.steps import CARRY_MARGIN
     from pmk_net.sim.world import World
 
-    graph = default_ontology_graph()
-    stem = float(graph.value(IOC.WineGlass_Stem, PMK.graspHeight))
-    scene = load_scene(SCENE)
-    glass = next(o for o in scene.objects if o.cls == "WineGlass")
+    stem, scene, glass, st1 = _case()
     can_id = next(o.id for o in scene.objects if o.cls == "Can")
-    small = scene.object("smallTable")
-    st1 = next(r for r in Layout(graph).regions("SmallTable", small.position[:2]) if r.label == "ST1")
     world = World(scene)
     try:
         c, robot, body = world.client, world.robot("yumi"), world.bodies[glass.id]
