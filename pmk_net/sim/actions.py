@@ -22,7 +22,7 @@ import numpy as np
 
 from pmk_net.errors import BadArguments
 from pmk_net.geometry import rotation_z
-from pmk_net.sim import motion, placing
+from pmk_net.sim import motion, placing, sweep
 from pmk_net.sim.looks import look as _look
 from pmk_net.sim.results import result as _result
 from pmk_net.sim.grasping import choose_grasp, claw_approach, grasp_frames, held_point, rim_points, unit
@@ -53,9 +53,27 @@ def _move(world: "World", robot: Robot, a: Move) -> Result:
 
 def _home(world: "World", robot: Robot, a: Home) -> Result:
     arm = robot.arm(a.arm)
+    if a.checked:
+        return _home_checked(world, robot, arm, a)
     err = motion.go_home(world, robot, arm)
     ok = err < motion.TRACK_TOL
     return _result(ok, "" if ok else f"blocked on the way home (tracking error {err:.3f})", a, robot, arm)
+
+
+def _home_checked(world: "World", robot: Robot, arm: Arm, a: Home) -> Result:
+    """Home only by a joint-space way checked clear of everything (:func:`sweep.way`: straight or
+    over a lifted point; its way round is off, as for looks), else refused with nothing moved: a
+    hand left over what it has just set down, where no straight tool line takes it to its rest,
+    hid the object's top tag from every camera (generated serve-coffee seed 15)."""
+    legs = sweep.way(world, robot, arm, arm.home, budget=0)
+    if legs is None:
+        return _result(False, f"no clear way home for the {arm.name} arm", a, robot, arm)
+    err = 0.0
+    for leg in legs:
+        err = motion.move_joints(world, robot, arm.joints, leg)
+        if err >= motion.TRACK_TOL:
+            return _result(False, f"blocked on the way home (tracking error {err:.3f})", a, robot, arm)
+    return _result(True, "", a, robot, arm)
 
 
 def _gripper(world: "World", robot: Robot, a: Gripper) -> Result:

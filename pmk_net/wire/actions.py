@@ -8,7 +8,8 @@ The agent says *where*; the world (``pmk_net.sim.actions``) does *how*:
 ==========  =====================================================================================
 move        ``arm``, ``position`` (tool point), ``approach`` (tool x axis) and ``closing``
             (optional), ``detour`` (false: straight tool lines or not at all)
-home        ``arm``
+home        ``arm``, ``checked`` (true: only by a joint-space way checked clear of everything,
+            else refused and nothing moves)
 gripper     ``arm``, ``open`` (bool)
 look        ``camera``, ``target``, ``eye`` (optional; YuMi wrist camera or TIAGo head)
 push        ``arm``, ``contact`` (point on the object's near side), ``direction``, ``distance``
@@ -208,6 +209,7 @@ class Move(Action):
 class Home(Action):
     TYPE: ClassVar[str] = "home"
     arm: str | None = _arm()
+    checked: bool = _spec("flag", False)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -73,7 +73,11 @@ def test_numbers_become_floats_and_points_tuples() -> None:
 def test_the_wire_map_is_the_plain_one() -> None:
     """What a plain zenoh client sends: "type" and the parameters; an arm left out is not sent,
     the handover's arms are "from" and "to", its grasp a grasp map."""
-    assert Home().to_dict() == {"type": "home"}
+    assert Home().to_dict() == {"type": "home", "checked": False}
+    assert action_from_dict({"type": "home"}) == Home()   # what a plain client leaves out is the default
+    assert action_from_dict(Home(arm="right", checked=True).to_dict()) == Home(arm="right", checked=True)
+    with pytest.raises(BadArguments, match="checked"):
+        action_from_dict({"type": "home", "checked": "yes"})
     assert Gripper(arm="left", open=True).to_dict() == {"type": "gripper", "arm": "left", "open": True}
     assert Drive(pose=(1, 2, 0.5)).to_dict() == {"type": "drive", "pose": [1.0, 2.0, 0.5]}
     assert Look(target=(0, 0, 1)).to_dict() == {"type": "look", "target": [0.0, 0.0, 1.0]}
