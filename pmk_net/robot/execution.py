@@ -98,17 +98,16 @@ class Executor:
             return
         if math.dist(here, rest) < 0.02:
             return
+        res = None
         for move in moves.to_rest(name, here, rest, rot):
             res = self.world.act(self.body.robot, move)
             if not res.ok:  # on to the next: an arm left low over what it placed
                 log.info("rest waypoint %s: %s", list(move.position), res.reason)  # sweeps it when it looks
-        now = self.arm_state(name).get("tcp_position") or here
-        if math.dist(now, rest) > 0.05:
-            # not back at its rest: home by a way checked clear, or it stays (an arm left over what
-            # it set down hides it from every camera: generated serve-coffee seed 15)
+        if res is not None and not res.ok:
+            # not over its rest: home by a way checked clear, or it stays (an arm left over what it
+            # set down hides it from every camera: generated serve-coffee seed 15)
             res = self.world.act(self.body.robot, act.Home(arm=name, checked=True))
-            log.info("the %s arm %s", name, "went home by a way checked clear" if res.ok
-                     else f"stays at {[round(v, 3) for v in now]}: {res.reason}")
+            log.info("the %s arm %s", name, "went home by a way checked clear" if res.ok else f"stays: {res.reason}")
 
     def recover(self, name: str | None, lift: bool = True) -> None:
         """After a restart, where an arm rested at the start is not known: raise the tool
