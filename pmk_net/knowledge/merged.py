@@ -38,10 +38,14 @@ class MergedView:
         self.history = history if history is not None else FactHistory()
         self.history.attach(self.terms, self.store)
         self._count: dict[int, int] = {}
-        #: (s << BITS | p) of a functional p -> its one candidate (writer, o, time_ns), or
-        #: {(writer, o): time_ns} when there are several
-        self._candidates: dict[int, Any] = {}
-        self._dirty: set[int] = set()
+        #: writer -> its graph (packed triple -> time asserted): a replica's writer graphs, the
+        #: same dicts. A functional property's candidates are read from them: no record of a
+        #: candidate when one writer gives the only value (the merged graph shows it)
+        self.graphs: dict[str, dict[int, int]] = {}
+        #: (s << BITS | p) of a functional p with several candidates -> {(writer, o): time_ns}
+        self._many: dict[int, dict[tuple[str, int], int]] = {}
+        #: functional (s << BITS | p) changed since the last flush -> the packed triples given
+        self._dirty: dict[int, list[int]] = {}
         self._release: list[int] = []  # packed triples that :meth:`remove` let go, at the next flush
         #: when not None, every triple that enters (+1) or leaves (-1) the merged graph, in
         #: order, as its terms' keys (:mod:`.terms`: no rdflib term made on the loop), for a
@@ -66,37 +70,43 @@ class MergedView:
     def apply(self, writer: str, remove: Iterable[int], add: Iterable[tuple[int, int]], time_ns: int) -> None:
         """Apply one writer's change, in packed triples: removals first, then additions (with
         their times); a functional property is resolved once per change, so a replaced value
-        never flickers."""
+        never flickers. ``graphs[writer]`` is made to hold the change (a replica's holds it
+        already: the same dict)."""
+        g = self.graphs.get(writer)
+        if g is None:
+            g = self.graphs[writer] = {}
         for k in remove:
+            g.pop(k, None)
             self._remove(writer, k, time_ns)
         add_one = self._add
         for k, t in add:
+            g[k] = t
             add_one(writer, k, t)
         self.flush(time_ns)
 
     def load(self, writer: str, new: dict[int, int], time_ns: int) -> None:
         """:meth:`apply` of a writer that holds nothing in the view yet (a late joiner's
         snapshot), in bulk: ``new`` is its whole graph (packed triple -> time, terms held by the
-        caller). The same view as adding them one by one — counts, candidates, store, history
-        and the notes for open views and the query process — without a call per triple."""
-        functional, count, candidates, iids = self.functional_ids, self._count, self._candidates, self.terms.iids
+        caller), kept as ``graphs[writer]``. The same view as adding them one by one — counts,
+        candidates, store, history and the notes for open views and the query process — without
+        a call per triple."""
+        self.graphs[writer] = new
+        functional, count, dirty = self.functional_ids, self._count, self._dirty
         fresh: list[int] = []  # enter the graph now, at their own time
         times: list[int] = []
-        contested: set[int] = set()  # functional (s, p) that must be resolved one by one
-        won: list[int] = []  # functional (s, p) whose only candidate is this writer's
+        first: dict[int, int] = {}  # functional (s, p) -> the first of this writer's triples of it
         for k, t in new.items():
             if (k >> BITS) & MASK in functional:
                 sp = k >> BITS
-                c = candidates.get(sp)
-                if c is None:
-                    candidates[sp] = (writer, iids[k & MASK], t)
-                    won.append(sp)
-                else:
-                    if type(c) is tuple:
-                        candidates[sp] = {(c[0], c[1]): c[2], (writer, iids[k & MASK]): t}
+                prev = first.get(sp)
+                if prev is None:
+                    first[sp] = k
+                else:  # two values of this writer's: resolved one by one
+                    d = dirty.get(sp)
+                    if d is None:
+                        dirty[sp] = [prev, k]
                     else:
-                        c[(writer, iids[k & MASK])] = t
-                    contested.add(sp)
+                        d.append(k)
                 continue
             n = count.get(k)
             if n is None:
@@ -105,18 +115,17 @@ class MergedView:
                 times.append(t)
             else:
                 count[k] = n + 1
-        spo = self.store.spo
-        for sp in won:
-            if sp in contested:
+        spo, many, n_fresh = self.store.spo, self._many, len(fresh)
+        for sp, k in first.items():
+            if sp in dirty:
                 continue
             po = spo.get(sp >> BITS)
-            if po is not None and sp & MASK in po:  # the store holds a value no candidate gave
-                contested.add(sp)
+            if (po is not None and sp & MASK in po) or sp in many:  # another candidate, or a value
+                dirty[sp] = [k]
                 continue
-            fresh.append((sp << BITS) | candidates[sp][1])
-            times.append(time_ns)
+            fresh.append(k)  # the only candidate: it wins at once
+        times += [time_ns] * (len(fresh) - n_fresh)
         self._show_many(fresh, times)
-        self._dirty |= contested
         self.flush(time_ns)
 
     def _show_many(self, ks: list[int], times: list[int]) -> None:
@@ -139,16 +148,11 @@ class MergedView:
 
     def _add(self, writer: str, k: int, t: int) -> None:
         if (k >> BITS) & MASK in self.functional_ids:
-            sp, o = k >> BITS, self.terms.iids[k & MASK]
-            candidates = self._candidates
-            c = candidates.get(sp)
-            if c is None or (type(c) is tuple and c[0] == writer and c[1] == o):
-                candidates[sp] = (writer, o, t)
-            elif type(c) is tuple:
-                candidates[sp] = {(c[0], c[1]): c[2], (writer, o): t}
+            d = self._dirty.get(k >> BITS)
+            if d is None:
+                self._dirty[k >> BITS] = [k]
             else:
-                c[(writer, o)] = t
-            self._dirty.add(sp)
+                d.append(k)
             return
         count = self._count
         n = count.get(k, 0)
@@ -157,9 +161,11 @@ class MergedView:
             self._show(k, t)
 
     def flush(self, time_ns: int) -> None:
-        dirty, self._dirty = self._dirty, set()
-        for sp in dirty:
-            self._resolve(sp, time_ns)
+        if self._dirty:
+            dirty, self._dirty = self._dirty, {}
+            graphs = list(self.graphs.values())
+            for sp, ks in dirty.items():
+                self._resolve(sp, ks, graphs, time_ns)
         if self._release:
             release, self._release = self._release, []
             for k in release:
@@ -168,9 +174,12 @@ class MergedView:
     def add(self, writer: str, triple: Triple, time_ns: int, flush: bool = True) -> None:
         k = self.terms.acquire_triple(triple)
         if (k >> BITS) & MASK in self.functional_ids:
-            c = self._candidates.get(k >> BITS)
-            if c is not None and ((writer, k & MASK) in c if type(c) is dict else c[:2] == (writer, k & MASK)):
+            g = self.graphs.get(writer)
+            if g is None:
+                g = self.graphs[writer] = {}
+            if k in g:
                 self.terms.release_triple(k)  # a candidate already: its time moves on, held once
+            g[k] = time_ns
         self._add(writer, k, time_ns)
         if flush:
             self.flush(time_ns)
@@ -179,31 +188,24 @@ class MergedView:
         k = self.terms.find_triple(triple)
         if k is None:
             return
+        if (k >> BITS) & MASK in self.functional_ids:
+            g = self.graphs.get(writer)
+            if g is None or g.pop(k, None) is None:
+                return
         if self._remove(writer, k, time_ns):
             self._release.append(k)  # after the flush: a hidden winner's terms are read then
             if flush:
                 self.flush(time_ns)
 
     def _remove(self, writer: str, k: int, time_ns: int) -> bool:
-        """Take one writer's ``k`` away (a functional (s, p) is marked for resolving); False if
-        it had none."""
+        """Take one writer's ``k`` away, which its graph held (a functional (s, p) is marked for
+        resolving); False if it had none."""
         if (k >> BITS) & MASK in self.functional_ids:
-            sp, o = k >> BITS, k & MASK
-            candidates = self._candidates
-            c = candidates.get(sp)
-            if c is None:
-                return False
-            if type(c) is tuple:
-                if c[0] != writer or c[1] != o:
-                    return False
-                del candidates[sp]
+            d = self._dirty.get(k >> BITS)
+            if d is None:
+                self._dirty[k >> BITS] = [k]
             else:
-                if c.pop((writer, o), None) is None:
-                    return False
-                if len(c) == 1:
-                    ((w, x), t), = c.items()
-                    candidates[sp] = (w, x, t)
-            self._dirty.add(sp)
+                d.append(k)
             return True
         n = self._count.get(k, 0)
         if n == 0:
@@ -247,24 +249,45 @@ class MergedView:
             keys = self.terms.keys
             self.changes.append((-1, (keys[s], keys[p], keys[o])))
 
-    def _resolve(self, sp: int, time_ns: int) -> None:
-        c = self._candidates.get(sp)
+    def _resolve(self, sp: int, ks: list[int], graphs: list[dict[int, int]], time_ns: int) -> None:
+        """Show the winner of a functional (s, p) after a change: its candidates are the
+        triples of it that some writer graph holds among those just given (``ks``), the value
+        shown and the candidates recorded when there were several."""
         po = self.store.spo.get(sp >> BITS)
         old = po.get(sp & MASK) if po is not None else None
-        new = None
-        if c is not None:
-            if type(c) is tuple:
-                new = c[1]
-            else:
-                # most recent first; then writer name ascending; then the term, for determinism
-                text = self.terms.text
-                (_, new), _ = min(c.items(), key=lambda kv: (-kv[1], kv[0][0], text(kv[0][1])))
+        if old is not None:
+            ks.append((sp << BITS) | old)
+        many = self._many.pop(sp, None)
+        if many is not None:
+            ks += [(sp << BITS) | o for _, o in many]
+        found: dict[int, int] = {}  # o -> the packed triple given (the writer graph's own int)
+        holders: list[tuple[int, int]] = []  # (o, writer's index in graphs)
+        for k in ks:
+            o = k & MASK
+            if o in found:
+                continue
+            found[o] = k
+            for i, g in enumerate(graphs):
+                if k in g:
+                    holders.append((o, i))
+        if not holders:
+            new = None
+        elif len(holders) == 1:
+            new = holders[0][0]
+        else:
+            names = list(self.graphs)
+            iids = self.terms.iids
+            c = {(names[i], iids[o]): graphs[i][found[o]] for o, i in holders}
+            self._many[sp] = c
+            # most recent first; then writer name ascending; then the term, for determinism
+            text = self.terms.text
+            (_, new), _ = min(c.items(), key=lambda kv: (-kv[1], kv[0][0], text(kv[0][1])))
         if new == old:
             return
         if old is not None:
             self._hide((sp << BITS) | old, time_ns)
         if new is not None:
-            self._show((sp << BITS) | new, time_ns)
+            self._show(found[new], time_ns)
 
     def triples(self) -> Copied:
         """Every triple of the merged graph, copied (ids and keys now, C-level list copies; the

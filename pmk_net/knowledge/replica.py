@@ -92,6 +92,7 @@ class Replica:
         ws = self.writers.get(writer)
         if ws is None:
             ws = self.writers[writer] = WriterState()
+            self.merged.graphs[writer] = ws.triples  # one dict: the merged view reads candidates there
         return ws
 
     def seq(self, writer: str) -> int:
@@ -411,7 +412,7 @@ class Replica:
         removed = [k for k in old if k not in new]
         added = [(k, ti) for k, ti in new.items()
                  if k not in old or ((k >> BITS) & MASK in functional and old[k] != ti)]
-        ws.triples = new
+        ws.triples = self.merged.graphs[writer] = new
         ws.hash = h % MOD
         self.merged.apply(writer, removed, added, now)
         for k in old:

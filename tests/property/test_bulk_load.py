@@ -44,7 +44,7 @@ def _build(before: list[tuple[str, dict]], writer: str, new: dict, now: int, bul
 def _state(m: MergedView):
     h = m.history
     # the closed intervals as a multiset: the (s, p) resolved at one flush close in set order
-    return (set(m.graph), m.store.spo, m.store.pos, len(m.store), m._count, m._candidates,
+    return (set(m.graph), m.store.spo, m.store.pos, len(m.store), m._count, m._many, m.graphs,
             dict(h._open), Counter(h._order), h._closed, Counter(m.changes), {k: m.terms.refs[i] for k, i in m.terms.ids.items()})
 
 

@@ -63,8 +63,8 @@ def _held_objects(r: Replica) -> list[int]:
             for b, c in inner.items():
                 out.append(b)
                 out += c if type(c) is set else [c]
-    for c in r.merged._candidates.values():
-        out += [c[1]] if type(c) is tuple else [o for _, o in c]
+    for c in r.merged._many.values():  # the candidates recorded: several of one (s, p)
+        out += [o for _, o in c]
     return out
 
 
