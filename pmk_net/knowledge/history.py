@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections import deque
 from typing import Any, Iterator
 
+from pmk_net.knowledge.packed import PackedMap
 from pmk_net.knowledge.terms import BITS, pack
 
 __all__ = ["FactHistory", "Spans"]
@@ -27,8 +28,9 @@ class FactHistory:
     Standalone, a fact is any hashable. A merged view :meth:`attach`-es its term table and
     store: then facts are packed term ids inside (what the view gives :meth:`began` and
     :meth:`ended`), each closed interval holds its fact's terms in the table, the facts that
-    hold now are the store's (no second index of them), and the readers' methods take and give
-    rdflib triples as before."""
+    hold now are the store's (no second index of them), their starts are packed columns (a
+    :class:`~pmk_net.knowledge.packed.PackedMap`, 20 B a fact), and the readers' methods take
+    and give rdflib triples as before."""
 
     def __init__(self, max_closed: int = 200_000) -> None:
         self._open: dict[Any, int] = {}
@@ -50,6 +52,8 @@ class FactHistory:
         if len(self) and self._terms is None:
             raise ValueError("a fact history is attached to a term table before its first fact")
         self._terms, self._store = terms, store
+        if not isinstance(self._open, PackedMap):
+            self._open = PackedMap(self._open)
 
     def _sp(self, fact: Any) -> Any:
         return fact >> BITS if self._terms is not None else (fact[0], fact[1])
@@ -125,10 +129,9 @@ class FactHistory:
         a consistent view that another thread may read while this history moves on (attached:
         the ids and a copy of the table's keys; the rdflib triples are made when read)."""
         out: list[tuple[Any, int, int | None]] = list(self._order)
-        out += [(fact, start, None) for fact, start in self._open.items()]
         if self._terms is None:
-            return out
-        return Spans(out, self._terms.copied(()))
+            return out + [(fact, start, None) for fact, start in self._open.items()]
+        return Spans(out, self._terms.copied(()), self._open.copy())
 
     def of(self, subject: Any, predicate: Any) -> list[tuple[Any, int, int | None]]:
         """The intervals of the facts ``(subject, predicate, *)``, copied (as :meth:`snapshot`,
@@ -161,13 +164,15 @@ class Spans:
     """A history's snapshot when attached: (fact, start, end) with the fact made from packed ids
     by a copy of the term table's keys, on whichever thread reads it."""
 
-    def __init__(self, spans: list, copied: Any) -> None:
-        self._spans, self._copied = spans, copied
+    def __init__(self, spans: list, copied: Any, opened: Any = ()) -> None:
+        self._spans, self._copied, self._opened = spans, copied, opened
 
     def __len__(self) -> int:
-        return len(self._spans)
+        return len(self._spans) + len(self._opened)
 
     def __iter__(self) -> Iterator[tuple[Any, int, int | None]]:
         triple = self._copied.triple
         for fact, a, b in self._spans:
             yield triple(fact), a, b
+        for fact, a in self._opened.items():  # (a copy of the open starts' columns)
+            yield triple(fact), a, None

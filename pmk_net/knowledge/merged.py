@@ -67,30 +67,34 @@ class MergedView:
             self.views.append(view)
         return view
 
-    def apply(self, writer: str, remove: Iterable[int], add: Iterable[tuple[int, int]], time_ns: int) -> None:
+    def apply(self, writer: str, remove: Iterable[int], add: Iterable[tuple[int, int]], time_ns: int,
+              held: bool = False) -> None:
         """Apply one writer's change, in packed triples: removals first, then additions (with
         their times); a functional property is resolved once per change, so a replaced value
-        never flickers. ``graphs[writer]`` is made to hold the change (a replica's holds it
-        already: the same dict)."""
-        g = self.graphs.get(writer)
-        if g is None:
-            g = self.graphs[writer] = {}
+        never flickers. ``graphs[writer]`` is made to hold the change, unless ``held`` (a
+        replica's writer graph, the same map, holds it already)."""
+        if not held:
+            g = self.graphs.get(writer)
+            if g is None:
+                g = self.graphs[writer] = {}
+            for k in remove:
+                g.pop(k, None)
+            for k, t in add:
+                g[k] = t
         for k in remove:
-            g.pop(k, None)
             self._remove(writer, k, time_ns)
         add_one = self._add
         for k, t in add:
-            g[k] = t
             add_one(writer, k, t)
         self.flush(time_ns)
 
-    def load(self, writer: str, new: dict[int, int], time_ns: int) -> None:
+    def load(self, writer: str, new: dict[int, int], time_ns: int, graph: Any = None) -> None:
         """:meth:`apply` of a writer that holds nothing in the view yet (a late joiner's
         snapshot), in bulk: ``new`` is its whole graph (packed triple -> time, terms held by the
-        caller), kept as ``graphs[writer]``. The same view as adding them one by one — counts,
+        caller), kept as ``graphs[writer]`` (or ``graph``, the same triples in another map). The same view as adding them one by one — counts,
         candidates, store, history and the notes for open views and the query process — without
         a call per triple."""
-        self.graphs[writer] = new
+        self.graphs[writer] = new if graph is None else graph
         functional, count, dirty = self.functional_ids, self._count, self._dirty
         fresh: list[int] = []  # enter the graph now, at their own time
         times: list[int] = []

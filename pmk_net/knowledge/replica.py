@@ -24,6 +24,7 @@ from rdflib import Dataset, Graph, URIRef
 from pmk_net.errors import ProtocolError, WrongWriter
 from pmk_net.knowledge.history import FactHistory
 from pmk_net.knowledge.merged import MergedView
+from pmk_net.knowledge.packed import PackedMap
 from pmk_net.knowledge.terms import BITS, MASK, Copied, canonical_key, key_hash
 from pmk_net.vocab import agent_of_graph, check_name, graph_iri
 from pmk_net.wire.codec import MOD, Triple, hex256, triple_hash
@@ -49,9 +50,10 @@ class Impersonation(WrongWriter):
 @dataclass
 class WriterState:
     seq: int = 0
-    #: packed term ids of a triple (knowledge/terms.py) -> time_ns asserted; the writer graph
-    #: holds its triples' terms in the replica's term table
-    triples: dict[int, int] = field(default_factory=dict)
+    #: packed term ids of a triple (knowledge/terms.py) -> time_ns asserted, in packed columns
+    #: (knowledge/packed.py, 20 B a triple); the writer graph holds its triples' terms in the
+    #: replica's term table
+    triples: PackedMap = field(default_factory=PackedMap)
     hash: int = 0
     held: dict[int, Delta] = field(default_factory=dict)
     #: seq -> the delta, or its wire encoding when the caller had it (one untracked bytes object
@@ -92,7 +94,7 @@ class Replica:
         ws = self.writers.get(writer)
         if ws is None:
             ws = self.writers[writer] = WriterState()
-            self.merged.graphs[writer] = ws.triples  # one dict: the merged view reads candidates there
+            self.merged.graphs[writer] = ws.triples  # one map: the merged view reads candidates there
         return ws
 
     def seq(self, writer: str) -> int:
@@ -235,7 +237,7 @@ class Replica:
             oldest = next(iter(ws.log))
             del ws.log[oldest]
             ws.log_from = oldest + 1
-        self.merged.apply(delta.agent, removed, added, delta.time_ns)
+        self.merged.apply(delta.agent, removed, added, delta.time_ns, held=True)
         for k in removed:  # after the merged view has read them
             terms.release_triple(k)
         for observer in self.observers:
@@ -278,10 +280,9 @@ class Replica:
         return self.snapshot_later()()
 
     def snapshot_later(self) -> Callable[[], Snapshot]:
-        """A consistent copy of every writer's graph now (a C-level dict copy each, ~3 ms for
-        100k triples); the :class:`Snapshot` is built when the returned function is called, on
+        """A consistent copy of every writer's graph now (C-level copies of its columns); the :class:`Snapshot` is built when the returned function is called, on
         any thread, while this replica moves on."""
-        copies = [(graph_iri(self.world, w), dict(ws.triples)) for w, ws in sorted(self.writers.items())
+        copies = [(graph_iri(self.world, w), ws.triples.copy()) for w, ws in sorted(self.writers.items())
                   if ws.seq > 0]
         agent, vv, keys = self.agent, self.vv(), list(self.terms.keys)
 
@@ -403,18 +404,18 @@ class Replica:
     def _install(self, writer: str, ws: WriterState, new: dict[int, int], h: int, now: int) -> None:
         """``writer``'s graph becomes ``new`` (packed ids, each held once, -> time), hash ``h``."""
         release, functional = self.terms.release_triple, self.merged.functional_ids
-        old = ws.triples
+        old, packed = ws.triples, PackedMap(new)
         if not old:  # nothing of this writer's in the merged view: it takes the graph in bulk
-            ws.triples = new
+            ws.triples = packed
             ws.hash = h % MOD
-            self.merged.load(writer, new, now)
+            self.merged.load(writer, new, now, packed)
             return
         removed = [k for k in old if k not in new]
         added = [(k, ti) for k, ti in new.items()
                  if k not in old or ((k >> BITS) & MASK in functional and old[k] != ti)]
-        ws.triples = self.merged.graphs[writer] = new
+        ws.triples = self.merged.graphs[writer] = packed
         ws.hash = h % MOD
-        self.merged.apply(writer, removed, added, now)
+        self.merged.apply(writer, removed, added, now, held=True)
         for k in old:
             release(k)
 

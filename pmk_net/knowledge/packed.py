@@ -1,0 +1,251 @@
+"""A map of packed triples (:func:`~pmk_net.knowledge.terms.pack`) to int64 values, kept as
+sorted columns: what a replica holds one entry a triple of (a writer graph's assertion times,
+the history's open intervals) in 20 bytes an entry instead of a dict entry and an int object
+(~90 B).
+
+The bulk is in blocks of at most ``BLOCK`` entries, each three packed columns sorted by
+(s << BITS | p, o) — ``sp`` (array('q')), ``o`` (array('I')), the value (array('q')) — found
+with ``bisect``. A removal marks its entry gone in place (a tombstone); a value changes in
+place; a key not in the columns goes to a small dict (the overlay). When the overlay grows
+past ``OVERLAY`` entries, :meth:`compact` moves it into the blocks a few blocks at a time
+(numpy sorts each merged block; a block past ``BLOCK`` splits), dropping their tombstones,
+for at most ``BUDGET_S`` a step: a step runs again after ``STEP`` more new keys, so the work is
+spread over the writes that made it and no write holds the caller long.
+
+>>> m = PackedMap()
+>>> m[5 << 29 | 7] = 10; m[3] = 11; _ = m.compact(None); m[9] = 12; del m[3]
+>>> sorted(m.items()), len(m), m.get(3), (5 << 29 | 7) in m, m.blocks()
+([(9, 12), (2684354567, 10)], 2, None, True, 1)
+"""
+
+from __future__ import annotations
+
+import time
+from array import array
+from bisect import bisect_left, bisect_right
+from typing import Any, Iterable, Iterator
+
+import numpy as np
+
+from pmk_net.knowledge.terms import BITS, MASK
+
+__all__ = ["PackedMap", "GONE", "BLOCK", "OVERLAY"]
+
+#: a tombstone's value (no time or count is this)
+GONE = -(1 << 63)
+BLOCK = 4096
+OVERLAY = 2048
+STEP = 256
+BUDGET_S = 0.002
+_NO = object()
+
+
+def _column(kind: str, values: Any) -> array:
+    a = array(kind)
+    a.frombytes(values.tobytes())
+    return a
+
+
+class _Block:
+    __slots__ = ("sp", "o", "v")
+
+    def __init__(self, sp: array, o: array, v: array) -> None:
+        self.sp, self.o, self.v = sp, o, v
+
+    def first(self) -> int:
+        return (self.sp[0] << BITS) | self.o[0]
+
+
+class PackedMap:
+    """A ``dict`` of packed triples (non-negative, < 2**87) to int64 values (not ``GONE``), in
+    columns (module docstring). Not thread-safe; :meth:`copy` is cheap (C-level copies)."""
+
+    def __init__(self, items: Iterable[tuple[int, int]] = ()) -> None:
+        self._blocks: list[_Block] = []
+        self._firsts: list[int] = []  # each block's first key (live or not): where a key belongs
+        self._live = 0  # live entries in the blocks
+        self._over: dict[int, int] = {}
+        self._next = OVERLAY  # overlay size at which the next compaction step runs
+        self.compactions = 0
+        self.longest_step_s = 0.0
+        self.update(items)
+
+    # --- lookups ----------------------------------------------------------------------------
+    def _find(self, k: int) -> tuple[_Block | None, int]:
+        firsts = self._firsts
+        if not firsts:
+            return None, -1
+        bi = bisect_right(firsts, k) - 1
+        if bi < 0:
+            return None, -1
+        b = self._blocks[bi]
+        sp, sps = k >> BITS, b.sp
+        lo = bisect_left(sps, sp)
+        if lo == len(sps) or sps[lo] != sp:
+            return None, -1
+        hi = bisect_right(sps, sp, lo)
+        o, os_ = k & MASK, b.o
+        j = bisect_left(os_, o, lo, hi)
+        if j < hi and os_[j] == o:
+            return b, j
+        return None, -1
+
+    def get(self, k: int, default: Any = None) -> Any:
+        v = self._over.get(k)
+        if v is not None:
+            return v
+        b, j = self._find(k)
+        if b is None:
+            return default
+        v = b.v[j]
+        return default if v == GONE else v
+
+    def __getitem__(self, k: int) -> int:
+        v = self.get(k, _NO)
+        if v is _NO:
+            raise KeyError(k)
+        return v
+
+    def __contains__(self, k: object) -> bool:
+        return type(k) is int and self.get(k) is not None
+
+    def __len__(self) -> int:
+        return self._live + len(self._over)
+
+    def __bool__(self) -> bool:
+        return len(self) > 0
+
+    # --- changes ----------------------------------------------------------------------------
+    def __setitem__(self, k: int, v: int) -> None:
+        over = self._over
+        if k in over:
+            over[k] = v
+            return
+        b, j = self._find(k)
+        if b is not None:
+            if b.v[j] == GONE:
+                self._live += 1
+            b.v[j] = v
+            return
+        over[k] = v
+        if len(over) >= self._next:
+            self.compact(BUDGET_S)
+
+    def setdefault(self, k: int, v: int) -> int:
+        have = self.get(k)
+        if have is None:
+            self[k] = v
+            return v
+        return have
+
+    def pop(self, k: int, default: Any = _NO) -> Any:
+        v = self._over.pop(k, None)
+        if v is not None:
+            return v
+        b, j = self._find(k)
+        if b is not None and b.v[j] != GONE:
+            v = b.v[j]
+            b.v[j] = GONE
+            self._live -= 1
+            return v
+        if default is _NO:
+            raise KeyError(k)
+        return default
+
+    def __delitem__(self, k: int) -> None:
+        self.pop(k)
+
+    def update(self, items: Iterable[tuple[int, int]] | dict) -> None:
+        """Set many: a whole graph at once (a bulk load) goes straight into the blocks."""
+        if isinstance(items, dict):
+            items = items.items()
+        for k, v in items:
+            over = self._over
+            if k in over or self._firsts:
+                self[k] = v
+            else:
+                over[k] = v
+        if len(self._over) >= self._next:
+            self.compact(None)
+
+    # --- reading all --------------------------------------------------------------------------
+    def items(self) -> Iterator[tuple[int, int]]:
+        for b in list(self._blocks):
+            for sp, o, v in zip(b.sp, b.o, b.v):
+                if v != GONE:
+                    yield (sp << BITS) | o, v
+        yield from list(self._over.items())
+
+    def __iter__(self) -> Iterator[int]:
+        return (k for k, _ in self.items())
+
+    def keys(self) -> Iterator[int]:
+        return iter(self)
+
+    def values(self) -> Iterator[int]:
+        return (v for _, v in self.items())
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, (PackedMap, dict)):
+            return len(self) == len(other) and dict(self.items()) == dict(other.items())
+        return NotImplemented
+
+    def __repr__(self) -> str:
+        return f"PackedMap({len(self)} entries, {len(self._blocks)} blocks, {len(self._over)} in the overlay)"
+
+    def copy(self) -> "PackedMap":
+        """An equal map that this one's later changes do not touch (array and dict copies)."""
+        out = PackedMap()
+        out._blocks = [_Block(array("q", b.sp), array("I", b.o), array("q", b.v)) for b in self._blocks]
+        out._firsts, out._live, out._over = list(self._firsts), self._live, dict(self._over)
+        return out
+
+    def blocks(self) -> int:
+        return len(self._blocks)
+
+    # --- compaction ------------------------------------------------------------------------------
+    def compact(self, budget_s: float | None = BUDGET_S) -> bool:
+        """Move the overlay into the blocks, block by block, for at most ``budget_s`` (None: all
+        of it); True when the overlay is empty."""
+        t0 = time.perf_counter()
+        over = self._over
+        if over:
+            keys = sorted(over)
+            firsts, i, n = self._firsts, 0, len(keys)
+            while i < n:
+                bi = max(bisect_right(firsts, keys[i]) - 1, 0)
+                j = bisect_left(keys, firsts[bi + 1], i) if bi + 1 < len(firsts) else n
+                group = keys[i:j]
+                self._merge(bi, group, [over.pop(k) for k in group])
+                i = j
+                if budget_s is not None and time.perf_counter() - t0 > budget_s:
+                    break
+        self.compactions += 1
+        self._next = len(over) + (STEP if over else OVERLAY)
+        self.longest_step_s = max(self.longest_step_s, time.perf_counter() - t0)
+        return not over
+
+    def _merge(self, bi: int, keys: list[int], values: list[int]) -> None:
+        """Block ``bi`` takes ``keys`` (sorted, none in it) and drops its tombstones."""
+        gsp = np.array([k >> BITS for k in keys], dtype=np.int64)
+        go = np.array([k & MASK for k in keys], dtype=np.uint32)
+        gv = np.array(values, dtype=np.int64)
+        if self._blocks:
+            b = self._blocks[bi]
+            bv = np.frombuffer(b.v, dtype=np.int64)
+            keep = bv != GONE
+            self._live -= int(keep.sum())
+            sp = np.concatenate([np.frombuffer(b.sp, dtype=np.int64)[keep], gsp])
+            o = np.concatenate([np.frombuffer(b.o, dtype=np.uint32)[keep], go])
+            v = np.concatenate([bv[keep], gv])
+            order = np.lexsort((o, sp))
+            sp, o, v = sp[order], o[order], v[order]
+            del self._blocks[bi], self._firsts[bi]
+        else:
+            sp, o, v = gsp, go, gv
+        self._live += len(v)
+        size = -(-len(v) // -(-len(v) // BLOCK))  # past BLOCK: split in equal parts
+        for n, a in enumerate(range(0, len(v), size)):
+            blk = _Block(_column("q", sp[a:a + size]), _column("I", o[a:a + size]), _column("q", v[a:a + size]))
+            self._blocks.insert(bi + n, blk)
+            self._firsts.insert(bi + n, blk.first())
