@@ -246,17 +246,35 @@ def memory_child(kind: str, n: int) -> None:
     terms and triples (they are its own); a store's does not (the input, made first, is still
     alive when RSS is read again)."""
     import gc
-    if kind in ("replica", "replica-nolog"):  # its terms and triples are the replica's own: counted
+    extra: dict = {}
+    if kind in ("replica", "replica-nolog", "where"):  # its terms and triples are the replica's own: counted
         from pmk_net.knowledge.ontology import functional_properties, load_ontology
         from pmk_net.knowledge.replica import Replica
         keep = Replica(W, "m", functional=functional_properties(load_ontology()),
-                       max_log=1 if kind == "replica-nolog" else 1_000_000)
+                       max_log=1_000_000 if kind == "replica" else 1)
         gc.collect()
-        before = _rss()
+        if kind == "where":
+            import tracemalloc
+            tracemalloc.start(1)
+            was = tracemalloc.take_snapshot()
+        before, t0 = _rss(), time.perf_counter()
         for i in range(0, n, 1000):  # made a delta at a time: the terms alive after are the replica's
             d = keep.commit(add=facts(1000, i))
             keep.logged_as(d.seq, d.to_msgpack())  # as an agent keeps its own deltas: their wire bytes
+        extra["build_s"] = time.perf_counter() - t0
         del d
+        # the packed columns' compaction (knowledge/packed.py; absent before session 7)
+        maps = [ws.triples for ws in keep.writers.values()] + [keep.history._open]
+        steps = [m.longest_step_s for m in maps if hasattr(m, "longest_step_s")]
+        if steps:
+            extra["step_ms"] = max(steps) * 1000
+            extra["compactions"] = sum(m.compactions for m in maps)
+        if kind == "where":
+            gc.collect()
+            diff = tracemalloc.take_snapshot().compare_to(was, "lineno")
+            extra["where"] = [(f"{st.traceback[0].filename.rsplit('/', 2)[-1]}:{st.traceback[0].lineno}",
+                               st.size_diff / n) for st in diff[:16]]
+            extra["traced"] = sum(st.size_diff for st in diff)
     elif kind == "oxigraph":
         triples = facts(n)
         from pmk_net.knowledge.oxstore import FactStore
@@ -274,7 +292,7 @@ def memory_child(kind: str, n: int) -> None:
         keep = {c.name: c for c in CANDIDATES}[kind]()
         keep.load(triples)
     gc.collect()
-    print(json.dumps({"bytes": _rss() - before, "n": n}))
+    print(json.dumps({"bytes": _rss() - before, "n": n, **extra}))
     del keep
 
 
@@ -291,8 +309,19 @@ def memory(sizes: list[int], kinds: tuple[str, ...] = MEMORY_KINDS) -> None:
             got = json.loads(out.stdout.strip().splitlines()[-1]) if out.returncode == 0 else None
             label = {"replica": "Replica (writer graph + merged view + history + log)",
                      "replica-nolog": "Replica without its log (max_log 1)",
+                     "where": "Replica without its log, under tracemalloc (RSS)",
                      "oxigraph": "query process copy (pyoxigraph FactStore)"}.get(kind, kind)
-            print(f"{n:>8} {label:52} " + (f"{got['bytes'] / n:8.0f} B" if got else f"failed: {out.stderr[-200:]}"))
+            if not got:
+                print(f"{n:>8} {label:52} failed: {out.stderr[-200:]}")
+                continue
+            more = f"  built in {got['build_s']:.1f} s" if "build_s" in got else ""
+            if "step_ms" in got:
+                more += f", {got['compactions']} compaction steps, longest {got['step_ms']:.1f} ms"
+            print(f"{n:>8} {label:52} {got['bytes'] / n:8.0f} B{more}")
+            if "where" in got:
+                print(f"{'':8} tracemalloc: {got['traced'] / n:.0f} B a triple traced; where (B a triple, file:line):")
+                for line, b in got["where"]:
+                    print(f"{'':10} {b:7.1f}  {line}")
 
 
 # --- late joiner, in-process ------------------------------------------------------------------
@@ -329,7 +358,14 @@ def late_joiner(n: int) -> None:
     assert kload().hashes() == writer.hashes()
     from pmk_net.knowledge.merged import MergedView
     bulk = MergedView.load  # the same load with the merged view taking the triples one by one (before)
-    MergedView.load = lambda self, w, new, now: self.apply(w, [], list(new.items()), now)
+
+    def one_by_one(self, w, new, now, graph=None):
+        if graph is None:  # (the code before session 7)
+            return self.apply(w, [], list(new.items()), now)
+        self.graphs[w] = graph  # the writer graph, which holds them already
+        return self.apply(w, [], list(new.items()), now, held=True)
+
+    MergedView.load = one_by_one
     try:
         one = best(kload)
     finally:
