@@ -81,11 +81,16 @@ class PackedMap:
         b = self._blocks[bi]
         sp, sps = k >> BITS, b.sp
         lo = bisect_left(sps, sp)
-        if lo == len(sps) or sps[lo] != sp:
+        n = len(sps)
+        if lo == n or sps[lo] != sp:
             return None, -1
-        hi = bisect_right(sps, sp, lo)
         o, os_ = k & MASK, b.o
-        j = bisect_left(os_, o, lo, hi)
+        if os_[lo] == o:  # one value of (s, p), or the first: most lookups end here
+            return b, lo
+        if lo + 1 == n or sps[lo + 1] != sp:
+            return None, -1
+        hi = bisect_right(sps, sp, lo + 1)
+        j = bisect_left(os_, o, lo + 1, hi)
         if j < hi and os_[j] == o:
             return b, j
         return None, -1
@@ -131,12 +136,44 @@ class PackedMap:
         if len(over) >= self._next:
             self.compact(BUDGET_S)
 
+    def put(self, k: int, v: int) -> int | None:
+        """``self[k] = v``, one search: the value it had, None if it had none."""
+        over = self._over
+        have = over.get(k)
+        if have is not None:
+            over[k] = v
+            return have
+        b, j = self._find(k)
+        if b is not None:
+            have = b.v[j]
+            b.v[j] = v
+            if have != GONE:
+                return have
+            self._live += 1
+            return None
+        over[k] = v
+        if len(over) >= self._next:
+            self.compact(BUDGET_S)
+        return None
+
     def setdefault(self, k: int, v: int) -> int:
-        have = self.get(k)
-        if have is None:
-            self[k] = v
+        """One search: the value of ``k``, set to ``v`` if it had none."""
+        over = self._over
+        have = over.get(k)
+        if have is not None:
+            return have
+        b, j = self._find(k)
+        if b is not None:
+            have = b.v[j]
+            if have != GONE:
+                return have
+            b.v[j] = v
+            self._live += 1
             return v
-        return have
+        over[k] = v
+        if len(over) >= self._next:
+            self.compact(BUDGET_S)
+        return v
 
     def pop(self, k: int, default: Any = _NO) -> Any:
         v = self._over.pop(k, None)

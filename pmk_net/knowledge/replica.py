@@ -218,16 +218,18 @@ class Replica:
                 if k is not None and triples.pop(k, None) is not None:
                     h -= triple_hash(t)
                     removed.append(k)
+            put = triples.put
             for t in delta.add:
                 k = find(t)
-                if k is None or k not in triples:
-                    k = terms.acquire_triple(t)
+                had = put(k, now) if k is not None else None
+                if had is None:  # new to the graph (and its terms new to the table when k is None)
+                    k = terms.retain_triple(k) if k is not None else terms.acquire_triple(t)
+                    triples[k] = now
                     h += triple_hash(t)
                     added.append((k, now))
-                elif (k >> BITS) & MASK in functional and triples[k] != now:
+                elif (k >> BITS) & MASK in functional and had != now:
                     # re-asserted: its time moves on, which decides functional properties
                     added.append((k, now))
-                triples[k] = now
         ws.hash = h % MOD
         ws.seq = delta.seq
         ws.log[delta.seq] = delta if raw is None else raw
@@ -255,16 +257,19 @@ class Replica:
                 if triples.pop(k, None) is not None:
                     h -= key_hash(s, p, o)
                     removed.append(k)
+        put = triples.put
         for s, p, o in delta.add_keys:
             i, j, n = ids.get(s), ids.get(p), ids.get(o)
-            k = (i << _TWO) | (j << BITS) | n if i is not None and j is not None and n is not None else None
-            if k is None or k not in triples:
+            known = i is not None and j is not None and n is not None
+            had = put((i << _TWO) | (j << BITS) | n, now) if known else None
+            if had is None:
                 k = (acquire(s) << _TWO) | (acquire(p) << BITS) | acquire(o)
+                if not known:  # terms new to the table: a triple new to the graph
+                    triples[k] = now
                 h += key_hash(s, p, o)
                 added.append((k, now))
-            elif j in functional and triples[k] != now:
-                added.append((k, now))  # re-asserted: its time moves on
-            triples[k] = now
+            elif j in functional and had != now:
+                added.append(((i << _TWO) | (j << BITS) | n, now))  # re-asserted: its time moves on
         return h
 
     # --- log and snapshot -----------------------------------------------------------------

@@ -228,12 +228,13 @@ class TermTable:
         acquire = self.acquire
         return (acquire(t[0]) << (2 * BITS)) | (acquire(t[1]) << BITS) | acquire(t[2])
 
-    def retain_triple(self, k: int) -> None:
-        """One more holder of each term of packed ids in use."""
+    def retain_triple(self, k: int) -> int:
+        """One more holder of each term of packed ids in use; returns ``k``."""
         refs = self.refs
         refs[k >> (2 * BITS)] += 1
         refs[(k >> BITS) & _MASK] += 1
         refs[k & _MASK] += 1
+        return k
 
     def release_triple(self, k: int) -> None:
         self.release(k >> (2 * BITS))
