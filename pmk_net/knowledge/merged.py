@@ -20,6 +20,8 @@ if TYPE_CHECKING:
 
 __all__ = ["MergedView"]
 
+_TWO = 2 * BITS
+
 
 class MergedView:
     """Kept up to date one triple at a time, in packed term ids (:mod:`.terms`); ``graph`` is
@@ -37,10 +39,10 @@ class MergedView:
         self.functional_ids = frozenset(self.terms.acquire(p) for p in self.functional)
         self.history = history if history is not None else FactHistory()
         self.history.attach(self.terms, self.store)
-        self._count: dict[int, int] = {}
         #: writer -> its graph (packed triple -> time asserted): a replica's writer graphs, the
-        #: same dicts. A functional property's candidates are read from them: no record of a
-        #: candidate when one writer gives the only value (the merged graph shows it)
+        #: same maps. Who holds a triple is read from them: no count of a triple's holders, and
+        #: no record of a functional property's candidate when one writer gives the only value
+        #: (the merged graph shows it)
         self.graphs: dict[str, dict[int, int]] = {}
         #: (s << BITS | p) of a functional p with several candidates -> {(writer, o): time_ns}
         self._many: dict[int, dict[tuple[str, int], int]] = {}
@@ -91,11 +93,12 @@ class MergedView:
     def load(self, writer: str, new: dict[int, int], time_ns: int, graph: Any = None) -> None:
         """:meth:`apply` of a writer that holds nothing in the view yet (a late joiner's
         snapshot), in bulk: ``new`` is its whole graph (packed triple -> time, terms held by the
-        caller), kept as ``graphs[writer]`` (or ``graph``, the same triples in another map). The same view as adding them one by one — counts,
-        candidates, store, history and the notes for open views and the query process — without
-        a call per triple."""
+                caller), kept as ``graphs[writer]`` (or ``graph``, the same triples in another map). The
+        same view as adding them one by one — candidates, store, history and the notes for open
+        views and the query process — without a call per triple."""
         self.graphs[writer] = new if graph is None else graph
-        functional, count, dirty = self.functional_ids, self._count, self._dirty
+        functional, dirty, has = self.functional_ids, self._dirty, self.store.has_ids
+        iids = self.terms.iids
         fresh: list[int] = []  # enter the graph now, at their own time
         times: list[int] = []
         first: dict[int, int] = {}  # functional (s, p) -> the first of this writer's triples of it
@@ -112,13 +115,9 @@ class MergedView:
                     else:
                         d.append(k)
                 continue
-            n = count.get(k)
-            if n is None:
-                count[k] = 1
+            if not has(iids[k >> _TWO], iids[(k >> BITS) & MASK], iids[k & MASK]):  # no other holder
                 fresh.append(k)
                 times.append(t)
-            else:
-                count[k] = n + 1
         spo, many, n_fresh = self.store.spo, self._many, len(fresh)
         for sp, k in first.items():
             if sp in dirty:
@@ -158,10 +157,7 @@ class MergedView:
             else:
                 d.append(k)
             return
-        count = self._count
-        n = count.get(k, 0)
-        count[k] = n + 1
-        if n == 0:
+        if not self.store.has_ids(k >> _TWO, (k >> BITS) & MASK, k & MASK):  # else another holds it
             self._show(k, t)
 
     def flush(self, time_ns: int) -> None:
@@ -176,14 +172,14 @@ class MergedView:
                 self.terms.release_triple(k)
 
     def add(self, writer: str, triple: Triple, time_ns: int, flush: bool = True) -> None:
+        """``writer`` asserts ``triple`` (once: a second add moves its time on)."""
         k = self.terms.acquire_triple(triple)
-        if (k >> BITS) & MASK in self.functional_ids:
-            g = self.graphs.get(writer)
-            if g is None:
-                g = self.graphs[writer] = {}
-            if k in g:
-                self.terms.release_triple(k)  # a candidate already: its time moves on, held once
-            g[k] = time_ns
+        g = self.graphs.get(writer)
+        if g is None:
+            g = self.graphs[writer] = {}
+        if k in g:
+            self.terms.release_triple(k)  # held once: its time moves on
+        g[k] = time_ns
         self._add(writer, k, time_ns)
         if flush:
             self.flush(time_ns)
@@ -192,18 +188,17 @@ class MergedView:
         k = self.terms.find_triple(triple)
         if k is None:
             return
-        if (k >> BITS) & MASK in self.functional_ids:
-            g = self.graphs.get(writer)
-            if g is None or g.pop(k, None) is None:
-                return
+        g = self.graphs.get(writer)
+        if g is None or g.pop(k, None) is None:
+            return
         if self._remove(writer, k, time_ns):
             self._release.append(k)  # after the flush: a hidden winner's terms are read then
             if flush:
                 self.flush(time_ns)
 
     def _remove(self, writer: str, k: int, time_ns: int) -> bool:
-        """Take one writer's ``k`` away, which its graph held (a functional (s, p) is marked for
-        resolving); False if it had none."""
+        """Take one writer's ``k`` away, which its graph held and holds no more (a functional
+        (s, p) is marked for resolving); the triple leaves the graph if no writer holds it."""
         if (k >> BITS) & MASK in self.functional_ids:
             d = self._dirty.get(k >> BITS)
             if d is None:
@@ -211,14 +206,11 @@ class MergedView:
             else:
                 d.append(k)
             return True
-        n = self._count.get(k, 0)
-        if n == 0:
-            return False
-        if n == 1:
-            del self._count[k]
+        for g in self.graphs.values():
+            if k in g:
+                return True
+        if self.store.has_ids(k >> _TWO, (k >> BITS) & MASK, k & MASK):
             self._hide(k, time_ns)
-        else:
-            self._count[k] = n - 1
         return True
 
     def _show(self, k: int, time_ns: int) -> None:

@@ -1,6 +1,6 @@
 """The merged view's bulk load of a writer new to it (``MergedView.load``, a late joiner's
 snapshot) leaves the view exactly as adding the same triples one by one does (``apply``): the
-graph, the store's indexes, the counts, the functional candidates and winners, the history's
+graph, the store's indexes, the functional candidates and winners, the history's
 open intervals and times, what an open view as of before still reads, and the changes handed
 to the query process — on generated views that other writers filled first (shared triples,
 functional values in conflict, a writer with two values of one functional property)."""
@@ -44,7 +44,7 @@ def _build(before: list[tuple[str, dict]], writer: str, new: dict, now: int, bul
 def _state(m: MergedView):
     h = m.history
     # the closed intervals as a multiset: the (s, p) resolved at one flush close in set order
-    return (set(m.graph), m.store.spo, m.store.pos, len(m.store), m._count, m._many, m.graphs,
+    return (set(m.graph), m.store.spo, m.store.pos, len(m.store), m._many, m.graphs,
             dict(h._open), Counter(h._order), h._closed, Counter(m.changes), {k: m.terms.refs[i] for k, i in m.terms.ids.items()})
 
 
