@@ -12,6 +12,8 @@ Sections (each prints its baseline first):
   same N-Triples;
 - memory: bytes per triple of a whole Replica (writer graphs, merged view, history) and of the
   query process's pyoxigraph copy, each in a fresh process (RSS);
+- apply (``--only apply``): a pose update committed and applied at replicas of the largest
+  size, against msgpack's decode of its payload;
 - late joiner in-process: snapshot decode + ``load_snapshot`` against pyoxigraph's bulk load;
 - rebuild: a synthetic one-hour recording, raw MCAP read (the mcap library) against the
   checkpoint rebuild and the first answer of ``pmk inspect --at T query``;
@@ -322,6 +324,47 @@ def memory(sizes: list[int], kinds: tuple[str, ...] = MEMORY_KINDS) -> None:
                 print(f"{'':8} tracemalloc: {got['traced'] / n:.0f} B a triple traced; where (B a triple, file:line):")
                 for line, b in got["where"]:
                     print(f"{'':10} {b:7.1f}  {line}")
+
+
+# --- a delta's apply at a big replica -----------------------------------------------------------
+def apply_cost(n: int, m: int = 3000) -> None:
+    """A pose update (4 values replaced) committed at a writer and offered, keyed, to a reader,
+    both holding ``n`` triples: p50 of each, against msgpack's decode of the same payload."""
+    import statistics
+    import msgpack
+    from pmk_net.knowledge.ontology import functional_properties, load_ontology
+    from pmk_net.knowledge.replica import Replica
+    from pmk_net.wire import KeyedDelta
+    func = functional_properties(load_ontology())
+    a, b = Replica(W, "a", functional=func), Replica(W, "b", functional=func)
+    for i in range(0, n, 1000):
+        d = a.commit(add=facts(1000, i))
+        b.offer(KeyedDelta.from_msgpack(d.to_msgpack()))
+    sent, commits = [], []
+    for j in range(m):
+        o = URIRef(individual(W, f"o{(j * 7919) % (n // 10)}"))
+        old = [t for t in a.merged.graph.triples((o, None, None)) if t[1] in PROPS[:4]]
+        new = [(o, p, Literal(j + k / 16 + 0.001)) for k, p in enumerate(PROPS[:4])]
+        t0 = time.perf_counter()
+        d = a.commit(add=new, remove=old)
+        commits.append(time.perf_counter() - t0)
+        sent.append(d.to_msgpack())
+    offers, raws = [], []
+    for raw in sent:
+        t0 = time.perf_counter()
+        msgpack.unpackb(raw)
+        t1 = time.perf_counter()
+        b.offer(KeyedDelta.from_msgpack(raw), raw)
+        offers.append(time.perf_counter() - t1)
+        raws.append(t1 - t0)
+    assert a.hashes() == b.hashes()
+    base = statistics.median(raws)
+    print(f"\n## a pose update (4 values replaced) at replicas of {n} triples, p50 of {m}")
+    print(f"msgpack.unpackb of its payload (baseline)                {base * 1e6:8.1f} us  1.00x")
+    for label, xs in (("commit at the writer (Replica.commit)", commits),
+                      ("keyed decode + offer at the reader", offers)):
+        x = statistics.median(xs)
+        print(f"{label:56} {x * 1e6:8.1f} us  {x / base:.1f}x")
 
 
 # --- late joiner, in-process ------------------------------------------------------------------
@@ -697,6 +740,8 @@ def main() -> None:
             stores(n)
     if "memory" in only:
         memory([int(x) for x in ns.memory.split(",") if x], tuple(ns.memory_kinds.split(",")))
+    if "apply" in only:
+        apply_cost(max(sizes))
     if "late" in only:
         late_joiner(max(sizes))
     if "rebuild" in only:
