@@ -12,6 +12,8 @@ Sections (each prints its baseline first):
   same N-Triples;
 - memory: bytes per triple of a whole Replica (writer graphs, merged view, history) and of the
   query process's pyoxigraph copy, each in a fresh process (RSS);
+- apply (``--only apply``): a pose update committed and applied at replicas of the largest
+  size, against msgpack's decode of its payload;
 - late joiner in-process: snapshot decode + ``load_snapshot`` against pyoxigraph's bulk load;
 - rebuild: a synthetic one-hour recording, raw MCAP read (the mcap library) against the
   checkpoint rebuild and the first answer of ``pmk inspect --at T query``;
@@ -246,17 +248,35 @@ def memory_child(kind: str, n: int) -> None:
     terms and triples (they are its own); a store's does not (the input, made first, is still
     alive when RSS is read again)."""
     import gc
-    if kind in ("replica", "replica-nolog"):  # its terms and triples are the replica's own: counted
+    extra: dict = {}
+    if kind in ("replica", "replica-nolog", "where"):  # its terms and triples are the replica's own: counted
         from pmk_net.knowledge.ontology import functional_properties, load_ontology
         from pmk_net.knowledge.replica import Replica
         keep = Replica(W, "m", functional=functional_properties(load_ontology()),
-                       max_log=1 if kind == "replica-nolog" else 1_000_000)
+                       max_log=1_000_000 if kind == "replica" else 1)
         gc.collect()
-        before = _rss()
+        if kind == "where":
+            import tracemalloc
+            tracemalloc.start(1)
+            was = tracemalloc.take_snapshot()
+        before, t0 = _rss(), time.perf_counter()
         for i in range(0, n, 1000):  # made a delta at a time: the terms alive after are the replica's
             d = keep.commit(add=facts(1000, i))
             keep.logged_as(d.seq, d.to_msgpack())  # as an agent keeps its own deltas: their wire bytes
+        extra["build_s"] = time.perf_counter() - t0
         del d
+        # the packed columns' compaction (knowledge/packed.py; absent before session 7)
+        maps = [ws.triples for ws in keep.writers.values()] + [keep.history._open]
+        steps = [m.longest_step_s for m in maps if hasattr(m, "longest_step_s")]
+        if steps:
+            extra["step_ms"] = max(steps) * 1000
+            extra["compactions"] = sum(m.compactions for m in maps)
+        if kind == "where":
+            gc.collect()
+            diff = tracemalloc.take_snapshot().compare_to(was, "lineno")
+            extra["where"] = [(f"{st.traceback[0].filename.rsplit('/', 2)[-1]}:{st.traceback[0].lineno}",
+                               st.size_diff / n) for st in diff[:16]]
+            extra["traced"] = sum(st.size_diff for st in diff)
     elif kind == "oxigraph":
         triples = facts(n)
         from pmk_net.knowledge.oxstore import FactStore
@@ -274,7 +294,7 @@ def memory_child(kind: str, n: int) -> None:
         keep = {c.name: c for c in CANDIDATES}[kind]()
         keep.load(triples)
     gc.collect()
-    print(json.dumps({"bytes": _rss() - before, "n": n}))
+    print(json.dumps({"bytes": _rss() - before, "n": n, **extra}))
     del keep
 
 
@@ -291,8 +311,60 @@ def memory(sizes: list[int], kinds: tuple[str, ...] = MEMORY_KINDS) -> None:
             got = json.loads(out.stdout.strip().splitlines()[-1]) if out.returncode == 0 else None
             label = {"replica": "Replica (writer graph + merged view + history + log)",
                      "replica-nolog": "Replica without its log (max_log 1)",
+                     "where": "Replica without its log, under tracemalloc (RSS)",
                      "oxigraph": "query process copy (pyoxigraph FactStore)"}.get(kind, kind)
-            print(f"{n:>8} {label:52} " + (f"{got['bytes'] / n:8.0f} B" if got else f"failed: {out.stderr[-200:]}"))
+            if not got:
+                print(f"{n:>8} {label:52} failed: {out.stderr[-200:]}")
+                continue
+            more = f"  built in {got['build_s']:.1f} s" if "build_s" in got else ""
+            if "step_ms" in got:
+                more += f", {got['compactions']} compaction steps, longest {got['step_ms']:.1f} ms"
+            print(f"{n:>8} {label:52} {got['bytes'] / n:8.0f} B{more}")
+            if "where" in got:
+                print(f"{'':8} tracemalloc: {got['traced'] / n:.0f} B a triple traced; where (B a triple, file:line):")
+                for line, b in got["where"]:
+                    print(f"{'':10} {b:7.1f}  {line}")
+
+
+# --- a delta's apply at a big replica -----------------------------------------------------------
+def apply_cost(n: int, m: int = 3000) -> None:
+    """A pose update (4 values replaced) committed at a writer and offered, keyed, to a reader,
+    both holding ``n`` triples: p50 of each, against msgpack's decode of the same payload."""
+    import statistics
+    import msgpack
+    from pmk_net.knowledge.ontology import functional_properties, load_ontology
+    from pmk_net.knowledge.replica import Replica
+    from pmk_net.wire import KeyedDelta
+    func = functional_properties(load_ontology())
+    a, b = Replica(W, "a", functional=func), Replica(W, "b", functional=func)
+    for i in range(0, n, 1000):
+        d = a.commit(add=facts(1000, i))
+        b.offer(KeyedDelta.from_msgpack(d.to_msgpack()))
+    sent, commits = [], []
+    for j in range(m):
+        o = URIRef(individual(W, f"o{(j * 7919) % (n // 10)}"))
+        old = [t for t in a.merged.graph.triples((o, None, None)) if t[1] in PROPS[:4]]
+        new = [(o, p, Literal(j + k / 16 + 0.001)) for k, p in enumerate(PROPS[:4])]
+        t0 = time.perf_counter()
+        d = a.commit(add=new, remove=old)
+        commits.append(time.perf_counter() - t0)
+        sent.append(d.to_msgpack())
+    offers, raws = [], []
+    for raw in sent:
+        t0 = time.perf_counter()
+        msgpack.unpackb(raw)
+        t1 = time.perf_counter()
+        b.offer(KeyedDelta.from_msgpack(raw), raw)
+        offers.append(time.perf_counter() - t1)
+        raws.append(t1 - t0)
+    assert a.hashes() == b.hashes()
+    base = statistics.median(raws)
+    print(f"\n## a pose update (4 values replaced) at replicas of {n} triples, p50 of {m}")
+    print(f"msgpack.unpackb of its payload (baseline)                {base * 1e6:8.1f} us  1.00x")
+    for label, xs in (("commit at the writer (Replica.commit)", commits),
+                      ("keyed decode + offer at the reader", offers)):
+        x = statistics.median(xs)
+        print(f"{label:56} {x * 1e6:8.1f} us  {x / base:.1f}x")
 
 
 # --- late joiner, in-process ------------------------------------------------------------------
@@ -329,7 +401,14 @@ def late_joiner(n: int) -> None:
     assert kload().hashes() == writer.hashes()
     from pmk_net.knowledge.merged import MergedView
     bulk = MergedView.load  # the same load with the merged view taking the triples one by one (before)
-    MergedView.load = lambda self, w, new, now: self.apply(w, [], list(new.items()), now)
+
+    def one_by_one(self, w, new, now, graph=None):
+        if graph is None:  # (the code before session 7)
+            return self.apply(w, [], list(new.items()), now)
+        self.graphs[w] = graph  # the writer graph, which holds them already
+        return self.apply(w, [], list(new.items()), now, held=True)
+
+    MergedView.load = one_by_one
     try:
         one = best(kload)
     finally:
@@ -661,6 +740,8 @@ def main() -> None:
             stores(n)
     if "memory" in only:
         memory([int(x) for x in ns.memory.split(",") if x], tuple(ns.memory_kinds.split(",")))
+    if "apply" in only:
+        apply_cost(max(sizes))
     if "late" in only:
         late_joiner(max(sizes))
     if "rebuild" in only:
