@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 from pmk_net.errors import NoPlan
 
-__all__ = ["turn_pushes", "GAP", "INNER", "END", "CLEAR", "ContainerTurn", "wanted_turn", "TurnFirst"]
+__all__ = ["turn_pushes", "pin_points", "couples", "GAP", "INNER", "END", "CLEAR", "ContainerTurn", "wanted_turn", "TurnFirst"]
 
 #: how far outside a wall an outside push's contact lies, and the fingers' clearance from the
 #: inner face on an inside push (m)
@@ -74,6 +74,70 @@ def turn_pushes(centre, yaw: float, half: float, wall: float, angle: float, base
                 pair.append((c, d))
         out += pair
     return out
+
+
+def pin_points(centre, yaw: float, half: float, wall: float, drink) -> list:
+    """Points on the floor of the box (as :func:`turn_pushes` takes it) where an arm's closed
+    fingers may pin it while the other arm pushes: its centre, then further from ``drink`` along
+    the line from it through the centre, none within :data:`CLEAR` of the drink nor within
+    :data:`INNER` of a wall's inner face.
+
+    >>> [tuple(round(v, 3) for v in p) for p in pin_points((0.0, 1.0), 0.0, 0.15, 0.01, (0.1, 0.9))]
+    [(0.0, 1.0), (-0.027, 1.027), (-0.053, 1.053)]
+    """
+    ax, ay = drink[0] - centre[0], drink[1] - centre[1]
+    r = math.hypot(ax, ay)
+    u = (-ax / r, -ay / r) if r > 1e-9 else (-math.cos(yaw), -math.sin(yaw))
+    room = half - wall - INNER
+    c, s = math.cos(yaw), math.sin(yaw)
+    out = []
+    for f in (0.0, 0.3, 0.6):
+        p = (centre[0] + f * room * u[0], centre[1] + f * room * u[1])
+        lx, ly = c * (p[0] - centre[0]) + s * (p[1] - centre[1]), -s * (p[0] - centre[0]) + c * (p[1] - centre[1])
+        if max(abs(lx), abs(ly)) <= room and math.hypot(p[0] - drink[0], p[1] - drink[1]) >= CLEAR:
+            out.append(p)
+    return out
+
+
+def couples(centre, yaw: float, half: float, wall: float, angle: float, base, drink) -> list:
+    """Pairs of pushes that together turn the box (as :func:`turn_pushes` takes it) towards
+    ``angle`` without sliding it: equal and opposite pushes near opposite ends (a couple). First
+    on the outsides of two opposite walls, both pushing in (no hand in the box); then on one wall
+    facing ``base``, on its outside near one end pushing in and on its inside near the other end
+    pushing out, the inside contact :data:`CLEAR` of ``drink``. Each push is (contact (x, y) on
+    the wall's face, direction (dx, dy)); the contacts nearer the ends first.
+
+    >>> pairs = couples((0.0, 1.0), 0.0, 0.15, 0.01, 1.0, (0.0, 0.0), (0.1, 0.9))
+    >>> [[tuple(round(v, 3) + 0.0 for v in c + d) for c, d in pair] for pair in pairs][:2]
+    [[(0.15, 1.12, -1.0, 0.0), (-0.15, 0.88, 1.0, 0.0)], [(-0.12, 1.15, 0.0, -1.0), (0.12, 0.85, 0.0, 1.0)]]
+    >>> len(pairs), all(_torque(c, d, (0.0, 1.0)) > 0 for pair in pairs for c, d in pair)
+    (6, True)
+    >>> all(abs(sum(d[0] for _, d in pair)) + abs(sum(d[1] for _, d in pair)) < 1e-9 for pair in pairs)
+    True
+    """
+    if half <= wall + INNER:
+        raise ValueError(f"a box of half side {half} m and wall {wall} m leaves no room for the fingers")
+    sign = 1.0 if angle > 0 else -1.0
+    to = math.atan2(base[1] - centre[1], base[0] - centre[0])
+    outer, inner = [], []
+    for e in END:
+        for k in range(2):
+            a = yaw + k * math.pi / 2
+            n, t = (math.cos(a), math.sin(a)), (-math.sin(a), math.cos(a))
+            s = sign * e * half      # n x t is +z: this end turns the box the way asked
+            outer.append([((centre[0] + half * n[0] + s * t[0], centre[1] + half * n[1] + s * t[1]), (-n[0], -n[1])),
+                          ((centre[0] - half * n[0] - s * t[0], centre[1] - half * n[1] - s * t[1]), n)])
+        for k in sorted(range(4), key=lambda k: -math.cos(yaw + k * math.pi / 2 - to))[:2]:
+            a = yaw + k * math.pi / 2
+            n, t = (math.cos(a), math.sin(a)), (-math.sin(a), math.cos(a))
+            s = sign * e * half
+            depth = half - wall
+            c_in = (centre[0] + depth * n[0] - s * t[0], centre[1] + depth * n[1] - s * t[1])
+            if math.hypot(c_in[0] - drink[0], c_in[1] - drink[1]) < CLEAR:
+                continue
+            inner.append([((centre[0] + half * n[0] + s * t[0], centre[1] + half * n[1] + s * t[1]), (-n[0], -n[1])),
+                          (c_in, n)])
+    return outer + inner
 
 
 #: PMK's sentence (reasoning.reach.run_grasping) when no arm takes a drink in its container and a
