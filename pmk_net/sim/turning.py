@@ -46,7 +46,7 @@ JUMP = 0.5
 #: joint tracking error (rad) at which a hand counts as blocked on the arc
 BLOCKED = 0.05
 #: how high above its run-up each hand comes first (m): from 0.10 the right arm's way there moved
-#: seed 2's box 2.6 cm; from 0.16 its line down met the smallTable's edge
+#: seed 2's box 3.3 cm; from 0.16 its line down met the smallTable's edge
 ABOVE = 0.12
 #: how far before its contact each hand starts (m)
 RUN_UP = 0.03
