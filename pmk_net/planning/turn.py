@@ -10,6 +10,11 @@ the robot are pushed (the far ones lie beyond the arms); an inside push keeps :d
 what stands in the box. Everything comes from the perceived box (its centre, yaw, half side,
 wall thickness) and the perceived drink; no layout constant.
 
+Two ways to turn it *in place* were probed (bench/turn.py; docs/planning.md): a pin's points
+(:func:`pin_points`, one arm's fingers on the floor while the other pushes: it did not hold) and
+two-handed couples (:func:`couples`, sim.turning.couple_turn: in place while the hands run true,
+but their arcs leave the YuMi's reach within 2-12 degrees). Neither is a step of the mission yet.
+
 >>> import math
 >>> pushes = turn_pushes((0.0, 1.0), 0.0, 0.15, 0.01, math.pi / 2, (0.0, 0.0), avoid=[])
 >>> [(tuple(round(v, 3) for v in c), tuple(round(v, 3) + 0.0 for v in d)) for c, d in pushes]
