@@ -29,8 +29,6 @@ __all__ = ["couple_turn", "Turned", "PUSH_SPEED", "ARC_STEP"]
 
 #: the push's pace (as the world's single-arm push: at 0.4 things pushed tipped)
 PUSH_SPEED = 0.15
-
-
 #: the couple's arc is cut into pieces of this many radians, each one IK waypoint of both hands
 ARC_STEP = 0.035
 #: how far short of its face each hand's fingers stop (m); 0.004 was tried (two position-controlled
@@ -67,7 +65,8 @@ def _both(world: "World", robot: Robot, arms: list[Arm], qs: list, speed: float)
     return robot.tracking_error(joints, goal.tolist())
 
 
-def _solve_both(robot: Robot, arms: list[Arm], points: list, rotations: list) -> list | None:
+def _solve_both(robot: Robot, arms: list[Arm], points: list, rotations: list) -> list | str:
+    """Both arms' joints for their tool poses from where they are, or the name of an arm with none."""
     qs = []
     for arm, p, R in zip(arms, points, rotations):
         ik = robot.kin_solve(arm, p, R, restarts=0, iters=motion.WAYPOINT_ITERS)
