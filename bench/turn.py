@@ -31,6 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from pmk_net.knowledge.ontology import load_ontology  # noqa: E402
 from pmk_net.planning.turn import couples, pin_points, turn_pushes  # noqa: E402
 from pmk_net.reasoning import Context, answer  # noqa: E402
+from pmk_net.robot.moves import turned_grasps  # noqa: E402
 from pmk_net.sim.generate import generate  # noqa: E402
 from tests.scene_facts import truth_facts  # noqa: E402
 from pmk_net.sim import motion  # noqa: E402
@@ -76,11 +77,8 @@ def lifted(world, glass_id, side, g):
 
     robot = world.robot("yumi")
     base = world.scene.robots[0].position
-    ahead = math.atan2(g[1] - base[1], g[0] - base[0])
     first = Grasp(arm=side, mode="lateral", position=tuple(g), width=0.008, lift=0.12)
-    tries = [first] + [dataclasses.replace(first, approach=(math.cos(ahead + math.radians(t)),
-                                                            math.sin(ahead + math.radians(t)), 0.0))
-                       for t in (0, 30, -30, 60, -60)]
+    tries = [first] + turned_grasps(first, base, g)   # the agent's headings (robot/grasping.take)
     state = world.client.saveState()
     body = world.bodies[glass_id]
     try:

@@ -21,24 +21,17 @@ import pytest
 from pmk_net.perception import Sensor, TagDetector, TaggedObject, observe
 from pmk_net.planning.model import Step
 from pmk_net.robot import steps
-from pmk_net.robot.execution import Body, Executor
 from pmk_net.sim.facts import default_ontology_graph
 from pmk_net.sim.generate import Layout, generate
 from pmk_net.vocab import IOC
 from pmk_net.wire.actions import Move
 
+from tests.executors import yumi_executor
+
 pytestmark = pytest.mark.slow
 
 FIXED = "fixed-camera"
 
-
-def _executor(world) -> Executor:
-    x = Executor.__new__(Executor)
-    x.world, x.held, x.say = world, {}, lambda line: None
-    x.body = Body(robot="yumi", arm_names={str(IOC.YuMi_RightArm): "right", str(IOC.YuMi_LeftArm): "left"},
-                  grippers={})
-    x.rest = {n: a["tcp_position"] for n, a in world.robot_state("yumi")["arms"].items()}
-    return x
 
 
 @pytest.mark.parametrize("seed", [15])
@@ -53,7 +46,7 @@ def test_the_hand_that_placed_a_cup_leaves_the_fixed_cameras_view_of_it(seed):
     world = World(scene)
     try:
         c, body = world.client, world.bodies[cup.id]
-        x = _executor(world)
+        x = yumi_executor(world)
         for o in scene.objects:  # what else stands on the smallTable goes (the plan pushed it aside)
             if not o.static and o.id != cup.id and math.dist(o.position[:2], st1.centre[:2]) < 0.12:
                 c.resetBasePositionAndOrientation(world.bodies[o.id], [2.0, 2.0, 0.2], [0, 0, 0, 1])

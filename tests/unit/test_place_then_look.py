@@ -29,12 +29,13 @@ from pmk_net.perception import Sensor, TagDetector, TaggedObject, observe
 from pmk_net.planning.execute import Pose, grasp_action, place_action
 from pmk_net.planning.model import Step
 from pmk_net.robot import looking, steps
-from pmk_net.robot.execution import Body, Executor
 from pmk_net.robot.moves import carries, turned_grasps
 from pmk_net.sim.facts import default_ontology_graph
 from pmk_net.sim.generate import Layout, generate
 from pmk_net.vocab import IOC, PMK
 from pmk_net.wire.actions import Look
+
+from tests.executors import yumi_executor
 
 pytestmark = pytest.mark.slow
 
@@ -47,15 +48,6 @@ def _tilt(world, body) -> float:
     up = np.array(world.client.getMatrixFromQuaternion(q)).reshape(3, 3)[:, 2]
     return math.degrees(math.acos(min(1.0, float(up[2]))))
 
-
-def _executor(world) -> Executor:
-    """The executor's own arm moves (home, stow) on the real world; no agent, no knowledge."""
-    x = Executor.__new__(Executor)
-    x.world, x.held, x.say = world, {}, lambda line: None
-    x.body = Body(robot="yumi", arm_names={str(IOC.YuMi_RightArm): "right", str(IOC.YuMi_LeftArm): "left"},
-                  grippers={})
-    x.rest = {n: a["tcp_position"] for n, a in world.robot_state("yumi")["arms"].items()}
-    return x
 
 
 # seed 17 (the same case, 22 s) passes too and fails on main; left out for the suite's time budget
@@ -73,7 +65,7 @@ def test_a_drink_set_down_on_st1_still_stands_there_and_is_seen(seed):
     world = World(scene)
     try:
         c, robot, body = world.client, world.robot("yumi"), world.bodies[glass.id]
-        x = _executor(world)   # where each arm rests: as at the agent's start
+        x = yumi_executor(world)   # where each arm rests: as at the agent's start
         for o in scene.objects:  # a blocker on ST1: the plan pushes it off first; here it goes
             if not o.static and o.id != glass.id and abs(o.position[0] - st1.centre[0]) < st1.half[0] + 0.05 \
                     and abs(o.position[1] - st1.centre[1]) < st1.half[1] + 0.05:

@@ -27,6 +27,7 @@ from pmk_net.knowledge.ontology import load_ontology
 from pmk_net.reasoning import Context, answer
 from pmk_net.reasoning.kb import Kb
 from pmk_net.reasoning.reach import reaches, robot_arms
+from pmk_net.robot.moves import turned_grasps
 from pmk_net.sim.generate import generate
 from pmk_net.vocab import individual
 from tests.scene_facts import truth_facts
@@ -80,11 +81,8 @@ def lifted_upright(world, glass_id: str, side: str, g: np.ndarray) -> bool:
 
     robot = world.robot("yumi")
     base = world.scene.robots[0].position
-    ahead = math.atan2(g[1] - base[1], g[0] - base[0])
     first = Grasp(arm=side, mode="lateral", position=tuple(g), width=0.008, lift=0.12)
-    tries = [first] + [dataclasses.replace(first, approach=(math.cos(ahead + math.radians(t)),
-                                                            math.sin(ahead + math.radians(t)), 0.0))
-                       for t in (0, 30, -30, 60, -60)]
+    tries = [first] + turned_grasps(first, base, g)   # the agent's headings (robot/grasping.take)
     state = world.client.saveState()
     body = world.bodies[glass_id]
     for a in tries:
