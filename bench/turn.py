@@ -31,8 +31,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from pmk_net.knowledge.ontology import load_ontology  # noqa: E402
 from pmk_net.planning.turn import couples, pin_points, turn_pushes  # noqa: E402
 from pmk_net.reasoning import Context, answer  # noqa: E402
-from pmk_net.robot.moves import turned_grasps  # noqa: E402
 from pmk_net.sim.generate import generate  # noqa: E402
+from tests.reach_truth import lifted_upright  # noqa: E402
 from tests.scene_facts import truth_facts  # noqa: E402
 from pmk_net.sim import motion  # noqa: E402
 from pmk_net.sim.turning import PUSH_SPEED  # noqa: E402
@@ -43,6 +43,11 @@ HEIGHT = 0.135
 VERBOSE = False
 #: the angle one couple turns the box by (rad)
 STEP = math.radians(20)
+
+
+def _lifted_text(world, glass_id, side, g) -> str:
+    k = lifted_upright(world, glass_id, side, g)
+    return "not lifted" if k is None else f"lifted (heading {k})"
 
 
 def pose(world, oid):
@@ -68,33 +73,6 @@ def ask(onto, scene, glass):
     m = re.search(r"turned ([+-]\d+) deg about its centre", " ".join(got.explanation))
     return [a["side"] for a in got.answers], (math.radians(float(m.group(1))) if m else None)
 
-
-def lifted(world, glass_id, side, g):
-    """Whether one of the world's grasps from the agent's headings lifts the glass upright (the
-    state restored afterwards)."""
-    from pmk_net.sim.actions import execute
-    from pmk_net.wire.actions import Grasp, Home
-
-    robot = world.robot("yumi")
-    base = world.scene.robots[0].position
-    first = Grasp(arm=side, mode="lateral", position=tuple(g), width=0.008, lift=0.12)
-    tries = [first] + turned_grasps(first, base, g)   # the agent's headings (robot/grasping.take)
-    state = world.client.saveState()
-    body = world.bodies[glass_id]
-    try:
-        for k, a in enumerate(tries):
-            world.client.restoreState(state)
-            for s in ("left", "right"):
-                execute(world, robot, Home(arm=s))
-            z0 = world.client.getBasePositionAndOrientation(body)[0][2]
-            res = execute(world, robot, a)
-            p, q = world.client.getBasePositionAndOrientation(body)
-            up = np.array(world.client.getMatrixFromQuaternion(q)).reshape(3, 3)[:, 2]
-            if res.ok and p[2] > z0 + 0.05 and up[2] > math.cos(math.radians(10)):
-                return f"lifted (heading {k})"
-        return "not lifted"
-    finally:
-        world.client.restoreState(state)
 
 
 #: the pivot's probe (way "pivot"): how far below the floor's top the pin's fingertips are
@@ -257,7 +235,7 @@ def run(seed, way, pushes, onto, grasp):
                 if grasp:
                     gp = np.array([g[0], g[1], box.position[2] + box.wall + STEM])
                     for side in said:
-                        print(f"    world grasp, {side} arm: {lifted(world, glass.id, side, gp)}", flush=True)
+                        print(f"    world grasp, {side} arm: {_lifted_text(world, glass.id, side, gp)}", flush=True)
                 break
     finally:
         world.close()

@@ -75,3 +75,32 @@ def base_point(world_point, base=(0.0, 0.0, 0.765), yaw=math.pi / 2):
     dx, dy, dz = (world_point[k] - base[k] for k in range(3))
     c, s = math.cos(yaw), math.sin(yaw)
     return c * dx + s * dy, -s * dx + c * dy, dz
+
+
+def lifted_upright(world, glass_id: str, side: str, g) -> int | None:
+    """Which of the world's grasps from the agent's headings (robot/moves.turned_grasps, as
+    robot/grasping.take tries them) first lifts the glass upright by 5 cm, each from both arms
+    at home: its index, or None; the world's state is restored afterwards."""
+    from pmk_net.robot.moves import turned_grasps
+    from pmk_net.sim.actions import execute
+    from pmk_net.wire.actions import Grasp, Home
+
+    robot = world.robot("yumi")
+    base = world.scene.robots[0].position
+    first = Grasp(arm=side, mode="lateral", position=tuple(g), width=0.008, lift=0.12)
+    state = world.client.saveState()
+    body = world.bodies[glass_id]
+    try:
+        for k, a in enumerate([first] + turned_grasps(first, base, g)):
+            world.client.restoreState(state)
+            for s in ("left", "right"):
+                execute(world, robot, Home(arm=s))
+            z0 = world.client.getBasePositionAndOrientation(body)[0][2]
+            res = execute(world, robot, a)
+            p, q = world.client.getBasePositionAndOrientation(body)
+            up = np.array(world.client.getMatrixFromQuaternion(q)).reshape(3, 3)[:, 2]
+            if res.ok and p[2] > z0 + 0.05 and up[2] > math.cos(math.radians(10)):
+                return k
+        return None
+    finally:
+        world.client.restoreState(state)

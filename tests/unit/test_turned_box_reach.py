@@ -27,9 +27,9 @@ from pmk_net.knowledge.ontology import load_ontology
 from pmk_net.reasoning import Context, answer
 from pmk_net.reasoning.kb import Kb
 from pmk_net.reasoning.reach import reaches, robot_arms
-from pmk_net.robot.moves import turned_grasps
 from pmk_net.sim.generate import generate
 from pmk_net.vocab import individual
+from tests.reach_truth import lifted_upright
 from tests.scene_facts import truth_facts
 
 pytestmark = pytest.mark.slow
@@ -74,29 +74,6 @@ def turned(scene, degrees: float):
     return dataclasses.replace(scene, objects=objects), glass
 
 
-def lifted_upright(world, glass_id: str, side: str, g: np.ndarray) -> bool:
-    """Whether one of the world's grasps from the agent's headings lifts the glass upright."""
-    from pmk_net.wire.actions import Grasp, Home
-    from pmk_net.sim.actions import execute
-
-    robot = world.robot("yumi")
-    base = world.scene.robots[0].position
-    first = Grasp(arm=side, mode="lateral", position=tuple(g), width=0.008, lift=0.12)
-    tries = [first] + turned_grasps(first, base, g)   # the agent's headings (robot/grasping.take)
-    state = world.client.saveState()
-    body = world.bodies[glass_id]
-    for a in tries:
-        world.client.restoreState(state)
-        for s in ("left", "right"):
-            execute(world, robot, Home(arm=s))
-        z0 = world.client.getBasePositionAndOrientation(body)[0][2]
-        res = execute(world, robot, a)
-        p, q = world.client.getBasePositionAndOrientation(body)
-        up = np.array(world.client.getMatrixFromQuaternion(q)).reshape(3, 3)[:, 2]
-        if res.ok and p[2] > z0 + 0.05 and up[2] > math.cos(math.radians(10)):
-            return True
-    return False
-
 
 def _layout(seed: int, degrees: float):
     onto = load_ontology()
@@ -129,7 +106,7 @@ def test_after_a_partial_turn_pmk_names_no_arm_for_the_drink_at_the_corner_and_t
     assert claimed, "the map claims no arm: this layout does not show the case"
     world = World(scene)
     try:
-        truth = {side for side in sorted(claimed) if lifted_upright(world, glass.id, side, g)}
+        truth = {side for side in sorted(claimed) if lifted_upright(world, glass.id, side, g) is not None}
     finally:
         world.close()
     assert said == truth, (seed, said, truth, claimed)
