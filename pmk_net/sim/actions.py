@@ -68,12 +68,9 @@ def _home_checked(world: "World", robot: Robot, arm: Arm, a: Home) -> Result:
     legs = sweep.way(world, robot, arm, arm.home, budget=0)
     if legs is None:
         return _result(False, f"no clear way home for the {arm.name} arm", a, robot, arm)
-    err = 0.0
-    for leg in legs:
-        err = motion.move_joints(world, robot, arm.joints, leg)
-        if err >= motion.TRACK_TOL:
-            return _result(False, f"blocked on the way home (tracking error {err:.3f})", a, robot, arm)
-    return _result(True, "", a, robot, arm)
+    err = motion.follow(world, robot, arm, legs)
+    ok = err < motion.TRACK_TOL
+    return _result(ok, "" if ok else f"blocked on the way home (tracking error {err:.3f})", a, robot, arm)
 
 
 def _gripper(world: "World", robot: Robot, a: Gripper) -> Result:

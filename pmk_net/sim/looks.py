@@ -55,11 +55,7 @@ def look(world: "World", robot: Robot, a: Look) -> ActionResult:
         if legs is None:
             why = f"no clear way for the {arm.name} arm to a pose that sees {target.round(3).tolist()}"
             continue
-        err = 0.0
-        for leg in legs:
-            err = motion.move_joints(world, robot, arm.joints, leg)
-            if err >= motion.TRACK_TOL:
-                break
+        err = motion.follow(world, robot, arm, legs)
         return result(err < motion.TRACK_TOL, "" if err < motion.TRACK_TOL else "blocked", a, robot, arm,
                       camera=camera)
     return result(False, why, a, robot, arm, camera=camera)

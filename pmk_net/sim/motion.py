@@ -147,6 +147,17 @@ def config_hits(world: "World", robot: Robot, arm: Arm, q: Sequence[float], marg
     return sorted(out)
 
 
+def follow(world: "World", robot: Robot, arm: Arm, legs: Sequence[Sequence[float]]) -> float:
+    """Move the arm through the configurations ``legs`` in turn (a way sim/sweep checked clear),
+    stopping at the first it is held back on: that leg's tracking error, or the last one's."""
+    err = 0.0
+    for leg in legs:
+        err = move_joints(world, robot, arm.joints, leg)
+        if err >= TRACK_TOL:
+            break
+    return err
+
+
 def move_clear(world: "World", robot: Robot, arm: Arm, target: Sequence[float]) -> float:
     """A joint-space move that detours over the top when the straight one would sweep through things."""
     if path_hits(world, robot, arm, target):
