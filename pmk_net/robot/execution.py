@@ -104,10 +104,15 @@ class Executor:
             if not res.ok:  # on to the next: an arm left low over what it placed
                 log.info("rest waypoint %s: %s", list(move.position), res.reason)  # sweeps it when it looks
         if res is not None and not res.ok:
-            # not over its rest: home by a way checked clear, or it stays (an arm left over what it
-            # set down hides it from every camera: generated serve-coffee seed 15)
-            res = self.world.act(self.body.robot, act.Home(arm=name, checked=True))
-            log.info("the %s arm %s", name, "went home by a way checked clear" if res.ok else f"stays: {res.reason}")
+            self.home_checked(name)
+
+    def home_checked(self, name: str | None) -> bool:
+        """The arm home by a way the world checks clear, or it stays where it is: for an arm that
+        no straight line takes to its rest (left over what it set down it hides it from every
+        camera: generated serve-coffee seed 15). Whether it went."""
+        res = self.world.act(self.body.robot, act.Home(arm=name, checked=True))
+        log.info("the %s arm %s", name, "went home by a way checked clear" if res.ok else f"stays: {res.reason}")
+        return res.ok
 
     def recover(self, name: str | None, lift: bool = True) -> None:
         """After a restart, where an arm rested at the start is not known: raise the tool

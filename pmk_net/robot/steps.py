@@ -235,11 +235,8 @@ def leave(x: Any, step: Step, top: float) -> None:
         return
     for move in moves.to_rest(name, here, rest, rot):
         if not x.world.act(x.body.robot, replace(move, detour=False)).ok:
-            # no straight line home: a way checked clear, or the hand stays where it is (left over
-            # what it set down it hides its top tag from every camera: serve-coffee seed 15)
-            res = x.world.act(x.body.robot, act.Home(arm=name, checked=True))
-            log.info("after the place, no straight way to the %s arm's rest: %s", name,
-                     "home by a way checked clear" if res.ok else f"it stays at {[round(v, 3) for v in here]} ({res.reason})")
+            log.info("after the place, no straight way to the %s arm's rest", name)
+            x.home_checked(name)
             return
 
 
