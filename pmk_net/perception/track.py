@@ -5,6 +5,12 @@ evidence that it is gone); an object that moved beyond a threshold has its pose 
 values removed, new added); a still object only has ``pmk:lastSeenNs`` refreshed, at most every
 ``refresh_ns``. Thresholds are against the last *asserted* pose, so slow drift is caught too.
 
+Views are fused by their distance: a camera's view from farther away than the one asserted,
+differing from it by less than that view's own error (``noise_per_m`` of its distance, turns
+under ``noise_turn_rad``), is the same pose seen worse, and does not replace it (the fixed
+camera at 1 m is up to 7.6 mm off in depth; its next frame had put a glass the wrist camera
+had just seen on the box's floor 8 mm higher again, on nothing: generated serve-wine seed 19).
+
 >>> from pmk_net.perception.observe import Observation
 >>> o = Observation(iri="urn:x:a", class_iri="urn:x:A", tag=1, position=(0.0, 0.0, 0.0),
 ...                 yaw=0.0, aabb_min=(0.0, 0.0, 0.0), aabb_max=(0.1, 0.1, 0.1),
@@ -71,11 +77,14 @@ class Tracker:
     """The facts one agent has asserted from perception, and how each new frame changes them."""
 
     def __init__(self, *, min_move_m: float = 0.003, min_turn_rad: float = math.radians(2.0),
-                 refresh_ns: int = 1_000_000_000) -> None:
-        if min_move_m < 0 or min_turn_rad < 0 or refresh_ns < 0:
+                 refresh_ns: int = 1_000_000_000, noise_per_m: float = 0.01,
+                 noise_turn_rad: float = math.radians(5.0)) -> None:
+        if min(min_move_m, min_turn_rad, refresh_ns, noise_per_m, noise_turn_rad) < 0:
             raise PerceptionError(f"tracker: expected non-negative thresholds, got "
-                                  f"{min_move_m}, {min_turn_rad}, {refresh_ns}")
+                                  f"{min_move_m}, {min_turn_rad}, {refresh_ns}, {noise_per_m}, "
+                                  f"{noise_turn_rad}")
         self.min_move_m, self.min_turn_rad, self.refresh_ns = min_move_m, min_turn_rad, refresh_ns
+        self.noise_per_m, self.noise_turn_rad = noise_per_m, noise_turn_rad
         self._asserted: dict[str, Observation] = {}
         self._facts: dict[str, list[Triple]] = {}
 
@@ -102,8 +111,11 @@ class Tracker:
         return out
 
     def _moved(self, a: Observation, b: Observation) -> bool:
-        d = math.dist(a.position, b.position)
-        return d > self.min_move_m or yaw_difference(a.yaw, b.yaw) > self.min_turn_rad
+        d, turn = math.dist(a.position, b.position), yaw_difference(a.yaw, b.yaw)
+        if 0 < a.distance < b.distance and d <= self.noise_per_m * b.distance \
+                and turn <= self.noise_turn_rad:
+            return False  # a farther camera's view of the pose a nearer one asserted
+        return d > self.min_move_m or turn > self.min_turn_rad
 
     def _set(self, obs: Observation, out: TrackUpdate) -> None:
         new = observation_triples(obs)

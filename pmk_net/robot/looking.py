@@ -8,6 +8,13 @@ workspace offers — the placement regions of the perceived surfaces, the percei
 the surfaces themselves — each view fused through the same tracker, until it is seen. Each
 look goes into ``Executor.looked`` (the transcript says where it looked); only then is
 something "not found".
+
+What a drink stands on can be in doubt though PMK relates it to a surface (:func:`support_doubt`):
+its base nearer the floor of a known container that no camera has perceived than the surface's
+top (generated serve-wine seed 19: the glass on the box's floor, 1 cm over the mainTable, the
+box's tag cut off at the fixed camera's frame edge and behind the glass's top tag from the wrist
+camera's look, counted as on the mainTable), or only just within the contact tolerance. Then the
+robot looks at it from its other sides and from higher (:func:`sides`) until the doubt is gone.
 """
 
 from __future__ import annotations
@@ -16,15 +23,21 @@ import logging
 import math
 from typing import TYPE_CHECKING, Callable, Iterable, Sequence
 
-from pmk_net.errors import PmkError
-from pmk_net.robot.knowing import all_poses
-from pmk_net.vocab import short
+from rdflib import Graph, URIRef
+
+from pmk_net.errors import MissingFact, PmkError
+from pmk_net.knowledge.lineage import ancestors
+from pmk_net.planning.execute import Pose
+from pmk_net.reasoning.geometry import Tolerances
+from pmk_net.robot.knowing import all_poses, pose_of
+from pmk_net.vocab import PMK, short
 from pmk_net.wire import actions as act
 
 if TYPE_CHECKING:
     from pmk_net.robot.execution import Executor
 
-__all__ = ["see", "find", "workspace_targets", "covering_fixed"]
+__all__ = ["see", "find", "workspace_targets", "covering_fixed", "support_doubt", "unseen_containers",
+           "sides", "rims", "settle", "CONTACT", "JUST"]
 
 log = logging.getLogger(__name__)
 
@@ -39,6 +52,13 @@ EYES = ((0.3, 0.3), (0.35, 0.35), (0.4, 0.3))
 SEARCH_SCALE = 2
 #: looks at points closer than this to one already looked at are skipped
 SAME_VIEW = 0.06
+#: PMK's contact tolerance of "on" (m): a base this near a top stands on it
+CONTACT = Tolerances().contact
+#: a gap of more than this share of the contact tolerance is "only just" within it
+JUST = 0.75
+#: the looks at a drink from its other sides: (turn from the robot's side, rad; back, up; m)
+SIDES = ((0.0, 0.2, 0.4), (math.pi / 2, 0.2, 0.4), (-math.pi / 2, 0.2, 0.4), (0.0, 0.05, 0.5),
+         (math.pi / 4, 0.3, 0.5), (-math.pi / 4, 0.3, 0.5), (math.pi, 0.2, 0.4))
 
 
 def _fmt(p: Iterable[float]) -> str:
@@ -64,22 +84,25 @@ def _eyes(x: "Executor", where: Point) -> list[Point | None]:
                      for back, up in EYES]
 
 
-def _point(x: "Executor", where: Point, scale: int = 1) -> dict:
-    """One look of the look camera at ``where`` (nothing when its arm holds something)."""
+def _point(x: "Executor", where: Point, scale: int = 1, eye: Point | None = None) -> dict:
+    """One look of the look camera at ``where`` (nothing when its arm holds something), from
+    ``eye`` when given (a look from another side), else from the eyes :func:`_eyes` offers."""
     cam = x.body.look_camera
     if not cam or x.body.look_arm in x.held:
         return {}
     target = tuple(float(v) for v in where)
     res = None
-    for eye in _eyes(x, where) if x.body.look_arm else [None]:
-        res = x.world.act(x.body.robot, act.Look(camera=cam, target=target, eye=eye))
+    eyes: list[Point | None] = [eye] if eye is not None else _eyes(x, where) if x.body.look_arm else [None]
+    for from_ in eyes:
+        res = x.world.act(x.body.robot, act.Look(camera=cam, target=target, eye=from_))
         if res.ok or "no wrist pose" not in res.reason:
             break
+    side = "" if eye is None else f" from {_fmt(eye)}"
     if res is None or not res.ok:
-        _note(x, f"{cam} could not look at {_fmt(where)}: {res.reason if res else 'no camera'}")
+        _note(x, f"{cam} could not look at {_fmt(where)}{side}: {res.reason if res else 'no camera'}")
         return {}
     seen = x.eyes.look(cam, scale=scale)
-    _note(x, f"{cam} looked at {_fmt(where)}: saw "
+    _note(x, f"{cam} looked at {_fmt(where)}{side}: saw "
              + (", ".join(short(i) for i in sorted(seen)) or "no tag"))
     return seen
 
@@ -134,10 +157,12 @@ def workspace_targets(x: "Executor", near: Point | None = None) -> list[Point]:
 
 def find(x: "Executor", want: Callable[[dict], bool], *, near: Point | None = None,
          what: str = "it", region: str | None = None, height: float = 0.0,
-         around: Sequence[Point] = ()) -> dict:
+         around: Sequence[Point] = (), views: Sequence[tuple[Point, Point | None]] = (),
+         workspace: bool = True) -> dict:
     """Look until ``want(seen)`` holds: the fixed cameras; PMK's answer to which camera covers
-    ``region`` (or the place ``near``); the look camera at ``near``, then at each of ``around``,
-    then over the workspace. Returns everything seen, fused (the closest view of each individual)."""
+    ``region`` (or the place ``near``); the look camera at ``near``, then each of ``views``
+    (target, eye), then at each of ``around``, then over the workspace (unless not
+    ``workspace``). Returns everything seen, fused (the closest view of each individual)."""
     seen = see(x)
     if want(seen):
         return seen
@@ -149,13 +174,19 @@ def find(x: "Executor", want: Callable[[dict], bool], *, near: Point | None = No
     elif fixed:
         _note(x, f"{', '.join(fixed)} did not see {what}")
     looked: list[Point] = []
-    for target in ([near] if near is not None else []) + list(around) + workspace_targets(x, near):
+    eyed: list[tuple[Point, Point]] = []
+    plan: list[tuple[Point, Point | None]] = [(near, None)] if near is not None else []
+    plan += list(views) + [(t, None) for t in list(around) + (workspace_targets(x, near) if workspace else [])]
+    for target, eye in plan:
         if x.body.look_arm in x.held or not x.body.look_camera:
             break
-        if any(math.dist(target, p) < SAME_VIEW for p in looked):
+        if eye is None and any(math.dist(target, p) < SAME_VIEW for p in looked):
             continue
-        looked.append(target)
-        for iri, obs in _point(x, target, SEARCH_SCALE).items():
+        if eye is not None and any(math.dist(target, p) < SAME_VIEW and math.dist(eye, e) < SAME_VIEW
+                                   for p, e in eyed):
+            continue
+        (looked.append(target) if eye is None else eyed.append((target, eye)))
+        for iri, obs in _point(x, target, SEARCH_SCALE, eye).items():
             if iri not in seen or obs.distance < seen[iri].distance:
                 seen[iri] = obs
         if want(seen):
@@ -163,6 +194,109 @@ def find(x: "Executor", want: Callable[[dict], bool], *, near: Point | None = No
     if x.body.look_arm in x.held:
         _note(x, f"{x.body.look_camera} cannot look: its arm holds "
                  f"{short(x.held[x.body.look_arm]) or 'something'}")
-    _note(x, f"{what} not found after {len(looked)} looks of "
+    _note(x, f"{what} not found after {len(looked) + len(eyed)} looks of "
              f"{x.body.look_camera or 'no look camera'}")
     return seen
+
+
+def support_doubt(drink: Pose, supports: Sequence[tuple[str, Pose]],
+                  unseen: Sequence[tuple[str, tuple[float, float, float], float]],
+                  tol: float = CONTACT) -> str | None:
+    """Why what ``drink`` stands on is in doubt, or None. ``supports``: (iri, pose) of each
+    surface PMK says it is on; ``unseen``: (iri, (width, depth, height), floor thickness) of each
+    container the robot knows of (the catalogue) that no camera has perceived. In doubt: its
+    base nearer the floor of such a container standing on the surface than the surface's top
+    (it may stand in that container; the drink fits inside it, the container on the surface),
+    or only just within the contact tolerance (more than ``JUST`` of it) of the surface's top.
+
+    >>> table = Pose(position=(0, 0, 0), lo=(-0.45, 0.0, 0.0), hi=(0.45, 0.77, 0.767))
+    >>> glass = Pose(position=(0, 0.4, 0.775), lo=(-0.025, 0.375, 0.775), hi=(0.025, 0.425, 0.975))
+    >>> support_doubt(glass, [("t", table)], [("box", (0.3, 0.3, 0.15), 0.01)])
+    "its base 0.775 is 8 mm over t's top 0.767: nearer the floor of box (not perceived), 10 mm thick, than the top"
+    >>> support_doubt(glass, [("t", table)], []) is None   # 8 mm: within 0.75 of 10 mm
+    False
+    >>> support_doubt(glass, [("t", table)], [("tray", (0.04, 0.04, 0.02), 0.01)]) is None  # too small
+    False
+    >>> on = Pose(position=(0, 0.4, 0.768), lo=(-0.025, 0.375, 0.768), hi=(0.025, 0.425, 0.968))
+    >>> support_doubt(on, [("t", table)], [("box", (0.3, 0.3, 0.15), 0.01)]) is None
+    True
+    """
+    base = drink.lo[2]
+    wide = max(drink.hi[0] - drink.lo[0], drink.hi[1] - drink.lo[1])
+    for s, sp in supports:
+        top, gap = sp.hi[2], drink.lo[2] - sp.hi[2]
+        room = max(sp.hi[0] - sp.lo[0], sp.hi[1] - sp.lo[1])
+        for c, (w, d, _), floor, *_ in unseen:
+            fits = wide <= min(w, d) - 2 * floor + tol and max(w, d) <= room + tol
+            if fits and abs(base - (top + floor)) < abs(gap):
+                return (f"its base {base:.3f} is {gap * 1000:.0f} mm over {short(s)}'s top {top:.3f}: "
+                        f"nearer the floor of {short(c)} (not perceived), {floor * 1000:.0f} mm thick, "
+                        "than the top")
+        if JUST * tol < abs(gap) <= tol:
+            return (f"its base {base:.3f} is {gap * 1000:+.0f} mm from {short(s)}'s top {top:.3f}: only "
+                    f"just within the contact tolerance ({tol * 1000:.0f} mm)")
+    return None
+
+
+def unseen_containers(x: "Executor", ontology: Graph, but: str = "") -> list[tuple[str, tuple, float]]:
+    """The containers the robot knows of (its catalogue: open boxes, their floor thickness
+    the ontology's ``pmk:wallThickness`` of their class) that have no perceived pose."""
+    out = []
+    for t in getattr(x.eyes, "objects", ()):
+        if t.shape != "openBox" or t.iri == but:
+            continue
+        try:
+            pose_of(x.k, t.iri)
+            continue  # perceived
+        except MissingFact:
+            pass
+        floor = next((float(v) for c in ancestors(ontology, URIRef(t.class_iri))
+                      if (v := ontology.value(c, PMK.wallThickness)) is not None), 0.0)
+        out.append((t.iri, tuple(t.size), floor, tuple(t.tag_offset)))
+    return out
+
+
+def rims(x: "Executor", where: Point, containers: Sequence[tuple], n: int = 6) -> list[Point]:
+    """Where the tag of a container around ``where`` (its floor there) may be: a ring at the tag's
+    distance from the container's centre (``tag_offset``, any turn of it), at the tag's height;
+    the robot's side first."""
+    bx, by = x.body.base[0], x.body.base[1]
+    toward = math.atan2(by - where[1], bx - where[0])
+    out: list[Point] = []
+    for _, _, floor, (tx, ty, tz) in containers:
+        r = math.hypot(tx, ty)
+        for k in sorted(range(n), key=lambda k: min(k, n - k)):
+            a = toward + 2 * math.pi * k / n
+            out.append((where[0] + r * math.cos(a), where[1] + r * math.sin(a), where[2] - floor + tz))
+    return out
+
+
+def sides(x: "Executor", where: Point) -> list[tuple[Point, Point | None]]:
+    """Looks at ``where`` from its other sides and from higher (``SIDES``: the robot's side
+    first, then across, then the far side): (target, eye). A head camera has one eye."""
+    if not x.body.look_arm:
+        return [(where, None)]
+    bx, by = x.body.base[0], x.body.base[1]
+    toward = math.atan2(by - where[1], bx - where[0])
+    return [(where, (where[0] + back * math.cos(toward + turn), where[1] + back * math.sin(toward + turn),
+                     where[2] + up)) for turn, back, up in SIDES]
+
+
+def settle(x: "Executor", o: str, pose: Pose, why: str, doubt: Callable[[], str | None], *,
+           containers: Sequence[tuple] = ()) -> str | None:
+    """Look at ``o`` from its other sides and higher, and when a container may hold it (the
+    ``unseen_containers``) where that container's tag may be (:func:`rims`), then over the
+    workspace, until ``doubt()`` is None; PMK says first which sensors cover ``o`` now. The
+    doubt left (None when resolved)."""
+    try:
+        cover = [a["sensor"] for a in x.eyes.covering({"artifact": o}) if a.get("covers")]
+    except PmkError as exc:
+        cover = [f"none ({exc})"]
+    _note(x, f"what {short(o)} stands on is in doubt ({why}); PMK: perception(artifact={short(o)}) "
+             f"is covered now by {', '.join(short(c) for c in cover) or 'no sensor'}: looking from other sides")
+    where = ((pose.lo[0] + pose.hi[0]) / 2, (pose.lo[1] + pose.hi[1]) / 2, pose.lo[2])
+    find(x, lambda seen: doubt() is None, what=f"what {short(o)} stands on", views=sides(x, where),
+         around=rims(x, where, containers), workspace=bool(containers))
+    left = doubt()
+    _note(x, f"what {short(o)} stands on: " + ("resolved" if left is None else f"still in doubt ({left})"))
+    return left

@@ -183,6 +183,12 @@ class Mission:
                 self.say(f"  {short(o)} seen on or in nothing perceived: looking around it")
                 looking.find(self.x, lambda seen: self.supported(o), near=tuple(pose.position),
                              around=beside(pose), what=f"what {short(o)} stands on or in")
+            why = self.doubt(o)
+            if why:  # serve-wine seed 19: the glass on the unseen box's floor, "on the mainTable"
+                self.say(f"  what {short(o)} stands on is in doubt: {why}")
+                looking.settle(self.x, o, pose_of(self.k, o), why,
+                               lambda: self.doubt(o) if self.supported(o) else "on or in nothing perceived",
+                               containers=looking.unseen_containers(self.x, self.onto, but=o))
             o = self.holder(o)
 
     def held(self, o: str) -> bool:
@@ -200,6 +206,17 @@ class Mission:
     def supported(self, o: str) -> bool:
         """PMK relates ``o`` to a surface or container it stands on or in."""
         return bool(self.holders(o))
+
+    def doubt(self, o: str) -> str | None:
+        """Why what PMK says ``o`` stands on is in doubt (robot/looking.support_doubt), or None."""
+        on = [s for rel, s in self.holders(o) if rel == "on"]
+        if not on:
+            return None
+        try:
+            pose, supports = pose_of(self.k, o), [(s, pose_of(self.k, s)) for s in on]
+        except MissingFact:
+            return None
+        return looking.support_doubt(pose, supports, looking.unseen_containers(self.x, self.onto, but=o))
 
     def holder(self, o: str) -> str | None:
         """The holder to ground next: ``o``'s container when it is inside one, else what it is on."""

@@ -68,7 +68,8 @@ def test_each_unsupported_holder_up_the_chain_is_looked_around_once(chain):
 
     m = Mission.__new__(Mission)
     own = {"urn:arm": held} if hold and hold[1] == "own" else {}
-    m.k, m.x, m.say = SimpleNamespace(ask=ask), SimpleNamespace(held=own), lambda line: None
+    m.k, m.x, m.say = SimpleNamespace(ask=ask), SimpleNamespace(held=own, eyes=SimpleNamespace(objects=[])), lambda line: None
+    m.onto = None  # no container known: no support in doubt (tests/unit/test_support_doubt.py)
     old = mission_mod.pose_of, mission_mod.looking.find
     mission_mod.pose_of, mission_mod.looking.find = pose_of, find
     try:
@@ -94,7 +95,8 @@ def test_each_unsupported_holder_up_the_chain_is_looked_around_once(chain):
 
 def test_a_target_on_the_floor_is_never_looked_around():
     m = Mission.__new__(Mission)
-    m.k, m.x, m.say = SimpleNamespace(ask=lambda p, a: []), SimpleNamespace(held={}), lambda line: None
+    m.k, m.x, m.say = SimpleNamespace(ask=lambda p, a: []), SimpleNamespace(held={}, eyes=SimpleNamespace(objects=[])), lambda line: None
+    m.onto = None
     looks = []
     old = mission_mod.pose_of, mission_mod.looking.find
     mission_mod.pose_of = lambda k, o: Pose(position=(0, 0, 0), lo=(0, 0, 0.0), hi=(1, 1, 0.7))
