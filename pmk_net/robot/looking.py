@@ -37,7 +37,7 @@ if TYPE_CHECKING:
     from pmk_net.robot.execution import Executor
 
 __all__ = ["see", "find", "workspace_targets", "covering_fixed", "support_doubt", "unseen_containers",
-           "sides", "rims", "settle", "CONTACT", "JUST"]
+           "sides", "rims", "settle", "unseen_supports", "CONTACT", "JUST"]
 
 log = logging.getLogger(__name__)
 
@@ -253,6 +253,24 @@ def unseen_containers(x: "Executor", ontology: Graph, but: str = "") -> list[tup
         floor = next((float(v) for c in ancestors(ontology, URIRef(t.class_iri))
                       if (v := ontology.value(c, PMK.wallThickness)) is not None), 0.0)
         out.append((t.iri, tuple(t.size), floor, tuple(t.tag_offset)))
+    return out
+
+
+def unseen_supports(x: "Executor", pose: Pose) -> list[str]:
+    """The objects of the robot's catalogue that no camera has perceived whose top (their height:
+    what stands on the floor) is at ``pose``'s base, within the contact tolerance: what it may
+    stand on, unseen. Each is a transcript line (generated serve-wine seed 32: the mainTable's tag
+    behind the box from the fixed camera and from every eye the wrist camera's arm reaches)."""
+    out = []
+    for t in getattr(x.eyes, "objects", ()):
+        if abs(t.size[2] - pose.lo[2]) > CONTACT:
+            continue
+        try:
+            pose_of(x.k, t.iri)
+        except MissingFact:
+            out.append(t.iri)
+            _note(x, f"{short(t.iri)} may hold it (its top {t.size[2]:.3f} at the base {pose.lo[2]:.3f}), "
+                     "but no camera has seen its tag")
     return out
 
 

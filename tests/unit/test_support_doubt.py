@@ -224,3 +224,38 @@ def test_a_glass_on_the_floor_of_a_box_the_fixed_camera_cuts_off_is_found_inside
     assert math.dist(pose_of(k, g).position[:2], glass) < 0.015
     assert any("stands on is in doubt" in line for line in lines), lines
     assert any("yumi-wrist-camera looked at" in line and "box01" in line for line in lines), lines
+
+
+def test_an_unseen_support_of_the_right_height_is_named_and_a_perceived_one_is_not():
+    """robot/looking.unseen_supports over generated catalogues (serve-wine seed 32's transcript
+    said only "not found"): a catalogue object nobody perceived whose height is the box's base
+    (within the contact tolerance) is named; perceived ones, and others' heights, are not."""
+    from types import SimpleNamespace
+
+    from rdflib import Graph, Literal, URIRef
+
+    from pmk_net.perception import TaggedObject
+    from pmk_net.robot.knowing import LocalKnowledge
+    from pmk_net.vocab import PMK
+
+    rng = random.Random(32)
+    for _ in range(20):
+        base = rng.uniform(0.3, 0.9)
+        heights = {f"t{i}": base + rng.uniform(-0.03, 0.03) for i in range(4)}
+        seen = {n for n in heights if rng.random() < 0.5}
+        k = LocalKnowledge("w", Graph())
+        objects = []
+        for n, h in heights.items():
+            iri = f"https://w3id.org/pmk-net/world/w/{n}"
+            objects.append(TaggedObject(tag=len(objects), iri=iri, class_iri="urn:c/Table", tag_size=0.08,
+                                        tag_offset=(0.0, 0.0, h), size=(0.9, 0.7, h)))
+            if n in seen:
+                k.assert_facts(add=[(URIRef(iri), p, Literal(v)) for p, v in zip(
+                    (PMK.positionX, PMK.positionY, PMK.positionZ, PMK.aabbMinX, PMK.aabbMinY, PMK.aabbMinZ,
+                     PMK.aabbMaxX, PMK.aabbMaxY, PMK.aabbMaxZ), (0.0, 0.0, 0.0, -0.45, -0.35, 0.0, 0.45, 0.35, h))])
+        notes: list[str] = []
+        x = SimpleNamespace(eyes=SimpleNamespace(objects=objects), k=k, looked=notes, say=lambda line: None)
+        box = Pose(position=(0.0, 0.0, base), lo=(-0.15, -0.15, base), hi=(0.15, 0.15, base + 0.15))
+        got = {i.rsplit("/", 1)[1] for i in looking.unseen_supports(x, box)}
+        assert got == {n for n, h in heights.items() if n not in seen and abs(h - base) <= CONTACT}, (heights, seen)
+        assert len(notes) == len(got)
