@@ -183,8 +183,8 @@ class Mission:
                 self.say(f"  {short(o)} seen on or in nothing perceived: looking around it")
                 looking.find(self.x, lambda seen: self.supported(o), near=tuple(pose.position),
                              around=beside(pose), what=f"what {short(o)} stands on or in")
-                if not self.supported(o):  # say what it could be (serve-wine seed 32)
-                    looking.unseen_supports(self.x, pose)
+                if not self.supported(o):  # say what it could be (serve-wine seed 32), as seen
+                    looking.unseen_supports(self.x, pose_of(self.k, o))  # now: nearer views since
             why = self.doubt(o)
             if why:  # serve-wine seed 19: the glass on the unseen box's floor, "on the mainTable"
                 self.say(f"  what {short(o)} stands on is in doubt: {why}")
