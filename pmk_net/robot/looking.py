@@ -14,7 +14,10 @@ its base nearer the floor of a known container that no camera has perceived than
 top (generated serve-wine seed 19: the glass on the box's floor, 1 cm over the mainTable, the
 box's tag cut off at the fixed camera's frame edge and behind the glass's top tag from the wrist
 camera's look, counted as on the mainTable), or only just within the contact tolerance. Then the
-robot looks at it from its other sides and from higher (:func:`sides`) until the doubt is gone.
+robot looks at it from its other sides and from higher (:func:`sides`), then where the
+container's tag may be (:func:`rims`), then over the workspace, until the doubt is gone
+(:func:`settle`). What no look finds an object standing on, it names when its catalogue holds an
+unperceived object of the right height (:func:`unseen_supports`).
 """
 
 from __future__ import annotations
