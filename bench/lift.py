@@ -44,6 +44,7 @@ def main() -> None:
     ap.add_argument("--wall", choices=sorted(WALLS), default="+y", help="the wall held, in the box's frame")
     ap.add_argument("--turn", type=float, default=90.0, help="deg about the box's centre")
     ap.add_argument("--lift", type=float, default=0.02, help="m")
+    ap.add_argument("--speed", type=float, default=0.3, help="the joints' pace on the way (rad/s)")
     ns = ap.parse_args()
     from pmk_net.sim.world import World
 
@@ -56,7 +57,7 @@ def main() -> None:
     dx, dy = math.cos(yaw0) * d[0] - math.sin(yaw0) * d[1], math.sin(yaw0) * d[0] + math.cos(yaw0) * d[1]
     r = box.size[0] / 2 - box.wall / 2
     rim = (c0[0] + dx * r, c0[1] + dy * r, box.position[2] + box.size[2] - 0.02)
-    got = world.act("yumi", Grasp(arm=ns.arm, mode="top", position=rim, width=0.012, lift=ns.lift,
+    got = world.act("yumi", Grasp(arm=ns.arm, mode="top", position=rim, width=0.012, lift=min(ns.lift, 0.01),
                                   closing=(dx, dy, 0.0)))
     print(f"seed {ns.seed}: {ns.arm} arm's top grasp of the {ns.wall} wall's rim at {np.round(rim, 3).tolist()}: "
           f"{'held' if got.ok else got.reason}")
@@ -65,23 +66,31 @@ def main() -> None:
     robot = world.robots["yumi"]
     arm = robot.arm(ns.arm)
     p0, R0 = robot.tcp_pose(arm)
+    if ns.lift > 0.01:  # the rest of the lift slowly: a quick lift of 15 cm tipped the glass
+        motion.line(world, robot, arm, p0 + np.array([0.0, 0.0, ns.lift - 0.01]), R0, pieces=12, speed=ns.speed,
+                    tolerate_block=True)
+        p0, R0 = robot.tcp_pose(arm)
+        print(f"  lifted: glass tilt {pose(world, glass.id)[2]:.1f} deg")
     turn = math.radians(ns.turn)
     n = max(2, round(abs(ns.turn) / 5))
     for k in range(1, n + 1):
         Rz = rotation_z(turn * k / n)
         xy = c0[:2] + Rz[:2, :2] @ (p0[:2] - c0[:2])
-        ok, why = motion.line(world, robot, arm, (xy[0], xy[1], p0[2]), Rz @ R0, pieces=1, speed=0.3,
+        ok, why = motion.line(world, robot, arm, (xy[0], xy[1], p0[2]), Rz @ R0, pieces=1, speed=ns.speed,
                               tolerate_block=True)
         c, yaw, tilt = pose(world, box.id)
-        hand = robot.tcp_pose(arm)[0]
+        hand, Rh = robot.tcp_pose(arm)
+        hand_yaw = math.degrees(math.atan2((Rh @ R0.T)[1, 0], (Rh @ R0.T)[0, 0]))
         print(f"  hand {math.degrees(turn * k / n):+5.0f} deg: box {math.degrees(yaw - yaw0):+6.1f} deg, "
               f"slid {np.linalg.norm(c[:2] - c0[:2]) * 100:4.1f} cm, tilt {tilt:4.1f} deg, glass tilt "
-              f"{pose(world, glass.id)[2]:4.1f} deg, hand {np.linalg.norm(hand[:2] - xy) * 1000:4.0f} mm off the arc")
+              f"{pose(world, glass.id)[2]:4.1f} deg, hand {np.linalg.norm(hand[:2] - xy) * 1000:4.0f} mm off the arc, "
+              f"turned {hand_yaw:+6.1f} deg")
         if not ok:
             print(f"  stopped: {why}")
             break
     p1, R1 = robot.tcp_pose(arm)
-    motion.line(world, robot, arm, p1 - np.array([0.0, 0.0, ns.lift]), R1, pieces=2, speed=0.3, tolerate_block=True)
+    motion.line(world, robot, arm, p1 - np.array([0.0, 0.0, ns.lift]), R1, pieces=12, speed=ns.speed,
+                tolerate_block=True)
     world.act("yumi", Gripper(arm=ns.arm, open=True))
     motion.line(world, robot, arm, robot.tcp_pose(arm)[0] + np.array([0.0, 0.0, 0.08]), R1, pieces=2,
                 speed=0.3, tolerate_block=True)
