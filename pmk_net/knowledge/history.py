@@ -15,8 +15,7 @@ from __future__ import annotations
 from collections import deque
 from typing import Any, Iterator
 
-from pmk_net.knowledge.packed import PackedMap
-from pmk_net.knowledge.terms import BITS, pack
+from pmk_net.knowledge.terms import BITS
 
 __all__ = ["FactHistory", "Spans"]
 
@@ -26,11 +25,11 @@ class FactHistory:
     ``max_closed`` closed intervals (older ones are forgotten first).
 
     Standalone, a fact is any hashable. A merged view :meth:`attach`-es its term table and
-    store: then facts are packed term ids inside (what the view gives :meth:`began` and
-    :meth:`ended`), each closed interval holds its fact's terms in the table, the facts that
-    hold now are the store's (no second index of them), their starts are packed columns (a
-    :class:`~pmk_net.knowledge.packed.PackedMap`, 20 B a fact), and the readers' methods take
-    and give rdflib triples as before."""
+    store: then facts are packed term ids inside, each closed interval holds its fact's terms
+    in the table, the facts that hold now and their starts are the store's ``spo`` index (a
+    :class:`~pmk_net.knowledge.packed.PackedMap` whose value is when the triple entered: no
+    second copy of them), the view tells the history of a fact that stopped holding with
+    :meth:`close`, and the readers' methods take and give rdflib triples as before."""
 
     def __init__(self, max_closed: int = 200_000) -> None:
         self._open: dict[Any, int] = {}
@@ -52,8 +51,7 @@ class FactHistory:
         if len(self) and self._terms is None:
             raise ValueError("a fact history is attached to a term table before its first fact")
         self._terms, self._store = terms, store
-        if not isinstance(self._open, PackedMap):
-            self._open = PackedMap(self._open)
+        self._open = store.spo  # the store's: its value is when the triple entered
 
     def _sp(self, fact: Any) -> Any:
         return fact >> BITS if self._terms is not None else (fact[0], fact[1])
@@ -68,16 +66,17 @@ class FactHistory:
 
     def began_many(self, facts: list[Any], times: list[int]) -> None:
         """:meth:`began` of facts none of which holds now, each at its time (a bulk load)."""
-        if self._terms is not None:
-            self._open.update(zip(facts, times))
-            return
         for fact, t in zip(facts, times):
             self.began(fact, t)
 
     def ended(self, fact: Any, time_ns: int) -> None:
         start = self._open.pop(fact, None)
-        if start is None:
-            return
+        if start is not None:
+            self.close(fact, start, time_ns)
+
+    def close(self, fact: Any, start: int, time_ns: int) -> None:
+        """A fact that held since ``start`` stopped holding at ``time_ns`` (attached: the merged
+        view took it out of the store, and with it its open interval)."""
         span = (start, max(time_ns, start))
         terms = self._terms
         if terms is not None:  # a closed interval holds its fact's terms
@@ -150,10 +149,8 @@ class FactHistory:
         for fact in self._by_sp.get((s << BITS) | p, ()):
             out += [(terms.triple(fact), a, b) for a, b in self._closed[fact]]
         opened = self._open
-        for triple in self._store.match(s, p, None):
-            fact = pack(*triple)
-            if fact in opened:
-                out.append((terms.triple(fact), opened[fact], None))
+        for fact in opened.prefix(s, p):
+            out.append((terms.triple(fact), opened[fact], None))
         return out
 
     def __len__(self) -> int:

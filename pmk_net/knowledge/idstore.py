@@ -2,9 +2,11 @@
 
 Readers keep the rdflib ``Graph`` API: ``triples(pattern)`` maps a pattern's terms to ids, walks
 two compact indexes and makes the rdflib terms of what matches (a bounded cache keeps the
-terms made). The indexes hold ints only: ``spo[s][p]`` and ``pos[p][o]`` are one id, or a set
-of ids when there are several; no OSP index — a pattern of an object alone goes through POS's
-few predicates. A removal drops the index entries it empties and releases its terms, so a
+terms made). The indexes are packed sorted columns (:class:`~pmk_net.knowledge.packed.PackedMap`,
+made ``prefixed``, 20 B a triple each): ``spo`` holds ``pack(s, p, o)``, its value the time the
+triple entered (the history's open intervals are this map: no second copy), ``pos`` holds
+``pack(p, o, s)``; a pattern is a prefix search of one of them. No OSP index — a pattern of an
+object alone goes through POS's few predicates. A removal releases the triple's terms, so a
 long run of pose updates does not grow the store.
 
 >>> from rdflib import Graph, Literal, URIRef
@@ -20,50 +22,22 @@ from __future__ import annotations
 
 from typing import Any, Iterator
 
+import numpy as np
 from rdflib.store import Store
 
+from pmk_net.knowledge.packed import PackedMap
 from pmk_net.knowledge.terms import BITS, MASK, TermTable, key_of
 
-__all__ = ["IdStore"]
+__all__ = ["IdStore", "rotate"]
 
 _NONE: tuple = ()
+_TWO = 2 * BITS
+_LOW = (1 << _TWO) - 1
 
 
-def _put(index: dict, a: int, b: int, c: int) -> bool:
-    """index[a][b] gains c; False if it held it already."""
-    inner = index.get(a)
-    if inner is None:
-        index[a] = {b: c}
-        return True
-    have = inner.get(b)
-    if have is None:
-        inner[b] = c
-    elif type(have) is set:
-        if c in have:
-            return False
-        have.add(c)
-    elif have == c:
-        return False
-    else:
-        inner[b] = {have, c}
-    return True
-
-
-def _drop(index: dict, a: int, b: int, c: int) -> None:
-    inner = index[a]
-    have = inner[b]
-    if type(have) is set:
-        have.discard(c)
-        if len(have) == 1:
-            inner[b] = next(iter(have))
-        return
-    del inner[b]
-    if not inner:
-        del index[a]
-
-
-def _each(have: Any) -> Any:
-    return have if type(have) is set else (have,)
+def rotate(k: int) -> int:
+    """``pack(s, p, o)`` -> ``pack(p, o, s)``: the key of a triple in POS."""
+    return ((k & _LOW) << BITS) | (k >> _TWO)
 
 
 class IdStore(Store):
@@ -74,98 +48,99 @@ class IdStore(Store):
         super().__init__(configuration)
         self.identifier = identifier
         self.terms = terms if terms is not None else TermTable()
-        self.spo: dict[int, dict[int, Any]] = {}
-        self.pos: dict[int, dict[int, Any]] = {}
-        self._n = 0
+        #: pack(s, p, o) -> when it entered (0 through rdflib's ``add``)
+        self.spo = PackedMap(prefixed=True)
+        #: pack(p, o, s) -> 0
+        self.pos = PackedMap(prefixed=True)
+        self._preds: dict[int, int] = {}  # predicate id -> its triples here (a pattern of an object alone)
         self._namespace: dict[str, Any] = {}
         self._prefix: dict[Any, str] = {}
 
     # --- ids -------------------------------------------------------------------------------
+    def has_packed(self, k: int) -> bool:
+        return self.spo.get(k) is not None
+
     def has_ids(self, s: int, p: int, o: int) -> bool:
-        po = self.spo.get(s)
-        have = po.get(p) if po is not None else None
-        return have is not None and (have == o if type(have) is not set else o in have)
+        return self.spo.get((s << _TWO) | (p << BITS) | o) is not None
+
+    def add_one(self, k: int, since: int = 0) -> bool:
+        """Add the packed triple (the caller holds one reference of each of its terms for it),
+        entered at ``since``; False, and the references are the caller's still, if it was here."""
+        if not self.spo.insert(k, since):
+            return False
+        self.pos[rotate(k)] = 0
+        p = (k >> BITS) & MASK
+        self._preds[p] = self._preds.get(p, 0) + 1
+        return True
 
     def add_ids(self, s: int, p: int, o: int) -> bool:
-        """Add the triple of ids (the caller holds one reference of each for it); False, and
-        the references are the caller's still, if it was there."""
-        if not _put(self.spo, s, p, o):
-            return False
-        _put(self.pos, p, o, s)
-        self._n += 1
-        return True
+        return self.add_one((s << _TWO) | (p << BITS) | o)
 
-    def add_packed(self, ks: list[int]) -> None:
+    def add_packed(self, ks: list[int], times: list[int] | None = None) -> None:
         """Add packed triples (:func:`~pmk_net.knowledge.terms.pack`), none of them here yet,
-        each holding one reference of its terms: :meth:`add_ids` inlined, for a bulk load."""
-        spo, pos, two, iids = self.spo, self.pos, 2 * BITS, self.terms.iids
-        for k in ks:
-            s, p, o = iids[k >> two], iids[(k >> BITS) & MASK], iids[k & MASK]
-            po = spo.get(s)
-            if po is None:
-                spo[s] = {p: o}
-            else:
-                have = po.get(p)
-                if have is None:
-                    po[p] = o
-                elif type(have) is set:
-                    have.add(o)
-                else:
-                    po[p] = {have, o}
-            os_ = pos.get(p)
-            if os_ is None:
-                pos[p] = {o: s}
-            else:
-                have = os_.get(o)
-                if have is None:
-                    os_[o] = s
-                elif type(have) is set:
-                    have.add(s)
-                else:
-                    os_[o] = {have, s}
-        self._n += len(ks)
+        each holding one reference of its terms, entered at ``times`` (0 if None): in bulk, by
+        numpy columns (:meth:`PackedMap.insert_columns`)."""
+        if not ks:
+            return
+        sp = np.array([k >> BITS for k in ks], dtype=np.int64)
+        o = np.array([k & MASK for k in ks], dtype=np.uint32)
+        v = np.array(times, dtype=np.int64) if times is not None else np.zeros(len(ks), dtype=np.int64)
+        self.spo.insert_columns(sp, o, v)
+        p = sp & MASK
+        self.pos.insert_columns((p << BITS) | o.astype(np.int64), (sp >> BITS).astype(np.uint32),
+                                np.zeros(len(ks), dtype=np.int64))
+        preds = self._preds
+        for q, n in zip(*(x.tolist() for x in np.unique(p, return_counts=True))):
+            preds[q] = preds.get(q, 0) + n
+
+    def remove_one(self, k: int) -> int | None:
+        """Remove the packed triple; its references are the caller's to release. Returns when
+        it entered, None if it was not here."""
+        since = self.spo.pop(k, None)
+        if since is None:
+            return None
+        self.pos.pop(rotate(k))
+        p = (k >> BITS) & MASK
+        n = self._preds[p] - 1
+        if n:
+            self._preds[p] = n
+        else:
+            del self._preds[p]
+        return since
 
     def remove_ids(self, s: int, p: int, o: int) -> bool:
-        """Remove the triple of ids; its references are the caller's to release."""
-        if not self.has_ids(s, p, o):
-            return False
-        _drop(self.spo, s, p, o)
-        _drop(self.pos, p, o, s)
-        self._n -= 1
-        return True
+        return self.remove_one((s << _TWO) | (p << BITS) | o) is not None
+
+    def value(self, s: int, p: int) -> int | None:
+        """An object of (s, p) here (the one, for a functional p), else None."""
+        ks = self.spo.prefix(s, p)
+        return ks[0] & MASK if ks else None
 
     def match(self, s: int | None, p: int | None, o: int | None) -> list[tuple[int, int, int]]:
         """The triples of ids matching a pattern (None: any), copied."""
-        spo, pos = self.spo, self.pos
         if s is not None:
-            po = spo.get(s)
-            if po is None:
-                return []
             if p is not None:
-                have = po.get(p)
-                if have is None:
-                    return []
                 if o is not None:
-                    return [(s, p, o)] if (have == o if type(have) is not set else o in have) else []
-                return [(s, p, x) for x in _each(have)]
-            return [(s, q, x) for q, have in po.items() for x in _each(have) if o is None or x == o]
+                    return [(s, p, o)] if self.has_ids(s, p, o) else []
+                return [(s, p, k & MASK) for k in self.spo.prefix(s, p)]
+            ks = self.spo.prefix(s)
+            if o is None:
+                return [(s, (k >> BITS) & MASK, k & MASK) for k in ks]
+            return [(s, (k >> BITS) & MASK, o) for k in ks if k & MASK == o]
+        pos = self.pos
         if p is not None:
-            os_ = pos.get(p)
-            if os_ is None:
-                return []
             if o is not None:
-                have = os_.get(o)
-                return [] if have is None else [(x, p, o) for x in _each(have)]
-            return [(x, p, y) for y, have in os_.items() for x in _each(have)]
+                return [(k & MASK, p, o) for k in pos.prefix(p, o)]
+            return [(k & MASK, p, (k >> BITS) & MASK) for k in pos.prefix(p)]
         if o is not None:
-            return [(x, q, o) for q, os_ in pos.items() if o in os_ for x in _each(os_[o])]
-        return [(x, q, y) for x, po in spo.items() for q, have in po.items() for y in _each(have)]
+            return [(k & MASK, q, o) for q in list(self._preds) for k in pos.prefix(q, o)]
+        return [(k >> _TWO, (k >> BITS) & MASK, k & MASK) for k in self.spo]
 
     # --- rdflib's Store ---------------------------------------------------------------------
     def add(self, triple: Any, context: Any = None, quoted: bool = False) -> None:
         terms = self.terms
         ids = [terms.acquire(t) for t in triple]
-        if not self.add_ids(*ids):
+        if not self.add_one((ids[0] << _TWO) | (ids[1] << BITS) | ids[2]):
             for i in ids:
                 terms.release(i)
 
@@ -206,13 +181,13 @@ class IdStore(Store):
                    c if c is not None else term(o)), iter(_NONE)
 
     def __len__(self, context: Any = None) -> int:
-        return self._n
+        return len(self.spo)
 
     def contexts(self, triple: Any = None) -> Iterator[Any]:
         return iter(_NONE)
 
     def index_sizes(self) -> tuple[int, int]:
-        """Entries of the two top-level indexes (subjects, predicates held)."""
+        """Entries of the two indexes (each one a triple)."""
         return len(self.spo), len(self.pos)
 
     def bind(self, prefix: str, namespace: Any, override: bool = True) -> None:

@@ -11,7 +11,7 @@ from rdflib import Graph, URIRef
 
 from pmk_net.knowledge.history import FactHistory
 from pmk_net.knowledge.idstore import IdStore
-from pmk_net.knowledge.terms import BITS, MASK, Copied, TermTable, pack
+from pmk_net.knowledge.terms import BITS, MASK, Copied, TermTable
 from pmk_net.wire.codec import Triple, intern_iri
 
 if TYPE_CHECKING:
@@ -97,8 +97,7 @@ class MergedView:
         same view as adding them one by one — candidates, store, history and the notes for open
         views and the query process — without a call per triple."""
         self.graphs[writer] = new if graph is None else graph
-        functional, dirty, has = self.functional_ids, self._dirty, self.store.has_ids
-        iids = self.terms.iids
+        functional, dirty, has = self.functional_ids, self._dirty, self.store.has_packed
         fresh: list[int] = []  # enter the graph now, at their own time
         times: list[int] = []
         first: dict[int, int] = {}  # functional (s, p) -> the first of this writer's triples of it
@@ -115,15 +114,14 @@ class MergedView:
                     else:
                         d.append(k)
                 continue
-            if not has(iids[k >> _TWO], iids[(k >> BITS) & MASK], iids[k & MASK]):  # no other holder
+            if not has(k):  # no other holder
                 fresh.append(k)
                 times.append(t)
-        spo, many, n_fresh = self.store.spo, self._many, len(fresh)
+        shown, many, n_fresh = self.store.value, self._many, len(fresh)
         for sp, k in first.items():
             if sp in dirty:
                 continue
-            po = spo.get(sp >> BITS)
-            if (po is not None and sp & MASK in po) or sp in many:  # another candidate, or a value
+            if sp in many or shown(sp >> BITS, sp & MASK) is not None:  # another candidate, or a value
                 dirty[sp] = [k]
                 continue
             fresh.append(k)  # the only candidate: it wins at once
@@ -141,10 +139,9 @@ class MergedView:
                 for v in self.views:
                     for t in triples:
                         v.noted(t)
-                self.store.add_packed(ks)
+                self.store.add_packed(ks, times)
         else:
-            self.store.add_packed(ks)
-        self.history.began_many(ks, times)
+            self.store.add_packed(ks, times)  # their open intervals too (the history's are the store's)
         if self.changes is not None:
             keys, two = self.terms.keys, 2 * BITS
             self.changes += [(1, (keys[k >> two], keys[(k >> BITS) & MASK], keys[k & MASK])) for k in ks]
@@ -157,7 +154,7 @@ class MergedView:
             else:
                 d.append(k)
             return
-        if not self.store.has_ids(k >> _TWO, (k >> BITS) & MASK, k & MASK):  # else another holds it
+        if not self.store.has_packed(k):  # else another holds it
             self._show(k, t)
 
     def flush(self, time_ns: int) -> None:
@@ -209,48 +206,44 @@ class MergedView:
         for g in self.graphs.values():
             if k in g:
                 return True
-        if self.store.has_ids(k >> _TWO, (k >> BITS) & MASK, k & MASK):
+        if self.store.has_packed(k):
             self._hide(k, time_ns)
         return True
 
     def _show(self, k: int, time_ns: int) -> None:
-        """A triple enters the merged graph: its history begins with it."""
-        iids = self.terms.iids
-        s, p, o = iids[k >> (2 * BITS)], iids[(k >> BITS) & MASK], iids[k & MASK]
+        """A triple enters the merged graph: its history begins with it (the store keeps when)."""
         if self.views:
             triple = self.terms.triple(k)
             with self.lock:
                 for v in self.views:
                     v.noted(triple)
-                self.store.add_ids(s, p, o)
+                self.store.add_one(k, time_ns)
         else:
-            self.store.add_ids(s, p, o)
-        self.history.began(k, time_ns)
+            self.store.add_one(k, time_ns)
         if self.changes is not None:
             keys = self.terms.keys
-            self.changes.append((1, (keys[s], keys[p], keys[o])))
+            self.changes.append((1, (keys[k >> _TWO], keys[(k >> BITS) & MASK], keys[k & MASK])))
 
     def _hide(self, k: int, time_ns: int) -> None:
-        s, p, o = k >> (2 * BITS), (k >> BITS) & MASK, k & MASK
         if self.views:
             triple = self.terms.triple(k)
             with self.lock:
                 for v in self.views:
                     v.noted(triple)
-                self.store.remove_ids(s, p, o)
+                start = self.store.remove_one(k)
         else:
-            self.store.remove_ids(s, p, o)
-        self.history.ended(k, time_ns)
+            start = self.store.remove_one(k)
+        if start is not None:
+            self.history.close(k, start, time_ns)
         if self.changes is not None:
             keys = self.terms.keys
-            self.changes.append((-1, (keys[s], keys[p], keys[o])))
+            self.changes.append((-1, (keys[k >> _TWO], keys[(k >> BITS) & MASK], keys[k & MASK])))
 
     def _resolve(self, sp: int, ks: list[int], graphs: list[dict[int, int]], time_ns: int) -> None:
         """Show the winner of a functional (s, p) after a change: its candidates are the
         triples of it that some writer graph holds among those just given (``ks``), the value
         shown and the candidates recorded when there were several."""
-        po = self.store.spo.get(sp >> BITS)
-        old = po.get(sp & MASK) if po is not None else None
+        old = self.store.value(sp >> BITS, sp & MASK)
         if old is not None:
             ks.append((sp << BITS) | old)
         many = self._many.pop(sp, None)
@@ -288,8 +281,7 @@ class MergedView:
     def triples(self) -> Copied:
         """Every triple of the merged graph, copied (ids and keys now, C-level list copies; the
         rdflib terms made when read, on any thread)."""
-        packed = [pack(s, p, o) for s, p, o in self.store.match(None, None, None)]
-        return self.terms.copied(packed)
+        return self.terms.copied(self.store.spo.keys())
 
     def __len__(self) -> int:
         return len(self.graph)

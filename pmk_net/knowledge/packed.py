@@ -12,17 +12,27 @@ past ``OVERLAY`` entries, :meth:`compact` moves it into the blocks a few blocks 
 for at most ``BUDGET_S`` a step: a step runs again after ``STEP`` more new keys, so the work is
 spread over the writes that made it and no write holds the caller long.
 
+A map made ``prefixed`` (the merged store's two indexes, :mod:`.idstore`) also answers
+:meth:`prefix`: the keys whose first id, or first two ids, are given — a run of the sorted
+columns, and the overlay's by a sorted list of its keys. :meth:`insert_columns` takes
+many new keys at once (a bulk load): few go through the overlay, many rebuild the columns.
+
 >>> m = PackedMap()
 >>> m[5 << 29 | 7] = 10; m[3] = 11; _ = m.compact(None); m[9] = 12; del m[3]
 >>> sorted(m.items()), len(m), m.get(3), (5 << 29 | 7) in m, m.blocks()
 ([(9, 12), (2684354567, 10)], 2, None, True, 1)
+>>> from pmk_net.knowledge.terms import pack
+>>> ix = PackedMap(prefixed=True); ix[pack(1, 2, 3)] = 0; ix[pack(1, 4, 5)] = 0; ix[pack(2, 2, 3)] = 0
+>>> _ = ix.compact(None); ix[pack(1, 2, 9)] = 0
+>>> sorted(ix.prefix(1)) == [pack(1, 2, 3), pack(1, 2, 9), pack(1, 4, 5)], ix.prefix(1, 4) == [pack(1, 4, 5)]
+(True, True)
 """
 
 from __future__ import annotations
 
 import time
 from array import array
-from bisect import bisect_left, bisect_right
+from bisect import bisect_left, bisect_right, insort
 from typing import Any, Iterable, Iterator
 
 import numpy as np
@@ -30,6 +40,8 @@ import numpy as np
 from pmk_net.knowledge.terms import BITS, MASK
 
 __all__ = ["PackedMap", "GONE", "BLOCK", "OVERLAY"]
+
+_TWO = 2 * BITS
 
 #: a tombstone's value (no time or count is this)
 GONE = -(1 << 63)
@@ -60,7 +72,7 @@ class PackedMap:
     """A ``dict`` of packed triples (non-negative, < 2**87) to int64 values (not ``GONE``), in
     columns (module docstring). Not thread-safe; :meth:`copy` is cheap (C-level copies)."""
 
-    def __init__(self, items: Iterable[tuple[int, int]] = ()) -> None:
+    def __init__(self, items: Iterable[tuple[int, int]] = (), prefixed: bool = False) -> None:
         self._blocks: list[_Block] = []
         self._firsts: list[int] = []  # each block's first key (live or not): where a key belongs
         self._live = 0  # live entries in the blocks
@@ -68,6 +80,9 @@ class PackedMap:
         self._next = OVERLAY  # overlay size at which the next compaction step runs
         self.compactions = 0
         self.longest_step_s = 0.0
+        #: the overlay's keys in order, if :meth:`prefix` is asked (a few thousand at most: an
+        #: insertion's move of the list is a C memmove)
+        self._sorted: list[int] | None = [] if prefixed else None
         self.update(items)
 
     # --- lookups ----------------------------------------------------------------------------
@@ -114,6 +129,33 @@ class PackedMap:
     def __contains__(self, k: object) -> bool:
         return type(k) is int and self.get(k) is not None
 
+    def prefix(self, a: int, b: int | None = None) -> list[int]:
+        """The keys present whose first id is ``a`` (and second ``b``, if given): a run of the
+        columns, then the overlay's (a map made ``prefixed`` only)."""
+        lo = (a << _TWO) if b is None else (a << _TWO) | (b << BITS)
+        lo_sp = lo >> BITS
+        hi_sp = lo_sp + (1 << BITS if b is None else 1)
+        out: list[int] = []
+        firsts = self._firsts
+        if firsts:
+            blocks, bi = self._blocks, max(bisect_right(firsts, lo) - 1, 0)
+            while bi < len(blocks):
+                blk = blocks[bi]
+                sps = blk.sp
+                j = bisect_left(sps, lo_sp)
+                e = bisect_left(sps, hi_sp, j)
+                if j < e:
+                    out += [(x << BITS) | y for x, y, v in zip(sps[j:e], blk.o[j:e], blk.v[j:e]) if v != GONE]
+                if e < len(sps):
+                    break
+                bi += 1
+        srt = self._sorted
+        if srt:
+            j = bisect_left(srt, lo)
+            if j < len(srt) and srt[j] < (hi_sp << BITS):
+                out += srt[j:bisect_left(srt, hi_sp << BITS, j)]
+        return out
+
     def __len__(self) -> int:
         return self._live + len(self._over)
 
@@ -121,6 +163,14 @@ class PackedMap:
         return len(self) > 0
 
     # --- changes ----------------------------------------------------------------------------
+    def _new(self, k: int, v: int) -> None:
+        """``k``, in neither the columns nor the overlay, goes to the overlay."""
+        self._over[k] = v
+        if self._sorted is not None:
+            insort(self._sorted, k)
+        if len(self._over) >= self._next:
+            self.compact(BUDGET_S)
+
     def __setitem__(self, k: int, v: int) -> None:
         over = self._over
         if k in over:
@@ -132,9 +182,7 @@ class PackedMap:
                 self._live += 1
             b.v[j] = v
             return
-        over[k] = v
-        if len(over) >= self._next:
-            self.compact(BUDGET_S)
+        self._new(k, v)
 
     def put(self, k: int, v: int) -> int | None:
         """``self[k] = v``, one search: the value it had, None if it had none."""
@@ -151,9 +199,7 @@ class PackedMap:
                 return have
             self._live += 1
             return None
-        over[k] = v
-        if len(over) >= self._next:
-            self.compact(BUDGET_S)
+        self._new(k, v)
         return None
 
     def setdefault(self, k: int, v: int) -> int:
@@ -170,14 +216,29 @@ class PackedMap:
             b.v[j] = v
             self._live += 1
             return v
-        over[k] = v
-        if len(over) >= self._next:
-            self.compact(BUDGET_S)
+        self._new(k, v)
         return v
+
+    def insert(self, k: int, v: int) -> bool:
+        """Set ``k`` to ``v`` if it had no value (True), else change nothing (False); one search."""
+        if k in self._over:
+            return False
+        b, j = self._find(k)
+        if b is not None:
+            if b.v[j] != GONE:
+                return False
+            b.v[j] = v
+            self._live += 1
+            return True
+        self._new(k, v)
+        return True
 
     def pop(self, k: int, default: Any = _NO) -> Any:
         v = self._over.pop(k, None)
         if v is not None:
+            srt = self._sorted
+            if srt is not None:
+                del srt[bisect_left(srt, k)]
             return v
         b, j = self._find(k)
         if b is not None and b.v[j] != GONE:
@@ -196,14 +257,43 @@ class PackedMap:
         """Set many: a whole graph at once (a bulk load) goes straight into the blocks."""
         if isinstance(items, dict):
             items = items.items()
+        over, plain = self._over, self._sorted is None
         for k, v in items:
-            over = self._over
-            if k in over or self._firsts:
+            if k in over or self._firsts or not plain:
                 self[k] = v
             else:
                 over[k] = v
         if len(self._over) >= self._next:
             self.compact(None)
+
+    def insert_columns(self, sp: Any, o: Any, v: Any) -> None:
+        """Add the keys ``sp << BITS | o`` (numpy int64 and uint32 arrays), none of them here yet,
+        with the values ``v`` (int64): a few through the overlay, many (a quarter of the map or
+        more, and past ``OVERLAY``) by sorting the whole map's columns again at once."""
+        n = len(v)
+        if n < OVERLAY or n < len(self) // 4:
+            for a, b, x in zip(sp.tolist(), o.tolist(), v.tolist()):
+                self[(a << BITS) | b] = x
+            return
+        parts = [(np.asarray(sp, dtype=np.int64), np.asarray(o, dtype=np.uint32), np.asarray(v, dtype=np.int64))]
+        for blk in self._blocks:
+            bv = np.frombuffer(blk.v, dtype=np.int64)
+            keep = bv != GONE
+            parts.append((np.frombuffer(blk.sp, dtype=np.int64)[keep], np.frombuffer(blk.o, dtype=np.uint32)[keep],
+                          bv[keep]))
+        if self._over:
+            ks = list(self._over)
+            parts.append((np.array([k >> BITS for k in ks], dtype=np.int64),
+                          np.array([k & MASK for k in ks], dtype=np.uint32),
+                          np.array(list(self._over.values()), dtype=np.int64)))
+        asp, ao, av = (np.concatenate([p[i] for p in parts]) for i in range(3))
+        order = np.lexsort((ao, asp))
+        self._blocks, self._firsts, self._live = [], [], 0
+        self._over.clear()
+        if self._sorted is not None:
+            self._sorted.clear()
+        self._next = OVERLAY
+        self._store(0, asp[order], ao[order], av[order])
 
     # --- reading all --------------------------------------------------------------------------
     def items(self) -> Iterator[tuple[int, int]]:
@@ -232,7 +322,9 @@ class PackedMap:
 
     def copy(self) -> "PackedMap":
         """An equal map that this one's later changes do not touch (array and dict copies)."""
-        out = PackedMap()
+        out = PackedMap(prefixed=self._sorted is not None)
+        if self._sorted is not None:
+            out._sorted = list(self._sorted)
         out._blocks = [_Block(array("q", b.sp), array("I", b.o), array("q", b.v)) for b in self._blocks]
         out._firsts, out._live, out._over = list(self._firsts), self._live, dict(self._over)
         return out
@@ -247,7 +339,8 @@ class PackedMap:
         t0 = time.perf_counter()
         over = self._over
         if over:
-            keys = sorted(over)
+            srt = self._sorted
+            keys = sorted(over) if srt is None else srt
             firsts, i, n = self._firsts, 0, len(keys)
             while i < n:
                 bi = max(bisect_right(firsts, keys[i]) - 1, 0)
@@ -257,6 +350,8 @@ class PackedMap:
                 i = j
                 if budget_s is not None and time.perf_counter() - t0 > budget_s:
                     break
+            if srt is not None:
+                del srt[:i]
         self.compactions += 1
         self._next = len(over) + (STEP if over else OVERLAY)
         self.longest_step_s = max(self.longest_step_s, time.perf_counter() - t0)
@@ -280,8 +375,14 @@ class PackedMap:
             del self._blocks[bi], self._firsts[bi]
         else:
             sp, o, v = gsp, go, gv
+        self._store(bi, sp, o, v)
+
+    def _store(self, bi: int, sp: Any, o: Any, v: Any) -> None:
+        """Sorted columns become blocks from index ``bi`` on (past BLOCK: equal parts)."""
         self._live += len(v)
-        size = -(-len(v) // -(-len(v) // BLOCK))  # past BLOCK: split in equal parts
+        if not len(v):
+            return
+        size = -(-len(v) // -(-len(v) // BLOCK))
         for n, a in enumerate(range(0, len(v), size)):
             blk = _Block(_column("q", sp[a:a + size]), _column("I", o[a:a + size]), _column("q", v[a:a + size]))
             self._blocks.insert(bi + n, blk)

@@ -5,6 +5,7 @@ with blocks small enough that merges split them and keys that share (s, p) acros
 
 from __future__ import annotations
 
+import numpy as np
 from hypothesis import given, settings, strategies as st
 
 from pmk_net.knowledge import packed
@@ -61,5 +62,61 @@ def test_a_packed_map_is_a_dict(ops, block, overlay):
         _same(m, model)
         assert not m._over and all(len(b.v) <= max(block, 1) for b in m._blocks)
         assert m._firsts == sorted(m._firsts) == [b.first() for b in m._blocks]
+    finally:
+        packed.BLOCK, packed.OVERLAY, packed.STEP = saved
+
+
+# --- prefix searches (a map made ``prefixed``: the merged store's indexes) -------------------
+prefix_op = st.one_of(
+    op,
+    st.tuples(st.just("prefix"), st.integers(0, 4), st.sampled_from([None, 0, 1, 2, 2**29 - 1])),
+    st.tuples(st.just("insert"), key, value),
+    st.tuples(st.just("columns"), st.lists(key, max_size=40, unique=True), st.none()),
+)
+
+
+def _prefix_of(model: dict, a: int, b: int | None) -> list[int]:
+    return sorted(k for k in model if k >> 58 == a and (b is None or (k >> 29) & (2**29 - 1) == b))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(prefix_op, max_size=80), st.sampled_from([2, 3, 8]), st.sampled_from([1, 4, 16]))
+def test_a_prefixed_map_answers_every_prefix_as_the_dict_does(ops, block, overlay):
+    saved = packed.BLOCK, packed.OVERLAY, packed.STEP
+    packed.BLOCK, packed.OVERLAY, packed.STEP = block, overlay, 2
+    try:
+        m, model, copies = PackedMap(prefixed=True), {}, []
+        for name, a, b in ops:
+            if name == "set":
+                m[a] = b
+                model[a] = b
+            elif name == "insert":
+                assert m.insert(a, b) == (a not in model)
+                model.setdefault(a, b)
+            elif name == "pop":
+                assert m.pop(a, None) == model.pop(a, None)
+            elif name == "compact":
+                m.compact(b)
+            elif name == "update":
+                m.update(a)
+                model.update(a)
+            elif name == "columns":  # new keys only, in bulk (a few: the overlay; many: a rebuild)
+                new = [k for k in a if k not in model]
+                m.insert_columns(np.array([k >> 29 for k in new], dtype=np.int64),
+                                 np.array([k & (2**29 - 1) for k in new], dtype=np.uint32),
+                                 np.arange(len(new), dtype=np.int64))
+                model.update((k, i) for i, k in enumerate(new))
+            elif name == "prefix":
+                assert sorted(m.prefix(a, b)) == _prefix_of(model, a, b)
+            else:
+                copies.append((m.copy(), dict(model)))
+            _same(m, model)
+            assert m._sorted == sorted(m._over)
+        for c, was in copies:
+            _same(c, was)
+            assert all(sorted(c.prefix(a)) == _prefix_of(was, a, None) for a in range(5))
+        for a in range(5):
+            for b in (None, 0, 1, 2, 2**29 - 1):
+                assert sorted(m.prefix(a, b)) == _prefix_of(model, a, b)
     finally:
         packed.BLOCK, packed.OVERLAY, packed.STEP = saved

@@ -1,6 +1,7 @@
 """``TermTable.iids`` (knowledge/terms.py): each id in use has one int object, and every index
 of the replica holds that object, not an equal int made by unpacking a packed triple (the
-memory work of issue 16, sixth round). Checked against a plain dict model of the holders, and
+memory work of issue 16, sixth round; since the eighth the store's two indexes are packed
+columns, which hold no int object, and the functional candidates are what holds ids). Checked against a plain dict model of the holders, and
 on a replica moved by random deltas and a late joiner's keyed snapshot. Ids start above 256:
 CPython shares the ints up to 256, so below it every check of identity would pass anyway."""
 
@@ -9,6 +10,7 @@ from __future__ import annotations
 from hypothesis import given, settings, strategies as st
 from rdflib import Literal, URIRef
 
+from pmk_net.knowledge.packed import PackedMap
 from pmk_net.knowledge.replica import Replica
 from pmk_net.knowledge.terms import TermTable
 from pmk_net.wire import KeyedSnapshot
@@ -55,14 +57,10 @@ delta = st.tuples(st.lists(triple, max_size=4), st.lists(triple, max_size=3))
 
 
 def _held_objects(r: Replica) -> list[int]:
-    """Every id object the merged view's indexes and candidates hold."""
+    """Every id object the merged view holds: its candidates' (the store's indexes are packed
+    columns of ints made on reading)."""
     out: list[int] = []
-    for index in (r.merged.store.spo, r.merged.store.pos):
-        for a, inner in index.items():
-            out.append(a)
-            for b, c in inner.items():
-                out.append(b)
-                out += c if type(c) is set else [c]
+    assert isinstance(r.merged.store.spo, PackedMap) and isinstance(r.merged.store.pos, PackedMap)
     for c in r.merged._many.values():  # the candidates recorded: several of one (s, p)
         out += [o for _, o in c]
     return out
