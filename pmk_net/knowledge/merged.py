@@ -265,8 +265,8 @@ class MergedView:
             new = holders[0][0]
         else:
             names = list(self.graphs)
-            iids = self.terms.iids
-            c = {(names[i], iids[o]): graphs[i][found[o]] for o, i in holders}
+            ids, keys = self.terms.ids, self.terms.keys  # each id's one int object
+            c = {(names[i], ids[keys[o]]): graphs[i][found[o]] for o, i in holders}
             self._many[sp] = c
             # most recent first; then writer name ascending; then the term, for determinism
             text = self.terms.text

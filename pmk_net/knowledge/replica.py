@@ -349,7 +349,7 @@ class Replica:
         has no free ids and room for ``size`` more), the §6 hash of a triple from its keys' §6
         forms (bit-identical to ``triple_hash`` of its terms), no rdflib term made."""
         terms = self.terms
-        ids, acquire_key, refs, keys, iids = terms.ids, terms.acquire_key, terms.refs, terms.keys, terms.iids
+        ids, acquire_key, refs, keys = terms.ids, terms.acquire_key, terms.refs, terms.keys
         append = terms.room(3 * size)  # new ids are len(keys), len(keys) + 1, ...
         form: dict[str, str] = {}  # key -> its §6 form, for the IRIs (they repeat)
         sha, frm, from_bytes, typed = _sha256, form.get, int.from_bytes, _TYPED_SUFFIX
@@ -380,7 +380,6 @@ class Replica:
                     n = ids[o] = len(keys)
                     keys.append(o)
                     refs.append(1)
-                    iids.append(n)
                 else:
                     n = acquire_key(o)
             else:

@@ -22,6 +22,7 @@ tag), and :func:`canonical_key` gives the §6 form of a key without making the t
 from __future__ import annotations
 
 import hashlib
+from array import array
 from typing import Any
 
 from rdflib import Literal, URIRef
@@ -152,13 +153,13 @@ class TermTable:
     safe from any thread."""
 
     def __init__(self, cache: int = 20_000) -> None:
+        #: key -> id: its value is the one int object of that id, which whatever else holds ids
+        #: as objects (the functional candidates) holds too (the store's indexes are packed columns)
         self.ids: dict[str, int] = {}
         self.keys: list[str | None] = []
-        self.refs: list[int] = []
-        #: id -> the one int object of that id (``ids``' value): the indexes hold it rather than
-        #: an equal int made by unpacking a triple (28 B each, two or three a triple)
-        self.iids: list[int] = []
-        self._free: list[int] = []
+        #: id -> its holders, 4 B an id (a list's slot is 8)
+        self.refs = array("i")
+        self._free: list[int] = []  # freed ids: the int objects ``ids`` held
         #: id -> its rdflib term: every IRI read, and up to ``cache`` literals
         self._made: dict[int, Any] = {}
         self._cache = cache
@@ -180,7 +181,7 @@ class TermTable:
             self.refs[i] += 1
             return i
         if self._free:
-            i = self.iids[self._free.pop()]
+            i = self._free.pop()
             self.keys[i], self.refs[i] = key, 1
         else:
             i = len(self.keys)
@@ -188,7 +189,6 @@ class TermTable:
                 raise OverflowError(f"more than {_MASK + 1} terms in use")
             self.keys.append(key)
             self.refs.append(1)
-            self.iids.append(i)
         self.ids[key] = i
         if term is not None:
             self._keep(i, term)
@@ -204,7 +204,7 @@ class TermTable:
         n = self.refs[i] - 1
         self.refs[i] = n
         if n == 0:
-            del self.ids[self.keys[i]]
+            i = self.ids.pop(self.keys[i])  # (its one int object, for the id's next term)
             self.keys[i] = None
             self._made.pop(i, None)
             self._free.append(i)

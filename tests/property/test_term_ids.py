@@ -1,7 +1,8 @@
-"""``TermTable.iids`` (knowledge/terms.py): each id in use has one int object, and every index
-of the replica holds that object, not an equal int made by unpacking a packed triple (the
-memory work of issue 16, sixth round; since the eighth the store's two indexes are packed
-columns, which hold no int object, and the functional candidates are what holds ids). Checked against a plain dict model of the holders, and
+"""Term ids (knowledge/terms.py): each id in use has one int object — ``TermTable.ids``' value
+for its key (``iids`` until the eighth round) — and whatever holds ids as objects holds that
+one, not an equal int made by unpacking a packed triple (the memory work of issue 16, sixth
+round; since the eighth the store's two indexes are packed columns, which hold no int object,
+and the functional candidates are what holds ids). Checked against a plain dict model of the holders, and
 on a replica moved by random deltas and a late joiner's keyed snapshot. Ids start above 256:
 CPython shares the ints up to 256, so below it every check of identity would pass anyway."""
 
@@ -45,7 +46,7 @@ def test_each_id_in_use_has_one_object_and_the_model_holders(ops):
         assert len(t) == FILL + len(model)
         for k, n in model.items():
             i = t.ids[k]
-            assert t.keys[i] == k and t.refs[i] == n and t.iids[i] == i and t.iids[i] is i
+            assert t.keys[i] == k and t.refs[i] == n and t.ids[t.keys[i]] is i
 
 
 W = "w"
@@ -83,6 +84,6 @@ def test_the_indexes_hold_the_one_object_of_each_id(mine, theirs):
         me.commit(add=_sent(add), remove=_sent(remove))
     me.load_snapshot(KeyedSnapshot.from_msgpack(writer.snapshot().to_msgpack()))  # a's graph in bulk
     for r in (writer, me):
-        iids = r.terms.iids
+        ids, keys = r.terms.ids, r.terms.keys
         for i in _held_objects(r):
-            assert iids[i] is i, f"id {i} held as an int of its own"
+            assert ids[keys[i]] is i, f"id {i} held as an int of its own"
