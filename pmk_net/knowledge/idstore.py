@@ -73,6 +73,13 @@ class IdStore(Store):
         self._preds[p] = self._preds.get(p, 0) + 1
         return True
 
+    def add_new(self, k: int, since: int) -> None:
+        """:meth:`add_one` of a triple the caller knows is not here: no search."""
+        self.spo.add_new(k, since)
+        self.pos.add_new(rotate(k), 0)
+        p = (k >> BITS) & MASK
+        self._preds[p] = self._preds.get(p, 0) + 1
+
     def add_ids(self, s: int, p: int, o: int) -> bool:
         return self.add_one((s << _TWO) | (p << BITS) | o)
 
@@ -113,8 +120,8 @@ class IdStore(Store):
 
     def value(self, s: int, p: int) -> int | None:
         """An object of (s, p) here (the one, for a functional p), else None."""
-        ks = self.spo.prefix(s, p)
-        return ks[0] & MASK if ks else None
+        os_ = self.spo.thirds(s, p)
+        return os_[0] if os_ else None
 
     def match(self, s: int | None, p: int | None, o: int | None) -> list[tuple[int, int, int]]:
         """The triples of ids matching a pattern (None: any), copied."""
@@ -122,18 +129,17 @@ class IdStore(Store):
             if p is not None:
                 if o is not None:
                     return [(s, p, o)] if self.has_ids(s, p, o) else []
-                return [(s, p, k & MASK) for k in self.spo.prefix(s, p)]
-            ks = self.spo.prefix(s)
+                return [(s, p, x) for x in self.spo.thirds(s, p)]
             if o is None:
-                return [(s, (k >> BITS) & MASK, k & MASK) for k in ks]
-            return [(s, (k >> BITS) & MASK, o) for k in ks if k & MASK == o]
+                return [(s, q, x) for q, x in self.spo.pairs(s)]
+            return [(s, q, o) for q, x in self.spo.pairs(s) if x == o]
         pos = self.pos
         if p is not None:
             if o is not None:
-                return [(k & MASK, p, o) for k in pos.prefix(p, o)]
-            return [(k & MASK, p, (k >> BITS) & MASK) for k in pos.prefix(p)]
+                return [(x, p, o) for x in pos.thirds(p, o)]
+            return [(x, p, y) for y, x in pos.pairs(p)]
         if o is not None:
-            return [(k & MASK, q, o) for q in list(self._preds) for k in pos.prefix(q, o)]
+            return [(x, q, o) for q in list(self._preds) for x in pos.thirds(q, o)]
         return [(k >> _TWO, (k >> BITS) & MASK, k & MASK) for k in self.spo]
 
     # --- rdflib's Store ---------------------------------------------------------------------
@@ -149,6 +155,11 @@ class IdStore(Store):
         if ids is None:
             return
         release = self.terms.release
+        if None not in ids:  # one triple: its removal is its search
+            if self.remove_one((ids[0] << _TWO) | (ids[1] << BITS) | ids[2]) is not None:  # type: ignore[operator]
+                for i in ids:
+                    release(i)  # type: ignore[arg-type]
+            return
         for t in self.match(*ids):
             self.remove_ids(*t)
             for i in t:

@@ -206,8 +206,7 @@ class MergedView:
         for g in self.graphs.values():
             if k in g:
                 return True
-        if self.store.has_packed(k):
-            self._hide(k, time_ns)
+        self._hide(k, time_ns)  # if the store has it
         return True
 
     def _show(self, k: int, time_ns: int) -> None:
@@ -217,15 +216,18 @@ class MergedView:
             with self.lock:
                 for v in self.views:
                     v.noted(triple)
-                self.store.add_one(k, time_ns)
+                self.store.add_new(k, time_ns)
         else:
-            self.store.add_one(k, time_ns)
+            self.store.add_new(k, time_ns)  # (every caller found it not in the store)
         if self.changes is not None:
             keys = self.terms.keys
             self.changes.append((1, (keys[k >> _TWO], keys[(k >> BITS) & MASK], keys[k & MASK])))
 
     def _hide(self, k: int, time_ns: int) -> None:
+        """A triple leaves the merged graph, if it is there: its interval closes."""
         if self.views:
+            if not self.store.has_packed(k):
+                return
             triple = self.terms.triple(k)
             with self.lock:
                 for v in self.views:
@@ -233,8 +235,9 @@ class MergedView:
                 start = self.store.remove_one(k)
         else:
             start = self.store.remove_one(k)
-        if start is not None:
-            self.history.close(k, start, time_ns)
+        if start is None:
+            return
+        self.history.close(k, start, time_ns)
         if self.changes is not None:
             keys = self.terms.keys
             self.changes.append((-1, (keys[k >> _TWO], keys[(k >> BITS) & MASK], keys[k & MASK])))

@@ -129,13 +129,13 @@ class PackedMap:
     def __contains__(self, k: object) -> bool:
         return type(k) is int and self.get(k) is not None
 
-    def prefix(self, a: int, b: int | None = None) -> list[int]:
-        """The keys present whose first id is ``a`` (and second ``b``, if given): a run of the
-        columns, then the overlay's (a map made ``prefixed`` only)."""
+    def _runs(self, a: int, b: int | None) -> tuple[list[tuple[_Block, int, int]], list[int]]:
+        """Where the keys of prefix ``a`` (``a, b``) are: (block, start, end) runs of the columns
+        (tombstones included), and the overlay's keys."""
         lo = (a << _TWO) if b is None else (a << _TWO) | (b << BITS)
         lo_sp = lo >> BITS
         hi_sp = lo_sp + (1 << BITS if b is None else 1)
-        out: list[int] = []
+        runs: list[tuple[_Block, int, int]] = []
         firsts = self._firsts
         if firsts:
             blocks, bi = self._blocks, max(bisect_right(firsts, lo) - 1, 0)
@@ -145,15 +145,40 @@ class PackedMap:
                 j = bisect_left(sps, lo_sp)
                 e = bisect_left(sps, hi_sp, j)
                 if j < e:
-                    out += [(x << BITS) | y for x, y, v in zip(sps[j:e], blk.o[j:e], blk.v[j:e]) if v != GONE]
+                    runs.append((blk, j, e))
                 if e < len(sps):
                     break
                 bi += 1
-        srt = self._sorted
+        srt, over = self._sorted, []
         if srt:
             j = bisect_left(srt, lo)
             if j < len(srt) and srt[j] < (hi_sp << BITS):
-                out += srt[j:bisect_left(srt, hi_sp << BITS, j)]
+                over = srt[j:bisect_left(srt, hi_sp << BITS, j)]
+        return runs, over
+
+    def prefix(self, a: int, b: int | None = None) -> list[int]:
+        """The keys present whose first id is ``a`` (and second ``b``, if given): a run of the
+        columns, then the overlay's (a map made ``prefixed`` only)."""
+        runs, out = self._runs(a, b)
+        for blk, j, e in runs:
+            out = [(x << BITS) | y for x, y, v in zip(blk.sp[j:e], blk.o[j:e], blk.v[j:e]) if v != GONE] + out
+        return out
+
+    def pairs(self, a: int) -> list[tuple[int, int]]:
+        """(second id, third id) of the keys present whose first id is ``a``, without making the
+        keys (what a store's pattern of one term reads)."""
+        runs, over = self._runs(a, None)
+        out = [((k >> BITS) & MASK, k & MASK) for k in over]
+        for blk, j, e in runs:
+            out += [(x & MASK, y) for x, y, v in zip(blk.sp[j:e], blk.o[j:e], blk.v[j:e]) if v != GONE]
+        return out
+
+    def thirds(self, a: int, b: int) -> list[int]:
+        """The third ids of the keys present whose first two ids are ``a, b``."""
+        runs, over = self._runs(a, b)
+        out = [k & MASK for k in over]
+        for blk, j, e in runs:
+            out += [y for y, v in zip(blk.o[j:e], blk.v[j:e]) if v != GONE]
         return out
 
     def __len__(self) -> int:
@@ -218,6 +243,11 @@ class PackedMap:
             return v
         self._new(k, v)
         return v
+
+    def add_new(self, k: int, v: int) -> None:
+        """``self[k] = v`` for a ``k`` the caller knows has no value here: no search (a
+        tombstone of it in the columns is dropped when its block is merged)."""
+        self._new(k, v)
 
     def insert(self, k: int, v: int) -> bool:
         """Set ``k`` to ``v`` if it had no value (True), else change nothing (False); one search."""

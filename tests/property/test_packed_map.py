@@ -71,12 +71,22 @@ prefix_op = st.one_of(
     op,
     st.tuples(st.just("prefix"), st.integers(0, 4), st.sampled_from([None, 0, 1, 2, 2**29 - 1])),
     st.tuples(st.just("insert"), key, value),
+    st.tuples(st.just("add_new"), key, value),
     st.tuples(st.just("columns"), st.lists(key, max_size=40, unique=True), st.none()),
 )
 
 
 def _prefix_of(model: dict, a: int, b: int | None) -> list[int]:
     return sorted(k for k in model if k >> 58 == a and (b is None or (k >> 29) & (2**29 - 1) == b))
+
+
+def _prefixes(m: PackedMap, model: dict, a: int, b: int | None) -> None:
+    want = _prefix_of(model, a, b)
+    assert sorted(m.prefix(a, b)) == want
+    if b is None:
+        assert sorted(m.pairs(a)) == [((k >> 29) & (2**29 - 1), k & (2**29 - 1)) for k in want]
+    else:
+        assert sorted(m.thirds(a, b)) == [k & (2**29 - 1) for k in want]
 
 
 @settings(max_examples=300, deadline=None)
@@ -93,6 +103,10 @@ def test_a_prefixed_map_answers_every_prefix_as_the_dict_does(ops, block, overla
             elif name == "insert":
                 assert m.insert(a, b) == (a not in model)
                 model.setdefault(a, b)
+            elif name == "add_new":  # no search: a key the caller knows is not here (a tombstone may be)
+                if a not in model:
+                    m.add_new(a, b)
+                    model[a] = b
             elif name == "pop":
                 assert m.pop(a, None) == model.pop(a, None)
             elif name == "compact":
@@ -107,7 +121,7 @@ def test_a_prefixed_map_answers_every_prefix_as_the_dict_does(ops, block, overla
                                  np.arange(len(new), dtype=np.int64))
                 model.update((k, i) for i, k in enumerate(new))
             elif name == "prefix":
-                assert sorted(m.prefix(a, b)) == _prefix_of(model, a, b)
+                _prefixes(m, model, a, b)
             else:
                 copies.append((m.copy(), dict(model)))
             _same(m, model)
@@ -117,6 +131,6 @@ def test_a_prefixed_map_answers_every_prefix_as_the_dict_does(ops, block, overla
             assert all(sorted(c.prefix(a)) == _prefix_of(was, a, None) for a in range(5))
         for a in range(5):
             for b in (None, 0, 1, 2, 2**29 - 1):
-                assert sorted(m.prefix(a, b)) == _prefix_of(model, a, b)
+                _prefixes(m, model, a, b)
     finally:
         packed.BLOCK, packed.OVERLAY, packed.STEP = saved
