@@ -118,10 +118,11 @@ class MergedView:
                 fresh.append(k)
                 times.append(t)
         shown, many, n_fresh = self.store.value, self._many, len(fresh)
+        any_shown = len(self.store) > 0  # (a late joiner's view is often empty: no search then)
         for sp, k in first.items():
             if sp in dirty:
                 continue
-            if sp in many or shown(sp >> BITS, sp & MASK) is not None:  # another candidate, or a value
+            if sp in many or (any_shown and shown(sp >> BITS, sp & MASK) is not None):  # another candidate, or a value
                 dirty[sp] = [k]
                 continue
             fresh.append(k)  # the only candidate: it wins at once

@@ -286,6 +286,11 @@ class PackedMap:
     def update(self, items: Iterable[tuple[int, int]] | dict) -> None:
         """Set many: a whole graph at once (a bulk load) goes straight into the blocks."""
         if isinstance(items, dict):
+            if not len(self) and len(items) >= OVERLAY:  # a whole graph into an empty map: by columns
+                self.insert_columns(np.array([k >> BITS for k in items], dtype=np.int64),
+                                    np.array([k & MASK for k in items], dtype=np.uint32),
+                                    np.fromiter(items.values(), dtype=np.int64, count=len(items)))
+                return
             items = items.items()
         over, plain = self._over, self._sorted is None
         for k, v in items:

@@ -51,7 +51,7 @@ def test_a_packed_map_is_a_dict(ops, block, overlay):
             elif name == "compact":
                 m.compact(b)
             elif name == "update":
-                m.update(a)
+                m.update(dict(a) if len(a) % 2 else a)  # a dict into an empty map: by columns
                 model.update(a)
             else:
                 copies.append((m.copy(), dict(model)))
@@ -112,7 +112,7 @@ def test_a_prefixed_map_answers_every_prefix_as_the_dict_does(ops, block, overla
             elif name == "compact":
                 m.compact(b)
             elif name == "update":
-                m.update(a)
+                m.update(dict(a) if len(a) % 2 else a)  # a dict into an empty map: by columns
                 model.update(a)
             elif name == "columns":  # new keys only, in bulk (a few: the overlay; many: a rebuild)
                 new = [k for k in a if k not in model]
