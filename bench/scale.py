@@ -267,8 +267,8 @@ def memory_child(kind: str, n: int) -> None:
         del d
         # the packed columns' compaction (knowledge/packed.py; absent before session 7)
         maps = [ws.triples for ws in keep.writers.values()] + [keep.history._open]
-        if keep.merged.store.pos is not keep.history._open:  # the store's indexes (packed since session 8)
-            maps.append(keep.merged.store.pos)
+        maps.append(keep.merged.store.pos)  # the store's indexes (packed since session 8, dicts before)
+        maps = [m for m in maps if hasattr(m, "compactions")]
         steps = [m.longest_step_s for m in maps if hasattr(m, "longest_step_s")]
         if steps:
             extra["step_ms"] = max(steps) * 1000
