@@ -101,6 +101,7 @@ class MergedView:
         fresh: list[int] = []  # enter the graph now, at their own time
         times: list[int] = []
         first: dict[int, int] = {}  # functional (s, p) -> the first of this writer's triples of it
+        any_shown = len(self.store) > 0  # (a late joiner's view is often empty: no search then)
         for k, t in new.items():
             if (k >> BITS) & MASK in functional:
                 sp = k >> BITS
@@ -114,11 +115,10 @@ class MergedView:
                     else:
                         d.append(k)
                 continue
-            if not has(k):  # no other holder
+            if not any_shown or not has(k):  # no other holder
                 fresh.append(k)
                 times.append(t)
         shown, many, n_fresh = self.store.value, self._many, len(fresh)
-        any_shown = len(self.store) > 0  # (a late joiner's view is often empty: no search then)
         for sp, k in first.items():
             if sp in dirty:
                 continue
