@@ -19,6 +19,9 @@ from pmk_net.knowledge.terms import BITS
 
 __all__ = ["FactHistory", "Spans"]
 
+_ATTACHED = ("an attached history's facts begin and end with its store's triples: the merged view adds them "
+             "with their time and tells the history with close()")
+
 
 class FactHistory:
     """Validity intervals ``(start_ns, end_ns | None)`` of facts; keeps the newest
@@ -57,6 +60,8 @@ class FactHistory:
         return fact >> BITS if self._terms is not None else (fact[0], fact[1])
 
     def began(self, fact: Any, time_ns: int) -> None:
+        if self._terms is not None:
+            raise TypeError(_ATTACHED)
         # two lookups keyed by the fact: a Literal's hash runs in Python (~1 µs), and this is
         # on the path of every triple that enters the merged view
         n = len(self._open)
@@ -70,6 +75,8 @@ class FactHistory:
             self.began(fact, t)
 
     def ended(self, fact: Any, time_ns: int) -> None:
+        if self._terms is not None:
+            raise TypeError(_ATTACHED)
         start = self._open.pop(fact, None)
         if start is not None:
             self.close(fact, start, time_ns)

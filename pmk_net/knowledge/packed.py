@@ -132,6 +132,8 @@ class PackedMap:
     def _runs(self, a: int, b: int | None) -> tuple[list[tuple[_Block, int, int]], list[int]]:
         """Where the keys of prefix ``a`` (``a, b``) are: (block, start, end) runs of the columns
         (tombstones included), and the overlay's keys."""
+        if self._sorted is None:
+            raise TypeError("a prefix search needs a PackedMap made prefixed=True (its overlay in order)")
         lo = (a << _TWO) if b is None else (a << _TWO) | (b << BITS)
         lo_sp = lo >> BITS
         hi_sp = lo_sp + (1 << BITS if b is None else 1)

@@ -134,3 +134,21 @@ def test_a_prefixed_map_answers_every_prefix_as_the_dict_does(ops, block, overla
                 _prefixes(m, model, a, b)
     finally:
         packed.BLOCK, packed.OVERLAY, packed.STEP = saved
+
+
+def test_a_prefix_search_of_a_plain_map_is_refused_and_an_attached_history_takes_no_facts_by_hand():
+    import pytest
+    from rdflib import URIRef
+
+    from pmk_net.knowledge.merged import MergedView
+
+    m = PackedMap({pack(1, 2, 3): 0})
+    with pytest.raises(TypeError, match="prefixed=True"):
+        m.prefix(1)
+    view = MergedView()
+    view.add("w", (URIRef("http://x/s"), URIRef("http://x/p"), URIRef("http://x/o")), 5)
+    with pytest.raises(TypeError, match="close"):
+        view.history.began(pack(1, 2, 3), 7)
+    with pytest.raises(TypeError, match="close"):
+        view.history.ended(pack(1, 2, 3), 7)
+    assert len(view.graph) == 1 and len(view.history) == 1 and len(view.store.pos) == 1  # nothing changed
