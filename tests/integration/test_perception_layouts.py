@@ -27,62 +27,9 @@ from pmk_net.perception.observe import observation_triples
 from pmk_net.reasoning import Context, answer
 from pmk_net.vocab import IOC, individual
 
+from tests.box_scenes import CAMERA, TABLE_TOP, WALL, scene_text
+
 pytestmark = pytest.mark.slow
-
-CAMERA = {"position": (0.0, 0.37, 1.665), "look_at": (0.0, 0.38, 0.765), "width": 640,
-          "height": 480, "fov": 45.0}
-WALL, BOX, TABLE_TOP = 0.01, 0.30, 0.765
-
-
-def scene_text(world: str, box: tuple[float, float, float], drink: tuple[str, float, float]) -> str:
-    """The shipped lab's furniture and cameras, a box at ``box`` (x, y, yaw) and a drink of
-    class ``drink[0]`` at (u, v) in the box's frame, on its floor."""
-    bx, by, byaw = box
-    cls, u, v = drink
-    dx, dy = np.array([bx, by]) + rotation_z(byaw)[:2, :2] @ [u, v]
-    cam = CAMERA
-    return f"""
-[world]
-name = "{world}"
-
-[[object]]
-id = "mainTable"
-class = "MainTable"
-tag = 6
-position = [0.0, 0.3825, 0.0]
-
-[[object]]
-id = "box01"
-class = "Box"
-tag = 3
-position = [{bx}, {by}, {TABLE_TOP}]
-yaw = {byaw}
-
-[[object]]
-id = "drink01"
-class = "{cls}"
-tag = 8
-position = [{dx}, {dy}, {TABLE_TOP + WALL}]
-yaw = {random.Random(int(1e6 * bx)).uniform(-3, 3)}
-
-[[robot]]
-id = "yumi"
-class = "YuMi"
-position = [0.0, 0.0, 0.765]
-yaw = 1.5707963267948966
-
-[[camera]]
-id = "fixed-camera"
-position = {list(cam["position"])}
-look_at = {list(cam["look_at"])}
-width = {cam["width"]}
-height = {cam["height"]}
-fov = {cam["fov"]}
-
-[customer]
-position = [2.0, 2.0, 0.0]
-"""
-
 
 def near_centre_layouts(n: int, seed: int) -> list[tuple]:
     """Boxes on the mainTable's right half, any yaw; a glass or a cup within 5 cm of the

@@ -32,6 +32,8 @@ from pmk_net.planning.execute import Pose
 from pmk_net.robot import looking
 from pmk_net.robot.looking import CONTACT, JUST, support_doubt
 
+from tests.box_scenes import CAMERA, scene_text
+
 TOP = 0.767
 TABLE = Pose(position=(0.0, 0.38, 0.0), lo=(-0.45, 0.0, 0.0), hi=(0.45, 0.77, TOP))
 
@@ -109,7 +111,6 @@ def test_the_examples_in_the_docstrings_run():
 
 # --- one process: the box's tag beyond the fixed camera's frame ----------------------------------
 
-CAMERA = {"position": (0.0, 0.37, 1.665), "look_at": (0.0, 0.38, 0.765), "width": 640, "height": 480, "fov": 45.0}
 WALL, BOX_H, RIM_TAG = 0.01, 0.15, (-0.08, 0.185)   # ontology/ioclab.ttl's Box: walls, height, tag offset
 TABLE_TOP, GLASS_H = 0.765, 0.20
 
@@ -145,50 +146,6 @@ def hidden_tab_layouts(seed: int):
             yield (bx, by, yaw), (gx, gy)
 
 
-def scene_text(box, glass) -> str:
-    cam = CAMERA
-    return f"""
-[world]
-name = "doubt"
-
-[[object]]
-id = "mainTable"
-class = "MainTable"
-tag = 6
-position = [0.0, 0.3825, 0.0]
-
-[[object]]
-id = "box01"
-class = "Box"
-tag = 3
-position = [{box[0]}, {box[1]}, {TABLE_TOP}]
-yaw = {box[2]}
-
-[[object]]
-id = "wineglass01"
-class = "WineGlass"
-tag = 8
-position = [{glass[0]}, {glass[1]}, {TABLE_TOP + WALL}]
-
-[[robot]]
-id = "yumi"
-class = "YuMi"
-position = [0.0, 0.0, 0.765]
-yaw = 1.5707963267948966
-
-[[camera]]
-id = "fixed-camera"
-position = {list(cam["position"])}
-look_at = {list(cam["look_at"])}
-width = {cam["width"]}
-height = {cam["height"]}
-fov = {cam["fov"]}
-
-[customer]
-position = [2.0, 2.0, 0.0]
-"""
-
-
 @pytest.mark.slow
 def test_a_glass_on_the_floor_of_a_box_the_fixed_camera_cuts_off_is_found_inside_it(tmp_path):
     from pmk_net.agents.yumi.config import CONFIG
@@ -201,7 +158,8 @@ def test_a_glass_on_the_floor_of_a_box_the_fixed_camera_cuts_off_is_found_inside
 
     box, glass = next(hidden_tab_layouts(1919))
     path = tmp_path / "layout.toml"
-    path.write_text(scene_text(box, glass))
+    u, v = rotation_z(-box[2])[:2, :2] @ (np.array(glass) - box[:2])  # the glass in the box's frame
+    path.write_text(scene_text("doubt", box, ("WineGlass", float(u), float(v)), "wineglass01"))
     scene = load_scene(path)
     world = World(scene)
     onto = load_ontology()
