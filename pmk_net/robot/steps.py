@@ -28,7 +28,7 @@ from pmk_net.robot.knowing import all_poses, pose_of
 from pmk_net.vocab import PMK, short
 from pmk_net.wire import actions as act
 
-__all__ = ["StepFailed", "PLACE_TRIES", "pick", "carry", "place", "rising", "leave", "push", "holds", "navigate", "tuck", "serve",
+__all__ = ["StepFailed", "PLACE_TRIES", "CARRY_TURNS", "pick", "carry", "travel", "place", "rising", "leave", "push", "holds", "navigate", "tuck", "serve",
            "presentations"]
 
 log = logging.getLogger(__name__)
@@ -77,13 +77,46 @@ def carry(x: Any, step: Step, to: list) -> None:
     tcp, rot = state.get("tcp_position"), state.get("tcp_rotation")
     if not tcp or not rot:
         return
-    for up, over in moves.carries(name, tcp, to, rot, clear=_over_the_way(x, step, tcp, to)):
+    travel(x, name, tcp, rot, to, _over_the_way(x, step, tcp, to))
+
+
+#: the hand's turns about the vertical (rad) tried for a carry at or above the clear height when
+#: it does not solve as the grasp left the hand: a held drink turned so still stands (the place
+#: turns the hand as it needs, sim/actions._place)
+CARRY_TURNS = (0.4, -0.4, 0.8, -0.8, 1.2, -1.2)
+
+
+def travel(x: Any, name: str | None, tcp: Sequence[float], rot: Sequence[Sequence[float]],
+           to: Sequence[float], clear: float | None) -> bool:
+    """The carry's moves (:func:`moves.carries`), up then over to above ``to``: those at or above
+    ``clear`` (the lowest travel over what stands along the way) first, then the same with the
+    hand turned about the vertical (:data:`CARRY_TURNS`), and only then the lower ones, which
+    pass through what PMK has standing there. Before, a carry whose travel over the way did not
+    solve straight went on lower: in the case scene (the plan's push had left the can on the
+    glass's way to ST1), the glass, 8 cm below the hand, met the can's top, knocked it over, and
+    was itself set down on its side against it (issue 12 (b), session 8). True: it got there."""
+    pairs = moves.carries(name, tcp, to, rot, clear=clear)
+    over = [(u, o) for u, o in pairs if clear is not None and o.position[2] >= clear - 1e-6]
+    below = [(u, o) for u, o in pairs if (u, o) not in over]
+    turned = [(u, replace(o, **moves.keeping(_turned(rot, t)))) for u, o in reversed(over) for t in CARRY_TURNS]
+    for up, go in over + turned + below:
         if not x.world.act(x.body.robot, up).ok:
             continue
-        res = x.world.act(x.body.robot, over)
+        res = x.world.act(x.body.robot, go)
         if res.ok:
-            return
-        log.info("carry at %.2f m: %s", over.position[2], res.reason)
+            if go in below and over:
+                log.info("carry at %.2f m, below the way's clear %.2f m", go.position[2], clear)
+            return True
+        log.info("carry at %.2f m (approach %s): %s", go.position[2], [round(v, 2) for v in go.approach or ()],
+                 res.reason)
+    return False
+
+
+def _turned(rot: Sequence[Sequence[float]], t: float) -> list[list[float]]:
+    """``rot`` (a tool rotation, rows) turned by ``t`` about the world's vertical."""
+    c, s = math.cos(t), math.sin(t)
+    return [[c * rot[0][k] - s * rot[1][k] for k in range(3)], [s * rot[0][k] + c * rot[1][k] for k in range(3)],
+            [float(v) for v in rot[2]]]
 
 
 def _over_the_way(x: Any, step: Step, tcp: Sequence[float], to: Sequence[float]) -> float | None:
