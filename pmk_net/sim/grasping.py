@@ -14,7 +14,7 @@ import numpy as np
 
 from pmk_net.errors import BadArguments
 from pmk_net.geometry import quat_to_matrix
-from pmk_net.sim import motion
+from pmk_net.sim import motion, sweep
 from pmk_net.sim.robots import FINGER_WALL, Arm, Robot
 from pmk_net.wire.actions import Grasp
 
@@ -352,6 +352,13 @@ def choose_grasp(world: "World", robot: Robot, arm: Arm, frames: list[np.ndarray
             continue
         if wall and top and unclear is not None and claw_way(world, robot, arm, q, above, g) is None:
             unclear.append((R, pre, above, then))
+            continue
+        # a two-finger hand's joint-space way to ``above``, checked densely with the real shapes
+        # (sim/sweep; kept for the grasp to take): a frame with none is passed over before
+        # anything moves, so that no pose left means "no grasp pose" and PMK records it (the
+        # left arm's approach to a cup in the box swung into the box or the other arm, "blocked
+        # on its way" at a tracking error of 0.95 rad three times: generated serve-coffee 25, 26)
+        if not wall and sweep.grasp_way(world, robot, arm, q, R, above) is None:
             continue
         return R, pre, above, then
     return None
