@@ -169,19 +169,9 @@ def _grasp(world: "World", robot: Robot, a: Grasp) -> Result:
     if top and robot.model.hand == FINGER_WALL:
         ok, why = claw_approach(world, robot, arm, above, R, then, g)
     else:  # by the way choose_grasp checked clear (sim/sweep), else as before
-        # both configurations in the log: the checked way's end and the one motion.approach would
-        # solve for from here (session 8: the same to 1 mm in the case demo; the carry's failure
-        # there was the carry's, robot/steps.travel)
-        checked = sweep.planned(robot, arm, above, R) if log.isEnabledFor(logging.INFO) else None
-        again = motion.approach_config(robot, arm, above, R, then, world=world) if checked else None
         ok, why = sweep.approach_by(world, robot, arm, above, R,
                                     lambda q: motion.move_joints(world, robot, arm.joints, q)) or \
             motion.approach(world, robot, arm, above, R, then)
-        if checked:
-            log.info("%s %s grasp at %s: approach %s, the checked way's end %s, motion.approach's %s, reached %s",
-                     robot.id, arm.name, np.round(g, 3).tolist(), np.round(R[:, 0], 2).tolist(),
-                     np.round(checked[-1], 3).tolist(), None if again is None else np.round(again, 3).tolist(),
-                     np.round([robot.q()[j] for j in arm.joints], 3).tolist())
     for p in ((pre, then[1]) if ok else ()):
         ok, why = motion.line(world, robot, arm, p, R)
         if not ok:

@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from pmk_net.sim.world import World
 
 __all__ = ["Hit", "STEP", "MARGIN", "samples", "chain_reach", "moving_links", "hits", "configs_hit", "way", "rrt_connect",
-           "line_configs", "held_by", "lines_clear", "grasp_way", "planned", "approach_by"]
+           "line_configs", "held_by", "lines_clear", "grasp_way", "approach_by"]
 
 #: the most any point of the arm moves between two checked configurations (m): below a box's
 #: 1 cm wall, so that no sample sequence steps over one
@@ -390,11 +390,6 @@ def grasp_way(world: "World", robot: Robot, arm: Arm, q: Sequence[float], R: np.
             _PLANNED.clear()
         _PLANNED[_key(robot, arm, above, R)] = found
     return found
-
-
-def planned(robot: Robot, arm: Arm, above: Sequence[float], R: np.ndarray) -> list[tuple[float, ...]] | None:
-    """The way :func:`grasp_way` kept for this pose, left kept (``None``: none)."""
-    return _PLANNED.get(_key(robot, arm, above, R))
 
 
 def approach_by(world: "World", robot: Robot, arm: Arm, above: Sequence[float], R: np.ndarray,

@@ -8,7 +8,7 @@ box was "blocked on its way" (as in the demo, three times in a row: tracking err
 seed 25 took the cup but threw the wineglass 37 cm; in the case scene the right arm's grasp of
 the glass dragged the box 2.6–2.9 cm (3.8 cm at most) at four of six aims within 2 mm of the truth.
 With the check: each took its drink and nothing else moved. The frame chosen ends where
-``motion.approach`` would have gone (the world logs both; the same to 1 mm in the case demo): the
+``motion.approach`` would have gone (logged side by side in session 8: the same to 1 mm in the case demo): the
 configuration is the same, only the way to it differs.
 
 On the real pybullet world: the layout's drink, aimed at its true pose, is grasped by the arm,
