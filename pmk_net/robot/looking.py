@@ -188,7 +188,10 @@ def find(x: "Executor", want: Callable[[dict], bool], *, near: Point | None = No
         if eye is not None and any(math.dist(target, p) < SAME_VIEW and math.dist(eye, e) < SAME_VIEW
                                    for p, e in eyed):
             continue
-        (looked.append(target) if eye is None else eyed.append((target, eye)))
+        if eye is None:
+            looked.append(target)
+        else:
+            eyed.append((target, eye))
         for iri, obs in _point(x, target, SEARCH_SCALE, eye).items():
             if iri not in seen or obs.distance < seen[iri].distance:
                 seen[iri] = obs
@@ -245,14 +248,9 @@ def unseen_containers(x: "Executor", ontology: Graph, but: str = "") -> list[tup
     """The containers the robot knows of (its catalogue: open boxes, their floor thickness
     the ontology's ``pmk:wallThickness`` of their class) that have no perceived pose."""
     out = []
-    for t in getattr(x.eyes, "objects", ()):
+    for t in _unperceived(x):
         if t.shape != "openBox" or t.iri == but:
             continue
-        try:
-            pose_of(x.k, t.iri)
-            continue  # perceived
-        except MissingFact:
-            pass
         floor = next((float(v) for c in ancestors(ontology, URIRef(t.class_iri))
                       if (v := ontology.value(c, PMK.wallThickness)) is not None), 0.0)
         out.append((t.iri, tuple(t.size), floor, tuple(t.tag_offset)))
@@ -265,16 +263,21 @@ def unseen_supports(x: "Executor", pose: Pose) -> list[str]:
     stand on, unseen. Each is a transcript line (generated serve-wine seed 32: the mainTable's tag
     behind the box from the fixed camera and from every eye the wrist camera's arm reaches)."""
     out = []
-    for t in getattr(x.eyes, "objects", ()):
-        if abs(t.size[2] - pose.lo[2]) > CONTACT:
-            continue
-        try:
-            pose_of(x.k, t.iri)
-        except MissingFact:
+    for t in _unperceived(x):
+        if abs(t.size[2] - pose.lo[2]) <= CONTACT:
             out.append(t.iri)
             _note(x, f"{short(t.iri)} may hold it (its top {t.size[2]:.3f} at the base {pose.lo[2]:.3f}), "
                      "but no camera has seen its tag")
     return out
+
+
+def _unperceived(x: "Executor") -> Iterable:
+    """The objects of the robot's catalogue that have no perceived pose."""
+    for t in getattr(x.eyes, "objects", ()):
+        try:
+            pose_of(x.k, t.iri)
+        except MissingFact:
+            yield t
 
 
 def rims(x: "Executor", where: Point, containers: Sequence[tuple], n: int = 6) -> list[Point]:
