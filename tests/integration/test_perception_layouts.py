@@ -28,6 +28,7 @@ from pmk_net.reasoning import Context, answer
 from pmk_net.vocab import IOC, individual
 
 from tests.box_scenes import CAMERA, TABLE_TOP, WALL, scene_text
+from tests.executors import yumi_mission
 
 pytestmark = pytest.mark.slow
 
@@ -108,20 +109,14 @@ def shipped_with_glass_at(u: float, v: float) -> str:
 
 
 def test_a_drink_outside_the_fixed_cameras_view_is_found_by_looking(tmp_path):
-    from pmk_net.agents.yumi.config import CONFIG
-    from pmk_net.robot.build import build_mission
-    from pmk_net.robot.knowing import LocalKnowledge, pose_of
+    from pmk_net.robot.knowing import pose_of
     u, v = 0.105, 0.10  # the box's outer corner, away from the YuMi
     scene, world = build(tmp_path, shipped_with_glass_at(u, v))
     glass_at = np.array([0.305 + u, 0.34 + v, 0.775])
     tag_at = glass_at + [0, 0, 0.2]
     assert not pinhole_sees(tag_at), "the layout must put the glass outside the fixed camera's view"
-    onto = load_ontology()
-    lines: list[str] = []
     try:
-        k = LocalKnowledge(scene.world, onto)
-        mission = build_mission(CONFIG, catalogue=scene.catalogue(), world_link=world, knowledge=k,
-                                ontology=onto, task="ServeWine", say=lines.append)
+        mission, k, lines = yumi_mission(scene, world)
         mission.perceive()
     finally:
         world.close()

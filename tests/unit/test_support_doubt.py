@@ -33,6 +33,7 @@ from pmk_net.robot import looking
 from pmk_net.robot.looking import CONTACT, JUST, support_doubt
 
 from tests.box_scenes import CAMERA, scene_text
+from tests.executors import yumi_mission
 
 TOP = 0.767
 TABLE = Pose(position=(0.0, 0.38, 0.0), lo=(-0.45, 0.0, 0.0), hi=(0.45, 0.77, TOP))
@@ -148,10 +149,7 @@ def hidden_tab_layouts(seed: int):
 
 @pytest.mark.slow
 def test_a_glass_on_the_floor_of_a_box_the_fixed_camera_cuts_off_is_found_inside_it(tmp_path):
-    from pmk_net.agents.yumi.config import CONFIG
-    from pmk_net.knowledge.ontology import load_ontology
-    from pmk_net.robot.build import build_mission
-    from pmk_net.robot.knowing import LocalKnowledge, pose_of
+    from pmk_net.robot.knowing import pose_of
     from pmk_net.sim.scene import load_scene
     from pmk_net.sim.world import World
     from pmk_net.vocab import individual
@@ -162,12 +160,8 @@ def test_a_glass_on_the_floor_of_a_box_the_fixed_camera_cuts_off_is_found_inside
     path.write_text(scene_text("doubt", box, ("WineGlass", float(u), float(v)), "wineglass01"))
     scene = load_scene(path)
     world = World(scene)
-    onto = load_ontology()
-    lines: list[str] = []
     try:
-        k = LocalKnowledge(scene.world, onto)
-        mission = build_mission(CONFIG, catalogue=scene.catalogue(), world_link=world, knowledge=k,
-                                ontology=onto, task="ServeWine", say=lines.append)
+        mission, k, lines = yumi_mission(scene, world)
         # the fixed camera's frame, then the search for the task's drink and its holders (what
         # Mission.perceive does after its perceive steps; their scan of the servingTable left out)
         mission.x.eyes.look_all(list(mission.x.body.fixed_cameras))
